@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.25)
+project(LightLocVK VERSION 0.1.0 LANGUAGES CXX)
+
+# LightLoc-VK: LiDAR localization (LightLoc, CVPR 2025) on Vulkan compute shaders.
+# Layers, each depending only on those before it: runtime/ -> ops/ -> lightloc/ -> tools/.
+# All library code goes into ONE static library target, `lightloc`; each folder adds its sources
+# to it with target_sources(). tests/ mirrors the tree, one GoogleTest executable per folder.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+add_compile_options(-Wall -Wextra)
+
+option(LIGHTLOC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LIGHTLOC_BUILD_TOOLS "Build the lightloc CLI and benchmarks" ON)
+
+find_package(Vulkan REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(Shaders)
+
+add_library(lightloc STATIC)
+target_include_directories(lightloc PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
+target_link_libraries(lightloc PUBLIC Vulkan::Vulkan Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
+
+add_subdirectory(shaders)
+add_subdirectory(runtime)
+add_subdirectory(ops)
+add_subdirectory(lightloc)
+
+if(LIGHTLOC_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
+if(LIGHTLOC_BUILD_TESTS)
+  enable_testing()
+  include(Testing)
+  add_subdirectory(tests)
+endif()

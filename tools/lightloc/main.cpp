@@ -1,0 +1,51 @@
+// Entry point of the `lightloc` CLI: builds the sub-commands registered by commands/*.cpp,
+// parses the command line and maps errors to exit codes (2 bad input, 3 device, 1 other).
+#include "runtime/error.h"
+#include "tools/lightloc/command.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+
+namespace lightloc::cli {
+std::vector<CommandEntry>& commandRegistry() {
+  static std::vector<CommandEntry> registry;
+  return registry;
+}
+}  // namespace lightloc::cli
+
+int main(int argc, char** argv) {
+  using namespace lightloc;
+  CLI::App app{"lightloc: learn to localize a LiDAR in a new scene, on any Vulkan device"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "lightloc 0.1.0");
+
+  auto& registry = cli::commandRegistry();
+  std::sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  std::vector<std::pair<CLI::App*, std::function<int()>>> commands;
+  for (auto& entry : registry) {
+    CLI::App* sub = app.add_subcommand(entry.name);
+    commands.emplace_back(sub, entry.setup(*sub));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    for (auto& [sub, run] : commands) {
+      if (sub->parsed()) return run();
+    }
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "lightloc: error: %s\n", e.what());
+    return 2;
+  } catch (const DeviceError& e) {
+    std::fprintf(stderr, "lightloc: device error: %s\n", e.what());
+    return 3;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lightloc: error: %s\n", e.what());
+    return 1;
+  }
+  return 1;
+}
