@@ -3,8 +3,9 @@ project(LightLocVK VERSION 0.1.0 LANGUAGES CXX)
 
 # LightLoc-VK: LiDAR localization (LightLoc, CVPR 2025) on Vulkan compute shaders.
 # Layers, each depending only on those before it: runtime/ -> ops/ -> lightloc/ -> tools/.
-# All library code goes into ONE static library target, `lightloc`; each folder adds its sources
-# to it with target_sources(). tests/ mirrors the tree, one GoogleTest executable per folder.
+# Each layer is its own static library (lightloc_runtime, lightloc_ops, lightloc_data, ...), so
+# that the layering is enforced by the linker; applications link the single umbrella target
+# `lightloc` (or `LightLoc::lightloc`). tests/ mirrors the tree, one GoogleTest executable per folder.
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -26,11 +27,16 @@ find_package(nlohmann_json 3 REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Shaders)
 
-add_library(lightloc STATIC)
-target_include_directories(lightloc PUBLIC
+# Include paths and header-only dependencies shared by every layer.
+add_library(lightloc_headers INTERFACE)
+target_include_directories(lightloc_headers INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
-target_link_libraries(lightloc PUBLIC Vulkan::Vulkan Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(lightloc_headers INTERFACE Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
+
+# The umbrella target applications link; each layer's CMakeLists.txt appends itself to it.
+add_library(lightloc INTERFACE)
+add_library(LightLoc::lightloc ALIAS lightloc)
 
 add_subdirectory(shaders)
 add_subdirectory(runtime)

@@ -1,6 +1,6 @@
-# Each lightloc/<part>/ folder (data, model, train, localize, slam) adds its sources to the
-# `lightloc` library in its own CMakeLists.txt; folders are picked up when they exist.
-foreach(part data model train localize slam)
+# Each lightloc/<part>/ folder builds its own static library lightloc_<part> and appends it to
+# the umbrella target: target_link_libraries(lightloc INTERFACE lightloc_<part>).
+foreach(part data data/sim model train localize slam)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
