@@ -37,6 +37,7 @@ target_link_libraries(lightloc_headers INTERFACE Threads::Threads Eigen3::Eigen 
 # The umbrella target applications link; each layer's CMakeLists.txt appends itself to it.
 add_library(lightloc INTERFACE)
 add_library(LightLoc::lightloc ALIAS lightloc)
+target_link_libraries(lightloc INTERFACE lightloc_headers)
 
 add_subdirectory(shaders)
 add_subdirectory(runtime)
