@@ -1,0 +1,12 @@
+# lightloc_data: the sequence model, the manifest and the dataset readers. CPU only: this layer must
+# not depend on the GPU runtime (only runtime/error.h, which is header-only standard C++).
+# FindHDF5 probes the C compiler wrapper, so C must be enabled even though this library is C++.
+enable_language(C)
+find_package(HDF5 REQUIRED COMPONENTS C)
+
+add_library(lightloc_data STATIC
+  atomic_write.cpp
+  json_fields.cpp
+  manifest.cpp)
+target_link_libraries(lightloc_data PUBLIC lightloc_headers PRIVATE HDF5::HDF5)
+target_link_libraries(lightloc INTERFACE lightloc_data)
