@@ -1,0 +1,8 @@
+# lightloc_train: label generation and head training. Add new trainers to the source list.
+set(LIGHTLOC_TRAIN_SOURCES
+  kmeans.cpp
+  kmeans_hierarchical.cpp
+)
+add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
+target_link_libraries(lightloc_train PUBLIC lightloc_headers)
+target_link_libraries(lightloc INTERFACE lightloc_train)
