@@ -6,7 +6,25 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 
 add_library(lightloc_data STATIC
   atomic_write.cpp
+  binary_file.cpp
+  generic_reader.cpp
+  h5_poses.cpp
   json_fields.cpp
-  manifest.cpp)
+  kitti_reader.cpp
+  manifest.cpp
+  nclt_reader.cpp
+  nuscenes_reader.cpp
+  oxford_reader.cpp
+  pcd_file.cpp
+  ply_file.cpp
+  point_cloud.cpp
+  pose_io.cpp
+  pose_math.cpp
+  pose_track.cpp
+  reader_support.cpp
+  scan_files.cpp
+  sequence.cpp
+  text_lines.cpp
+  warnings.cpp)
 target_link_libraries(lightloc_data PUBLIC lightloc_headers PRIVATE HDF5::HDF5)
 target_link_libraries(lightloc INTERFACE lightloc_data)

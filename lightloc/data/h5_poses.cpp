@@ -1,0 +1,110 @@
+// HDF5 C API access with RAII handles; HDF5's own error printing is silenced so failures surface
+// as one InputError naming the file.
+#include "lightloc/data/h5_poses.h"
+
+#include "lightloc/data/pose_math.h"
+#include "runtime/error.h"
+
+#include <hdf5.h>
+
+#include <mutex>
+#include <string>
+
+namespace lightloc::data {
+
+namespace {
+
+// Closes an HDF5 identifier with its matching close function.
+class H5Handle {
+ public:
+  H5Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~H5Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  H5Handle(const H5Handle&) = delete;
+  H5Handle& operator=(const H5Handle&) = delete;
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+// Turns HDF5's automatic error printing off for the scope, restoring the caller's handler after.
+class QuietHdf5Errors {
+ public:
+  QuietHdf5Errors() {
+    H5Eget_auto2(H5E_DEFAULT, &function_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietHdf5Errors() { H5Eset_auto2(H5E_DEFAULT, function_, data_); }
+
+ private:
+  H5E_auto2_t function_ = nullptr;
+  void* data_ = nullptr;
+};
+
+// Reads dataset `name` as `memory_type`, checking its rank, its column count and its storage class.
+template <typename T>
+std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, const char* name, hid_t memory_type,
+                           H5T_class_t expected_class, int rank, hsize_t columns, hsize_t& rows) {
+  const std::string where = file.string() + ": dataset '" + name + "'";
+  if (H5Lexists(file_id, name, H5P_DEFAULT) <= 0) throw InputError(where + ": missing");
+  H5Handle dataset(H5Dopen2(file_id, name, H5P_DEFAULT), H5Dclose);
+  if (!dataset.valid()) throw InputError(where + ": cannot open");
+  H5Handle type(H5Dget_type(dataset.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != expected_class) {
+    throw InputError(where + ": has the wrong type (expected " +
+                     std::string(expected_class == H5T_INTEGER ? "integers" : "floating point") + ")");
+  }
+  H5Handle space(H5Dget_space(dataset.get()), H5Sclose);
+  hsize_t dims[2] = {0, 0};
+  if (H5Sget_simple_extent_ndims(space.get()) != rank) {
+    throw InputError(where + ": expected rank " + std::to_string(rank));
+  }
+  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  if (rank == 2 && dims[1] != columns) {
+    throw InputError(where + ": expected " + std::to_string(columns) + " columns, got " + std::to_string(dims[1]));
+  }
+  rows = dims[0];
+  std::vector<T> values(static_cast<size_t>(rows * (rank == 2 ? columns : 1)));
+  if (!values.empty() && H5Dread(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
+    throw InputError(where + ": read failed");
+  }
+  return values;
+}
+
+}  // namespace
+
+H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
+  static std::mutex hdf5_mutex;
+  std::lock_guard lock(hdf5_mutex);
+  QuietHdf5Errors quiet;
+  if (!std::filesystem::exists(file)) throw InputError(file.string() + ": pose file does not exist");
+  H5Handle file_id(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  if (!file_id.valid()) throw InputError(file.string() + ": not a readable HDF5 file");
+
+  hsize_t time_rows = 0, pose_rows = 0;
+  H5Poses out;
+  out.timestamps_us = readDataset<int64_t>(file_id.get(), file, "valid_timestamps", H5T_NATIVE_INT64, H5T_INTEGER, 1,
+                                           1, time_rows);
+  // float32 (QEOxford) converts exactly to double on read.
+  const auto values =
+      readDataset<double>(file_id.get(), file, "poses", H5T_NATIVE_DOUBLE, H5T_FLOAT, 2, 12, pose_rows);
+  if (time_rows != pose_rows) {
+    throw InputError(file.string() + ": " + std::to_string(time_rows) + " valid_timestamps but " +
+                     std::to_string(pose_rows) + " poses");
+  }
+  if (pose_rows == 0) throw InputError(file.string() + ": no poses");
+  out.poses.reserve(pose_rows);
+  for (hsize_t i = 0; i < pose_rows; ++i) {
+    const std::string where = file.string() + ": poses row " + std::to_string(i);
+    const double* row = values.data() + i * 12;
+    out.poses.push_back(layout == H5PoseLayout::kRowMajor3x4 ? poseFromRowMajor3x4(row, where)
+                                                             : poseFromRotationThenTranslation(row, where));
+  }
+  return out;
+}
+
+}  // namespace lightloc::data

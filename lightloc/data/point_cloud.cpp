@@ -1,0 +1,26 @@
+// The checks shared by every point-file reader.
+#include "lightloc/data/point_cloud.h"
+
+#include "lightloc/data/warnings.h"
+#include "runtime/error.h"
+
+#include <string>
+
+namespace lightloc::data {
+
+PointCloud finishScan(PointCloud cloud, const std::filesystem::path& file) {
+  if (cloud.points.empty()) {
+    if (cloud.dropped_nonfinite > 0) {
+      throw InputError(file.string() + ": empty scan: all " + std::to_string(cloud.dropped_nonfinite) +
+                       " points are NaN or infinite");
+    }
+    throw InputError(file.string() + ": empty scan (0 points)");
+  }
+  if (cloud.dropped_nonfinite > 0) {
+    warn(file.string() + ": dropped " + std::to_string(cloud.dropped_nonfinite) + " NaN/infinite points of " +
+         std::to_string(cloud.dropped_nonfinite + cloud.points.size()));
+  }
+  return cloud;
+}
+
+}  // namespace lightloc::data
