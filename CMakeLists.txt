@@ -14,7 +14,9 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-add_compile_options(-Wall -Wextra)
+# -Wno-missing-field-initializers: the Vulkan idiom `VkFooInfo info{VK_STRUCTURE_TYPE_FOO_INFO};`
+# value-initializes the remaining members on purpose.
+add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 
 option(LIGHTLOC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LIGHTLOC_BUILD_TOOLS "Build the lightloc CLI and benchmarks" ON)

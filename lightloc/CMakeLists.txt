@@ -1,6 +1,8 @@
 # Each lightloc/<part>/ folder builds its own static library lightloc_<part> and appends it to
 # the umbrella target: target_link_libraries(lightloc INTERFACE lightloc_<part>).
-foreach(part data data/sim model train localize slam)
+set(LIGHTLOC_PARTS "data;data/sim;model;train;localize;slam" CACHE STRING
+    "lightloc/ parts to build (a developer may build a subset while others edit the rest)")
+foreach(part ${LIGHTLOC_PARTS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

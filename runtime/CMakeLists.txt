@@ -1,0 +1,14 @@
+# runtime/: Vulkan devices, memory, pipelines, command streams and sync. Knows nothing of ML.
+add_library(lightloc_runtime STATIC
+  allocator.cpp
+  buffer.cpp
+  context.cpp
+  device_info.cpp
+  env.cpp
+  pipeline.cpp
+  shader_registry.cpp
+  stream.cpp
+  transfer.cpp
+  vk_check.cpp)
+target_link_libraries(lightloc_runtime PUBLIC lightloc_headers Vulkan::Vulkan lightloc_shaders)
+target_link_libraries(lightloc INTERFACE lightloc_runtime)

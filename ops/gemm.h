@@ -1,0 +1,58 @@
+// General matrix multiply on the device: C = op(A) * op(B) [+ C] [+ bias] [ReLU], fp32.
+// Tuned per device through specialization constants (ops/gemm_tiles.cpp); large operands are
+// processed in chunks that respect the device's binding limits.
+#pragma once
+
+#include "ops/tensor.h"
+#include "runtime/stream.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace lightloc::rt {
+class Context;
+}
+
+namespace lightloc::ops {
+
+// Which operands are transposed. NN: A is M x K, B is K x N. NT: A is M x K, B is N x K (so
+// C = A * B^T, the Linear forward with W stored out x in). TN: A is K x M, B is K x N (C = A^T * B,
+// the weight gradient).
+enum class Transpose { NN, NT, TN };
+
+// Optional fused epilogue, applied in this order: accumulate, bias, ReLU.
+struct GemmEpilogue {
+  const Tensor* bias = nullptr;  // 1 x N, added to every row
+  bool relu = false;
+  bool accumulate = false;       // C += result instead of C = result
+};
+
+// Tile configuration: SG lanes (the subgroup size) per workgroup, TM output rows per workgroup.
+struct GemmTiles {
+  uint32_t subgroup = 8;
+  uint32_t rows = 8;
+};
+
+// Per-call options; defaults come from the device.
+struct GemmOptions {
+  GemmTiles tiles{0, 0};            // {0, 0}: the device's tuned tiles
+  uint64_t max_binding_bytes = 0;   // 0: device limits; smaller values force chunking (tests)
+};
+
+// Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.
+void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Tensor& c,
+          const GemmEpilogue& epilogue = {}, const GemmOptions& options = {});
+
+// The tuned tiles for `t` on the context's device.
+GemmTiles gemmTiles(const rt::Context& context, Transpose t);
+
+// 2 * M * N * K.
+inline double gemmFlops(uint64_t m, uint64_t n, uint64_t k) { return 2.0 * double(m) * double(n) * double(k); }
+
+// CPU reference with double accumulation on unpadded row-major data; `c` holds the old C when
+// accumulating. Shapes follow the same convention as gemm().
+void gemmReference(Transpose t, uint64_t m, uint64_t n, uint64_t k, const std::vector<float>& a,
+                   const std::vector<float>& b, std::vector<float>& c, const std::vector<float>* bias = nullptr,
+                   bool relu = false, bool accumulate = false);
+
+}  // namespace lightloc::ops

@@ -1,0 +1,90 @@
+// Tensor allocation and padded host transfers.
+#include "ops/tensor.h"
+
+#include "runtime/context.h"
+#include "runtime/error.h"
+#include "runtime/transfer.h"
+
+#include <cstring>
+
+namespace lightloc::ops {
+
+namespace {
+// 2^40 elements: anything beyond is a corrupted shape, not a real request.
+constexpr uint64_t kAbsurdElements = 1ull << 40;
+}
+
+Tensor::Tensor(rt::Context& context, std::string name, uint64_t rows, uint64_t cols, DType dtype)
+    : rows_(rows), cols_(cols), stride_(paddedStride(cols)), dtype_(dtype) {
+  if (rows > kAbsurdElements || cols > kAbsurdElements || rows * stride_ > kAbsurdElements) {
+    throw InputError("tensor '" + name + "': absurd shape " + std::to_string(rows) + " x " + std::to_string(cols));
+  }
+  buffer_ = std::make_shared<rt::Buffer>(context, rows * stride_ * 4, std::move(name));
+}
+
+Tensor Tensor::fromHost(rt::Context& context, std::string name, uint64_t rows, uint64_t cols,
+                        std::span<const float> data) {
+  Tensor t(context, std::move(name), rows, cols);
+  t.upload(data);
+  return t;
+}
+
+const std::string& Tensor::name() const {
+  static const std::string undefined = "(undefined tensor)";
+  return buffer_ ? buffer_->name() : undefined;
+}
+
+rt::Context& Tensor::context() const {
+  if (!buffer_) throw Error("use of an undefined tensor");
+  return buffer_->context();
+}
+
+rt::BufferView Tensor::view() const {
+  if (!buffer_) throw Error("use of an undefined tensor");
+  return {buffer_.get(), 0, bytes()};
+}
+
+rt::BufferView Tensor::rowView(uint64_t first, uint64_t count) const {
+  if (!buffer_) throw Error("use of an undefined tensor");
+  if (first + count > rows_) {
+    throw Error("rows [" + std::to_string(first) + ", " + std::to_string(first + count) + ") are outside tensor '" +
+                name() + "' with " + std::to_string(rows_) + " rows");
+  }
+  return {buffer_.get(), first * stride_ * 4, count * stride_ * 4};
+}
+
+template <typename T>
+static void uploadPadded(rt::Buffer& buffer, uint64_t rows, uint64_t cols, uint64_t stride, std::span<const T> data) {
+  if (data.size() != rows * cols) {
+    throw Error("upload to tensor '" + buffer.name() + "' (" + std::to_string(rows) + " x " + std::to_string(cols) +
+                ") got " + std::to_string(data.size()) + " values");
+  }
+  if (stride == cols) {
+    rt::writeBuffer(buffer, 0, data.data(), data.size() * 4);
+    return;
+  }
+  std::vector<T> padded(rows * stride, T{});
+  for (uint64_t r = 0; r < rows; ++r) std::memcpy(&padded[r * stride], &data[r * cols], cols * 4);
+  rt::writeBuffer(buffer, 0, padded.data(), padded.size() * 4);
+}
+
+template <typename T>
+static std::vector<T> downloadPadded(const rt::Buffer& buffer, uint64_t rows, uint64_t cols, uint64_t stride) {
+  std::vector<T> padded(rows * stride);
+  rt::readBuffer(buffer, 0, padded.data(), padded.size() * 4);
+  if (stride == cols) return padded;
+  std::vector<T> out(rows * cols);
+  for (uint64_t r = 0; r < rows; ++r) std::memcpy(&out[r * cols], &padded[r * stride], cols * 4);
+  return out;
+}
+
+void Tensor::upload(std::span<const float> data) { uploadPadded<float>(*buffer_, rows_, cols_, stride_, data); }
+void Tensor::uploadInts(std::span<const int32_t> data) {
+  uploadPadded<int32_t>(*buffer_, rows_, cols_, stride_, data);
+}
+std::vector<float> Tensor::download() const { return downloadPadded<float>(*buffer_, rows_, cols_, stride_); }
+std::vector<int32_t> Tensor::downloadInts() const {
+  return downloadPadded<int32_t>(*buffer_, rows_, cols_, stride_);
+}
+
+}  // namespace lightloc::ops

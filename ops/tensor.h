@@ -1,0 +1,65 @@
+// A 2-D fp32 tensor on the device: rows x cols, stored row-major with each row padded to a
+// multiple of 4 floats so that shaders read rows as vec4 texels. INVARIANT: padding columns are
+// always zero (uploads write them, every kernel stores zeros there), so kernels may read whole
+// vec4s without reading garbage. Vectors are 1 x n. The tensor owns its buffer.
+#pragma once
+
+#include "runtime/buffer.h"
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace lightloc::rt {
+class Context;
+}
+
+namespace lightloc::ops {
+
+enum class DType { F32, I32, U32 };
+
+// Floats (or 32-bit integers) per padded row for `cols` columns.
+inline uint64_t paddedStride(uint64_t cols) { return (cols + 3) / 4 * 4; }
+
+class Tensor {
+ public:
+  Tensor() = default;
+  // Allocates a zero-filled rows x cols tensor called `name` (the name appears in every error).
+  Tensor(rt::Context& context, std::string name, uint64_t rows, uint64_t cols, DType dtype = DType::F32);
+  // Allocates and uploads `data` (rows * cols values, row-major, unpadded).
+  static Tensor fromHost(rt::Context& context, std::string name, uint64_t rows, uint64_t cols,
+                         std::span<const float> data);
+
+  bool defined() const { return buffer_ != nullptr; }
+  uint64_t rows() const { return rows_; }
+  uint64_t cols() const { return cols_; }
+  uint64_t stride() const { return stride_; }   // elements per padded row
+  uint64_t numel() const { return rows_ * cols_; }
+  uint64_t bytes() const { return rows_ * stride_ * 4; }
+  DType dtype() const { return dtype_; }
+  const std::string& name() const;
+  rt::Context& context() const;
+
+  // The whole tensor as a binding.
+  rt::BufferView view() const;
+  // Rows [first, first + count) as a binding (for chunked dispatches).
+  rt::BufferView rowView(uint64_t first, uint64_t count) const;
+
+  // Uploads rows * cols floats (row-major, unpadded); synchronous.
+  void upload(std::span<const float> data);
+  // Uploads rows * cols 32-bit integers; synchronous.
+  void uploadInts(std::span<const int32_t> data);
+  // Downloads rows * cols floats (row-major, unpadded); synchronous.
+  std::vector<float> download() const;
+  // Downloads rows * cols 32-bit integers; synchronous.
+  std::vector<int32_t> downloadInts() const;
+
+ private:
+  std::shared_ptr<rt::Buffer> buffer_;
+  uint64_t rows_ = 0, cols_ = 0, stride_ = 0;
+  DType dtype_ = DType::F32;
+};
+
+}  // namespace lightloc::ops

@@ -1,0 +1,155 @@
+// Block sub-allocation with first-fit and coalescing free lists.
+#include "runtime/allocator.h"
+
+#include "runtime/error.h"
+#include "runtime/vk_check.h"
+
+#include <algorithm>
+#include <optional>
+
+namespace lightloc::rt {
+
+namespace {
+constexpr VkDeviceSize kBlockSize = 64ull << 20;       // shared blocks
+constexpr VkDeviceSize kDedicatedThreshold = 32ull << 20;  // larger requests get their own memory
+constexpr VkDeviceSize kMinAlignment = 256;
+
+VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
+
+std::string mib(uint64_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20) + " MiB"; }
+}  // namespace
+
+Allocator::Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description)
+    : device_(device), description_(description) {
+  vkGetPhysicalDeviceMemoryProperties(physical, &props_);
+  device_mapped_ = description.unified_memory;
+}
+
+Allocator::~Allocator() {
+  for (auto& b : blocks_) {
+    if (b.memory == VK_NULL_HANDLE) continue;
+    if (b.mapped) vkUnmapMemory(device_, b.memory);
+    vkFreeMemory(device_, b.memory, nullptr);
+  }
+}
+
+uint32_t Allocator::chooseType(uint32_t type_bits, MemoryUsage usage) const {
+  const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  std::vector<VkMemoryPropertyFlags> wanted;
+  if (usage == MemoryUsage::Device) {
+    if (device_mapped_) wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host);
+    wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  } else {
+    wanted.push_back(host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
+    wanted.push_back(host);
+  }
+  for (VkMemoryPropertyFlags flags : wanted) {
+    for (uint32_t t = 0; t < props_.memoryTypeCount; ++t) {
+      if ((type_bits & (1u << t)) && (props_.memoryTypes[t].propertyFlags & flags) == flags) return t;
+    }
+  }
+  throw DeviceError("no suitable Vulkan memory type for " +
+                    std::string(usage == MemoryUsage::Device ? "device" : "staging") + " memory");
+}
+
+int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name) {
+  VkMemoryAllocateInfo info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  info.allocationSize = size;
+  info.memoryTypeIndex = type;
+  Block b;
+  VkResult r = vkAllocateMemory(device_, &info, nullptr, &b.memory);
+  if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY) {
+    throw DeviceError("out of device memory allocating " + mib(size) + " for tensor '" + name + "' (" +
+                      mib(in_use_) + " already in use): reduce the batch size or the model width");
+  }
+  checkVk(r, ("vkAllocateMemory for tensor '" + name + "'").c_str());
+  if (props_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {
+    LL_VK_CHECK(vkMapMemory(device_, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
+  }
+  b.size = size;
+  b.type = type;
+  b.dedicated = dedicated;
+  b.free[0] = size;
+  blocks_.push_back(std::move(b));
+  return static_cast<int>(blocks_.size() - 1);
+}
+
+Allocation Allocator::allocate(const VkMemoryRequirements& req, MemoryUsage usage, const std::string& name) {
+  if (req.size > description_.limits.max_memory_allocation) {
+    throw DeviceError("tensor '" + name + "' needs " + mib(req.size) + ", more than the device's largest allocation (" +
+                      mib(description_.limits.max_memory_allocation) + ")");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  const uint32_t type = chooseType(req.memoryTypeBits, usage);
+  const VkDeviceSize align = std::max<VkDeviceSize>(req.alignment, kMinAlignment);
+  const VkDeviceSize size = alignUp(std::max<VkDeviceSize>(req.size, 1), align);
+
+  auto take = [&](int bi) -> std::optional<Allocation> {
+    Block& b = blocks_[bi];
+    for (auto it = b.free.begin(); it != b.free.end(); ++it) {
+      VkDeviceSize start = alignUp(it->first, align);
+      VkDeviceSize end = it->first + it->second;
+      if (start + size > end) continue;
+      VkDeviceSize head = start - it->first, tail = end - (start + size);
+      VkDeviceSize region = it->first;
+      b.free.erase(it);
+      if (head) b.free[region] = head;
+      if (tail) b.free[start + size] = tail;
+      Allocation a;
+      a.memory = b.memory;
+      a.offset = start;
+      a.size = size;
+      a.mapped = b.mapped ? static_cast<char*>(b.mapped) + start : nullptr;
+      a.block = bi;
+      in_use_ += size;
+      return a;
+    }
+    return std::nullopt;
+  };
+
+  if (size <= kDedicatedThreshold) {
+    for (int bi = 0; bi < static_cast<int>(blocks_.size()); ++bi) {
+      if (blocks_[bi].memory != VK_NULL_HANDLE && !blocks_[bi].dedicated && blocks_[bi].type == type) {
+        if (auto a = take(bi)) return *a;
+      }
+    }
+    int bi = newBlock(std::min(kBlockSize, description_.limits.max_memory_allocation), type, false, name);
+    return *take(bi);
+  }
+  int bi = newBlock(size, type, true, name);
+  return *take(bi);
+}
+
+void Allocator::release(const Allocation& a) {
+  if (a.block < 0) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  Block& b = blocks_[a.block];
+  in_use_ -= a.size;
+  if (b.dedicated) {
+    if (b.mapped) vkUnmapMemory(device_, b.memory);
+    vkFreeMemory(device_, b.memory, nullptr);
+    b = Block{};
+    return;
+  }
+  auto [it, inserted] = b.free.emplace(a.offset, a.size);
+  (void)inserted;
+  auto next = std::next(it);
+  if (next != b.free.end() && it->first + it->second == next->first) {
+    it->second += next->second;
+    b.free.erase(next);
+  }
+  if (it != b.free.begin()) {
+    auto prev = std::prev(it);
+    if (prev->first + prev->second == it->first) {
+      prev->second += it->second;
+      b.free.erase(it);
+    }
+  }
+}
+
+uint64_t Allocator::bytesInUse() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return in_use_;
+}
+
+}  // namespace lightloc::rt

@@ -1,0 +1,71 @@
+// Device-memory sub-allocator: few large VkDeviceMemory blocks carved into aligned ranges, so that
+// thousands of tensors do not each cost a vkAllocateMemory (slow, and capped by maxMemoryAllocationCount).
+#pragma once
+
+#include "runtime/device_info.h"
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace lightloc::rt {
+
+enum class MemoryUsage {
+  Device,   // tensors: device-local (host-visible too on unified-memory devices)
+  Staging,  // host-visible transfer memory for devices whose device memory is not mappable
+};
+
+// One range handed out by the Allocator; the Allocator owns the memory.
+struct Allocation {
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  VkDeviceSize offset = 0;
+  VkDeviceSize size = 0;
+  void* mapped = nullptr;  // host pointer to offset, or nullptr when not host-visible
+  int block = -1;          // index of the block, -1 for none
+};
+
+class Allocator {
+ public:
+  // Creates an allocator for `device`; it never outlives the device.
+  Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description);
+  ~Allocator();
+  Allocator(const Allocator&) = delete;
+  Allocator& operator=(const Allocator&) = delete;
+
+  // Returns a range satisfying `req`; `name` (the tensor's) appears in any error.
+  Allocation allocate(const VkMemoryRequirements& req, MemoryUsage usage, const std::string& name);
+  // Returns a range to its block (blocks themselves are kept for reuse until destruction).
+  void release(const Allocation& allocation);
+
+  // True when MemoryUsage::Device memory is host-visible and mapped (no staging needed).
+  bool deviceMemoryIsMapped() const { return device_mapped_; }
+  // Bytes currently handed out.
+  uint64_t bytesInUse() const;
+
+ private:
+  struct Block {
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkDeviceSize size = 0;
+    uint32_t type = 0;
+    void* mapped = nullptr;
+    bool dedicated = false;
+    std::map<VkDeviceSize, VkDeviceSize> free;  // offset -> size, coalesced
+  };
+  uint32_t chooseType(uint32_t type_bits, MemoryUsage usage) const;
+  int newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name);
+
+  VkDevice device_;
+  VkPhysicalDeviceMemoryProperties props_{};
+  DeviceDescription description_;
+  bool device_mapped_ = false;
+  std::vector<Block> blocks_;
+  mutable std::mutex mutex_;
+  uint64_t in_use_ = 0;
+};
+
+}  // namespace lightloc::rt

@@ -1,0 +1,38 @@
+// Parses the LIGHTLOC_* environment variables once.
+#include "runtime/env.h"
+
+#include <cstdlib>
+#include <filesystem>
+
+namespace lightloc::rt {
+
+std::optional<std::string> getEnv(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v || !*v) return std::nullopt;
+  return std::string(v);
+}
+
+static bool isTrue(const std::optional<std::string>& v) {
+  return v && (*v == "1" || *v == "on" || *v == "true" || *v == "yes");
+}
+
+static std::string defaultCacheDir() {
+  if (auto xdg = getEnv("XDG_CACHE_HOME")) return (std::filesystem::path(*xdg) / "lightloc").string();
+  if (auto home = getEnv("HOME")) return (std::filesystem::path(*home) / ".cache" / "lightloc").string();
+  return "off";
+}
+
+const Environment& environment() {
+  static const Environment env = [] {
+    Environment e;
+    e.device = getEnv("LIGHTLOC_DEVICE").value_or("");
+    e.validation = isTrue(getEnv("LIGHTLOC_VALIDATION"));
+    e.profile = isTrue(getEnv("LIGHTLOC_PROFILE"));
+    e.pipeline_cache = getEnv("LIGHTLOC_PIPELINE_CACHE").value_or(defaultCacheDir());
+    e.lavapipe_width = getEnv("LIGHTLOC_LAVAPIPE_WIDTH").value_or("");
+    return e;
+  }();
+  return env;
+}
+
+}  // namespace lightloc::rt

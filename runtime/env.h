@@ -1,0 +1,24 @@
+// Every environment variable LightLoc-VK reads, in one place (documented in docs/environment.md).
+#pragma once
+
+#include <optional>
+#include <string>
+
+namespace lightloc::rt {
+
+// The environment knobs, read once per process.
+struct Environment {
+  std::string device;           // LIGHTLOC_DEVICE: device index or name substring ("" = best device)
+  bool validation = false;      // LIGHTLOC_VALIDATION=1: Khronos validation layer + debug messenger
+  bool profile = false;         // LIGHTLOC_PROFILE=1: GPU timestamps per dispatch, printed as ms and GFLOP/s
+  std::string pipeline_cache;   // LIGHTLOC_PIPELINE_CACHE: directory of the on-disk pipeline cache, "off" disables
+  std::string lavapipe_width;   // LIGHTLOC_LAVAPIPE_WIDTH=512: sets LP_NATIVE_VECTOR_WIDTH before instance creation
+};
+
+// Returns the process-wide environment (parsed on first use).
+const Environment& environment();
+
+// Reads an environment variable; nullopt when unset or empty.
+std::optional<std::string> getEnv(const char* name);
+
+}  // namespace lightloc::rt
