@@ -29,7 +29,12 @@ class BitMatrix {
   bool test(Eigen::Index row, Eigen::Index col) const {
     return (bits_[static_cast<std::size_t>(row) * words_ + static_cast<std::size_t>(col) / 64] >> (col % 64)) & 1u;
   }
-  // Number of k with (row_a, k) and (row_b, k) both set.
+  // Number of k with (row_a, k) and (row_b, k) both set. The hot loop of SC2-PCR: without the
+  // POPCNT instruction (not in baseline x86-64) std::popcount is a library call, so GCC builds a
+  // POPCNT clone too and picks one at load time.
+#if defined(__GNUC__) && defined(__x86_64__)
+  __attribute__((target_clones("popcnt", "default")))
+#endif
   int commonCount(Eigen::Index row_a, Eigen::Index row_b) const {
     const std::uint64_t* a = &bits_[static_cast<std::size_t>(row_a) * words_];
     const std::uint64_t* b = &bits_[static_cast<std::size_t>(row_b) * words_];
@@ -43,10 +48,11 @@ class BitMatrix {
   std::vector<std::uint64_t> bits_;
 };
 
-// The first-order compatibility of every pair: soft SC (for the eigenvector), HARD (X < d) and
-// TIGHT (X < d/2) relations, and the source-space neighbours within the NMS radius.
+// The first-order compatibility of every pair: soft SC (for the eigenvector; only its lower
+// triangle is stored, the matrix is symmetric), HARD (X < d) and TIGHT (X < d/2) relations, and
+// the source-space neighbours within the NMS radius.
 struct CompatibilityGraph {
-  Eigen::MatrixXd soft;
+  Eigen::MatrixXd soft_lower;
   BitMatrix hard;
   BitMatrix tight;
   std::vector<std::vector<Eigen::Index>> nms_neighbours;
@@ -57,26 +63,45 @@ CompatibilityGraph buildGraph(const Eigen::Matrix3Xd& source, const Eigen::Matri
   CompatibilityGraph graph{Eigen::MatrixXd(n, n), BitMatrix(n), BitMatrix(n), std::vector<std::vector<Eigen::Index>>(n)};
   const double d = config.compatibility_threshold;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::ArrayXd source_length = (source.colwise() - source.col(i)).colwise().norm().transpose().array();
-    const Eigen::ArrayXd target_length = (target.colwise() - target.col(i)).colwise().norm().transpose().array();
+    graph.soft_lower(i, i) = 1.0;  // X_ii = 0
+    graph.hard.set(i, i);
+    graph.tight.set(i, i);
+    const Eigen::Index rest = n - i - 1;  // pairs (j, i) with j > i
+    if (rest == 0) break;
+    const Eigen::ArrayXd source_length =
+        (source.rightCols(rest).colwise() - source.col(i)).colwise().norm().transpose().array();
+    const Eigen::ArrayXd target_length =
+        (target.rightCols(rest).colwise() - target.col(i)).colwise().norm().transpose().array();
     const Eigen::ArrayXd length_difference = (source_length - target_length).abs();
-    graph.soft.col(i) = (1.0 - length_difference.square() / (d * d)).max(0.0).matrix();
-    for (Eigen::Index j = 0; j < n; ++j) {
-      if (length_difference(j) < d) graph.hard.set(i, j);
-      if (length_difference(j) < d / 2) graph.tight.set(i, j);
-      if (j != i && source_length(j) < config.nms_radius) graph.nms_neighbours[i].push_back(j);
+    graph.soft_lower.col(i).tail(rest) = (1.0 - length_difference.square() / (d * d)).max(0.0).matrix();
+    for (Eigen::Index k = 0; k < rest; ++k) {
+      const Eigen::Index j = i + 1 + k;
+      if (length_difference(k) < d) {
+        graph.hard.set(i, j);
+        graph.hard.set(j, i);
+      }
+      if (length_difference(k) < d / 2) {
+        graph.tight.set(i, j);
+        graph.tight.set(j, i);
+      }
+      if (source_length(k) < config.nms_radius) {
+        graph.nms_neighbours[i].push_back(j);
+        graph.nms_neighbours[j].push_back(i);
+      }
     }
   }
   return graph;
 }
 
 // Power iteration from the all-ones vector with the reference's normalisation (||v|| + 1e-6) and
-// early stop (torch.allclose defaults: atol 1e-8, rtol 1e-5).
-Eigen::VectorXd leadingEigenvector(const Eigen::MatrixXd& matrix, int iterations) {
-  Eigen::VectorXd previous = Eigen::VectorXd::Ones(matrix.rows());
+// early stop (torch.allclose defaults: atol 1e-8, rtol 1e-5). `Matrix` is a dense matrix or a
+// self-adjoint view of one.
+template <typename Matrix>
+Eigen::VectorXd leadingEigenvector(const Matrix& matrix, Eigen::Index size, int iterations) {
+  Eigen::VectorXd previous = Eigen::VectorXd::Ones(size);
   Eigen::VectorXd current = previous;
   for (int k = 0; k < iterations; ++k) {
-    current = matrix * previous;
+    current.noalias() = matrix * previous;
     current /= current.norm() + 1e-6;
     if (((current - previous).array().abs() <= 1e-8 + 1e-5 * previous.array().abs()).all()) break;
     previous = current;
@@ -148,7 +173,7 @@ RigidFit seedHypothesis(Eigen::Index seed, const Eigen::Matrix3Xd& source, const
       soft(a, b) = std::max(0.0, 1.0 - x * x / (d * d));
     }
   }
-  Eigen::VectorXd weights = leadingEigenvector(soft, config.power_iterations);
+  Eigen::VectorXd weights = leadingEigenvector(soft, size, config.power_iterations);
   weights /= weights.sum() + 1e-6;
   return fitRigid(set_source, set_target, weights);
 }
@@ -210,7 +235,8 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   }
 
   const CompatibilityGraph graph = buildGraph(subset_source, subset_target, config);
-  const Eigen::VectorXd confidence = leadingEigenvector(graph.soft, config.power_iterations);
+  const Eigen::VectorXd confidence =
+      leadingEigenvector(graph.soft_lower.selfadjointView<Eigen::Lower>(), n, config.power_iterations);
   const auto seed_count = std::max<std::size_t>(1, static_cast<std::size_t>(static_cast<double>(n) * config.seed_ratio));
   const std::vector<Eigen::Index> seeds = pickSeeds(confidence, graph, seed_count);
   // The reference falls back to 4/4 when N < k1; we also never ask for more than N.

@@ -13,7 +13,7 @@
 namespace lightloc::localize {
 namespace {
 
-constexpr double kMarginLeft = 80.0, kMarginRight = 30.0, kMarginTop = 50.0, kMarginBottom = 60.0;
+constexpr double kMarginLeft = 95.0, kMarginRight = 30.0, kMarginTop = 50.0, kMarginBottom = 60.0;
 constexpr double kColorBarSpace = 90.0;  // extra right margin: bar, its ticks and its label
 
 std::string escapeXml(const std::string& text) {
@@ -128,7 +128,7 @@ void drawAxes(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
       << "\" height=\"" << number(f.height) << "\" fill=\"none\" stroke=\"#222\"/>\n";
   svg << "<text x=\"" << number(f.left + f.width / 2) << "\" y=\"" << number(f.top + f.height + 45)
       << "\" text-anchor=\"middle\" font-size=\"14\">" << escapeXml(plot.x_label) << "</text>\n";
-  const double y_label_x = f.left - 60, y_label_y = f.top + f.height / 2;
+  const double y_label_x = f.left - 78, y_label_y = f.top + f.height / 2;
   svg << "<text x=\"" << number(y_label_x) << "\" y=\"" << number(y_label_y) << "\" text-anchor=\"middle\" "
       << "font-size=\"14\" transform=\"rotate(-90 " << number(y_label_x) << " " << number(y_label_y) << ")\">"
       << escapeXml(plot.y_label) << "</text>\n";
@@ -164,6 +164,12 @@ void drawSeries(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
 
 // Legend entries are drawn with <rect>/<line> only, so the <circle> count equals the data points.
 void drawLegend(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
+  const auto entries = std::count_if(plot.series.begin(), plot.series.end(),
+                                     [](const PlotSeries& series) { return !series.name.empty(); });
+  if (entries == 0) return;
+  // A translucent box keeps the entries readable where they overlap the data.
+  svg << "<rect x=\"" << number(f.left + f.width - 176) << "\" y=\"" << number(f.top + 4) << "\" width=\"170\" height=\""
+      << number(18.0 * static_cast<double>(entries) + 6) << "\" fill=\"white\" fill-opacity=\"0.8\" stroke=\"#ccc\"/>\n";
   double y = f.top + 18;
   for (const PlotSeries& series : plot.series) {
     if (series.name.empty()) continue;
@@ -224,17 +230,22 @@ Rgb viridis(double t) {
 
 std::vector<double> niceTicks(double min, double max, int target) {
   if (!(max > min) || target < 1) return {min};
-  const double rough = (max - min) / target;
-  const double power = std::pow(10.0, std::floor(std::log10(rough)));
-  double step = power;
-  for (double factor : {1.0, 2.0, 5.0, 10.0}) {
-    step = factor * power;
-    if (step >= rough) break;
+  const double span = max - min;
+  const int exponent = static_cast<int>(std::floor(std::log10(span / target)));
+  // Of 1, 2, 5 and 10 times 10^exponent, the step whose tick count is closest to the target.
+  double best_factor = 1.0;
+  for (double factor : {2.0, 5.0, 10.0}) {
+    const double count = span / (factor * std::pow(10.0, exponent));
+    const double best_count = span / (best_factor * std::pow(10.0, exponent));
+    if (std::abs(count - target) <= std::abs(best_count - target)) best_factor = factor;
   }
+  // Ticks are formed as integer * 10^e or integer / 10^-e so they equal the decimal literal.
+  const double scale = std::pow(10.0, std::abs(exponent));
+  auto tick = [&](double multiple) { return exponent < 0 ? multiple / scale : multiple * scale; };
+  const double step = tick(best_factor);
   std::vector<double> ticks;
-  for (double k = std::ceil(min / step - 1e-9); k * step <= max + 1e-9 * step; k += 1.0) {
-    const double tick = k * step;
-    ticks.push_back(std::abs(tick) < 1e-12 * step ? 0.0 : tick);
+  for (double k = std::ceil(min / step - 1e-9); tick(k * best_factor) <= max + 1e-9 * step; k += 1.0) {
+    ticks.push_back(k == 0.0 ? 0.0 : tick(k * best_factor));
   }
   return ticks;
 }

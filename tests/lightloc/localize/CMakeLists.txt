@@ -1,0 +1,13 @@
+lightloc_add_test(lightloc_localize_test
+  SOURCES
+    correspondence_fixture.cpp
+    svg_checks.cpp
+    rigid_fit_test.cpp
+    solver_robustness_test.cpp
+    sc2pcr_test.cpp
+    ransac_test.cpp
+    metrics_test.cpp
+    metrics_accumulator_test.cpp
+    svg_plot_test.cpp
+    eval_plots_test.cpp
+  LIBS lightloc_localize)
