@@ -2,7 +2,8 @@
 # not depend on the GPU runtime (only runtime/error.h, which is header-only standard C++).
 # FindHDF5 probes the C compiler wrapper, so C must be enabled even though this library is C++.
 enable_language(C)
-find_package(HDF5 REQUIRED COMPONENTS C)
+# GLOBAL so that tests (which write .h5 fixtures) can link HDF5::HDF5 from their own folder.
+find_package(HDF5 REQUIRED COMPONENTS C GLOBAL)
 
 add_library(lightloc_data STATIC
   atomic_write.cpp

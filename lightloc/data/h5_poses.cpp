@@ -97,6 +97,12 @@ H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
                      std::to_string(pose_rows) + " poses");
   }
   if (pose_rows == 0) throw InputError(file.string() + ": no poses");
+  for (size_t i = 1; i < out.timestamps_us.size(); ++i) {
+    if (out.timestamps_us[i] <= out.timestamps_us[i - 1]) {
+      throw InputError(file.string() + ": non-monotonic timestamps: valid_timestamps[" + std::to_string(i) + "] = " +
+                       std::to_string(out.timestamps_us[i]) + " is not after " + std::to_string(out.timestamps_us[i - 1]));
+    }
+  }
   out.poses.reserve(pose_rows);
   for (hsize_t i = 0; i < pose_rows; ++i) {
     const std::string where = file.string() + ": poses row " + std::to_string(i);

@@ -109,7 +109,8 @@ void writeManifest(const Manifest& m, const std::filesystem::path& file) {
   root["test"] = nlohmann::json::array();
   for (const auto& spec : m.train) root["train"].push_back(sequenceSpecToJson(spec, base_dir));
   for (const auto& spec : m.test) root["test"].push_back(sequenceSpecToJson(spec, base_dir));
-  writeFileAtomically(file, root.dump(2) + "\n");
+  // Normalised so that "out/../m.json" works even when "out" does not exist.
+  writeFileAtomically(std::filesystem::absolute(file).lexically_normal(), root.dump(2) + "\n");
 }
 
 }  // namespace lightloc::data

@@ -1,0 +1,76 @@
+// A whole simulated survey: routes loaded and centred, the world built along the first drive,
+// every drive planned; DriveScanner then scans one drive's frames.
+#pragma once
+
+#include "lightloc/data/sim/drive_plan.h"
+#include "lightloc/data/sim/embree_scene.h"
+#include "lightloc/data/sim/lidar_scanner.h"
+#include "lightloc/data/sim/scene_config.h"
+#include "lightloc/data/sim/sensor_model.h"
+#include "lightloc/data/sim/street_layout.h"
+#include "lightloc/data/sim/traffic.h"
+#include "lightloc/data/sim/world.h"
+
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace lightloc::data::sim {
+
+struct SimulationOptions {
+  size_t max_frames = std::numeric_limits<size_t>::max();  // per drive
+  int threads = 2;                                          // scan workers (and Embree build threads)
+};
+
+class Simulation {
+ public:
+  // Reads the routes, picks the stretch, builds the world and plans the drives. Throws InputError
+  // naming the scene file and the field for a stretch outside the route or a drive that misses it.
+  Simulation(const SceneConfig& scene, const SimulationOptions& options);
+
+  const SceneConfig& scene() const { return scene_; }
+  const SensorModel& sensor() const { return sensor_; }
+  const StreetLayout& layout() const { return *layout_; }
+  const World& world() const { return *world_; }
+  const std::vector<DrivePlan>& drives() const { return drives_; }
+  const EmbreeDevice& device() const { return *device_; }
+  int threads() const { return options_.threads; }
+  // The route-frame position of the simulation frame's origin (the world is built around it so
+  // that float32 geometry stays precise even for UTM-sized routes).
+  const Eigen::Vector3d& origin() const { return origin_; }
+  // Frame `frame` of drive `drive` as a sensor-to-world pose in the route's own frame (double).
+  Eigen::Isometry3d routeFramePose(size_t drive, size_t frame) const;
+  // The arc-length range of the reference route the world covers.
+  double worldBegin() const { return world_begin_; }
+  double worldEnd() const { return world_end_; }
+
+ private:
+  SceneConfig scene_;
+  SimulationOptions options_;
+  SensorModel sensor_;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  double world_begin_ = 0.0, world_end_ = 0.0;
+  std::unique_ptr<StreetLayout> layout_;
+  std::unique_ptr<World> world_;
+  std::vector<DrivePlan> drives_;
+  std::unique_ptr<EmbreeDevice> device_;
+};
+
+// Scans the frames of one drive: owns that drive's static BVH and its traffic.
+class DriveScanner {
+ public:
+  // Builds the BVH of the world as drive `drive` sees it (the expensive step, done once).
+  DriveScanner(const Simulation& simulation, size_t drive);
+
+  // The points (x, y, z, intensity, sensor frame) of frame `frame`; deterministic in the scene seed.
+  std::vector<float> scan(size_t frame) const;
+
+ private:
+  const Simulation& simulation_;
+  size_t drive_;
+  EmbreeScene static_scene_;
+  Traffic traffic_;
+  LidarScanner scanner_;
+};
+
+}  // namespace lightloc::data::sim

@@ -1,0 +1,28 @@
+// Small scenes for the simulator tests: a 300 m gently curving route written as KITTI poses at a
+// UTM-sized offset, driven twice, with a short stretch so that a world builds in well under a second.
+#pragma once
+
+#include "lightloc/data/sim/scene_config.h"
+
+#include <nlohmann/json.hpp>
+
+#include <Eigen/Core>
+
+#include <filesystem>
+
+namespace lightloc::test {
+
+// Where the test route lies: far from the origin, as UTM coordinates are.
+inline const Eigen::Vector3d kTestRouteOffset(623000.0, 4848000.0, 150.0);
+
+// Writes route.txt (KITTI 3x4 poses, z up, 1 m apart) into `dir`, 1.9 m above the road.
+std::filesystem::path writeTestRoute(const std::filesystem::path& dir);
+
+// The JSON of a two-drive scene over writeTestRoute's route: drive1 trains, drive2 (0.8 m to the
+// left) tests; a 60 m stretch, an HDL-32E at 20 Hz with a 60 m range.
+nlohmann::json testSceneJson(const std::filesystem::path& dir);
+
+// Writes `scene` as scene.json into `dir` and loads it.
+data::sim::SceneConfig loadTestScene(const std::filesystem::path& dir, const nlohmann::json& scene);
+
+}  // namespace lightloc::test
