@@ -68,8 +68,9 @@ TEST_P(SolverRobustness, FailsCleanlyOnCollinearSourcePoints) {
 TEST_P(SolverRobustness, FailsOrReportsLowSupportOnPureOutliers) {
   const auto data = makeCorrespondences(500, 1.0, 0.0, samplePose({0, 0, 0}), 4);
   const PoseEstimate estimate = solvePose(data.source, data.target, config());
-  EXPECT_TRUE(!estimate.ok || estimate.inlier_ratio < 0.05)
-      << "ok with " << estimate.inliers << " inliers of " << estimate.total;
+  // A wrong pose collects only a handful of chance inliers, below min_inliers (10).
+  EXPECT_FALSE(estimate.ok) << "ok with " << estimate.inliers << " inliers of " << estimate.total;
+  EXPECT_NE(estimate.failure.find("inliers"), std::string::npos) << estimate.failure;
   EXPECT_LT(estimate.inlier_ratio, 0.05);
 }
 
