@@ -7,6 +7,7 @@ add_library(lightloc_runtime STATIC
   env.cpp
   pipeline.cpp
   shader_registry.cpp
+  spirv_reflect.cpp
   stream.cpp
   transfer.cpp
   vk_check.cpp)

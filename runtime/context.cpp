@@ -44,17 +44,21 @@ void applyLavapipeWidth() {
 
 }  // namespace
 
-std::unique_ptr<Context> Context::create() {
-  applyLavapipeWidth();
-  auto devices = listDevices();
-  uint32_t index = selectDevice(devices, environment().device);
-  return createOnDevice(index);
+ContextOptions ContextOptions::fromEnvironment() {
+  const Environment& env = environment();
+  ContextOptions o;
+  o.device = env.device;
+  o.validation = env.validation;
+  o.pipeline_cache = env.pipeline_cache;
+  return o;
 }
 
-std::unique_ptr<Context> Context::createOnDevice(uint32_t device_index) {
+std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   applyLavapipeWidth();
+  const uint32_t device_index = selectDevice(listDevices(), options.device);
   std::unique_ptr<Context> ctx(new Context());
-  const bool validate = environment().validation;
+  ctx->options_ = options;
+  const bool validate = options.validation;
   if (validate && !hasLayer("VK_LAYER_KHRONOS_validation")) {
     throw DeviceError("LIGHTLOC_VALIDATION=1 but VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)");
   }
@@ -145,11 +149,13 @@ void Context::initDevice(uint32_t device_index) {
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 }
 
-std::unique_ptr<Context> Context::adopt(const ExternalDevice& external) {
+std::unique_ptr<Context> Context::adopt(const ExternalDevice& external, const ContextOptions& options) {
   if (!external.instance || !external.physical_device || !external.device) {
     throw InputError("Context::adopt: the host's VkInstance, VkPhysicalDevice and VkDevice must all be set");
   }
   std::unique_ptr<Context> ctx(new Context());
+  ctx->options_ = options;
+  ctx->options_.validation = false;
   ctx->instance_ = external.instance;
   ctx->physical_ = external.physical_device;
   ctx->device_ = external.device;

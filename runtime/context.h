@@ -27,14 +27,23 @@ struct ExternalDevice {
   uint32_t queue_index = 0;
 };
 
+// How to create a context; defaults come from the environment (runtime/env.h).
+struct ContextOptions {
+  std::string device;           // index or name substring; "" = best device
+  bool validation = false;      // Khronos validation layer + debug messenger
+  std::string pipeline_cache;   // directory of the on-disk pipeline cache; "" or "off" = none
+  // The options the LIGHTLOC_* environment variables ask for.
+  static ContextOptions fromEnvironment();
+};
+
 class Context {
  public:
-  // Creates an instance and device, picking the device per LIGHTLOC_DEVICE (see runtime/env.h).
-  static std::unique_ptr<Context> create();
-  // Creates a context on the device at `device_index` of vkEnumeratePhysicalDevices.
-  static std::unique_ptr<Context> createOnDevice(uint32_t device_index);
-  // Wraps a host application's device; destroys none of the host's handles.
-  static std::unique_ptr<Context> adopt(const ExternalDevice& external);
+  // Creates an instance and device with `options` (by default from the environment).
+  static std::unique_ptr<Context> create(const ContextOptions& options = ContextOptions::fromEnvironment());
+  // Wraps a host application's device; destroys none of the host's handles. The pipeline cache
+  // directory comes from `options`; validation is the host's business.
+  static std::unique_ptr<Context> adopt(const ExternalDevice& external,
+                                        const ContextOptions& options = ContextOptions::fromEnvironment());
   ~Context();
   Context(const Context&) = delete;
   Context& operator=(const Context&) = delete;
@@ -54,6 +63,9 @@ class Context {
   // Serializes queue submissions from several threads (Vulkan requires external sync on a queue).
   std::mutex& queueMutex() { return queue_mutex_; }
 
+  // The options the context was created with.
+  const ContextOptions& options() const { return options_; }
+
   // Number of validation-layer warnings and errors seen so far (tests require zero).
   uint64_t validationMessageCount() const { return validation_messages_.load(); }
   // Called by the debug messenger; public so the C callback can reach it.
@@ -64,6 +76,7 @@ class Context {
   void initDevice(uint32_t device_index);
   void finishInit();
 
+  ContextOptions options_;
   bool owns_instance_ = false;
   bool owns_device_ = false;
   VkInstance instance_ = VK_NULL_HANDLE;

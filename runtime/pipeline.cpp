@@ -2,9 +2,9 @@
 #include "runtime/pipeline.h"
 
 #include "runtime/context.h"
-#include "runtime/env.h"
 #include "runtime/error.h"
 #include "runtime/shader_registry.h"
+#include "runtime/spirv_reflect.h"
 #include "runtime/vk_check.h"
 
 #include <cstdio>
@@ -53,8 +53,27 @@ static std::string keyOf(const PipelineDesc& d) {
   return key;
 }
 
+// The launcher's bindings and push-constant struct must match what the shader declares.
+static void checkInterface(const PipelineDesc& desc, const ShaderInterface& iface) {
+  const std::string who = "shader '" + desc.shader + "': ";
+  if (iface.push_constant_bytes != desc.push_constant_bytes) {
+    throw Error(who + "the GLSL push-constant block is " + std::to_string(iface.push_constant_bytes) +
+                " bytes but the C++ struct is " + std::to_string(desc.push_constant_bytes));
+  }
+  if (iface.bindings.size() != desc.bindings.size()) {
+    throw Error(who + "declares " + std::to_string(iface.bindings.size()) + " bindings, the launcher " +
+                std::to_string(desc.bindings.size()));
+  }
+  for (uint32_t i = 0; i < desc.bindings.size(); ++i) {
+    auto it = iface.bindings.find(i);
+    if (it == iface.bindings.end() || it->second != descriptorType(desc.bindings[i])) {
+      throw Error(who + "binding " + std::to_string(i) + " has a different type in GLSL than in the launcher");
+    }
+  }
+}
+
 std::string PipelineCache::cacheFile() const {
-  const std::string& dir = environment().pipeline_cache;
+  const std::string& dir = context_.options().pipeline_cache;
   if (dir.empty() || dir == "off" || dir == "0") return "";
   const auto& d = context_.description();
   char uuid[2 * VK_UUID_SIZE + 1];
@@ -119,6 +138,7 @@ const Pipeline& PipelineCache::get(const PipelineDesc& desc) {
                 " bytes of push constants; the device allows " + std::to_string(context_.limits().max_push_constants));
   }
   const EmbeddedShader& shader = findShader(desc.shader);
+  checkInterface(desc, reflectShader(shader.code, shader.words, desc.shader));
   VkDevice dev = context_.device();
   auto p = std::make_unique<Pipeline>();
   p->desc = desc;

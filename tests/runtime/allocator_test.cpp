@@ -1,0 +1,60 @@
+// The sub-allocator: ranges never overlap, freed ranges are reused and coalesced.
+#include "runtime/allocator.h"
+
+#include "runtime/context.h"
+#include "tests/support/gpu_test.h"
+
+#include <algorithm>
+#include <vector>
+
+namespace lightloc::rt {
+namespace {
+
+using test::GpuTest;
+class AllocatorTest : public GpuTest {};
+
+TEST_F(AllocatorTest, RangesDoNotOverlapAndAreReused) {
+  Allocator& alloc = context().allocator();
+  VkMemoryRequirements req{};
+  req.alignment = 64;
+  req.memoryTypeBits = ~0u;
+  const uint64_t base = alloc.bytesInUse();
+  std::vector<Allocation> as;
+  for (int i = 0; i < 50; ++i) {
+    req.size = 1000 + 37 * i;
+    std::string name = std::to_string(i);  // (not "t" + to_string: GCC 12 -Wrestrict false positive)
+    as.push_back(alloc.allocate(req, MemoryUsage::Device, name));
+  }
+  for (size_t i = 0; i < as.size(); ++i) {
+    EXPECT_EQ(as[i].offset % 256, 0u);
+    for (size_t j = i + 1; j < as.size(); ++j) {
+      if (as[i].memory != as[j].memory) continue;
+      const bool disjoint = as[i].offset + as[i].size <= as[j].offset || as[j].offset + as[j].size <= as[i].offset;
+      EXPECT_TRUE(disjoint) << i << " overlaps " << j;
+    }
+  }
+  const VkDeviceSize first_offset = as[0].offset;
+  VkDeviceMemory first_memory = as[0].memory;
+  for (auto& a : as) alloc.release(a);
+  EXPECT_EQ(alloc.bytesInUse(), base);
+  req.size = 50 * 1000;  // fits only if the released ranges were coalesced again
+  Allocation big = alloc.allocate(req, MemoryUsage::Device, "big");
+  EXPECT_EQ(big.memory, first_memory);
+  EXPECT_LE(big.offset, first_offset + 256);
+  alloc.release(big);
+}
+
+TEST_F(AllocatorTest, LargeRequestsGetDedicatedMemory) {
+  Allocator& alloc = context().allocator();
+  VkMemoryRequirements req{};
+  req.alignment = 256;
+  req.memoryTypeBits = ~0u;
+  req.size = 40ull << 20;
+  Allocation a = alloc.allocate(req, MemoryUsage::Device, "dedicated");
+  EXPECT_EQ(a.offset, 0u);
+  EXPECT_NE(a.mapped, nullptr);  // lavapipe memory is host-visible
+  alloc.release(a);
+}
+
+}  // namespace
+}  // namespace lightloc::rt

@@ -1,0 +1,33 @@
+// lightloc-bench: performance figures of LightLoc-VK next to a peer run in the same process.
+// Speed is shown here, never by timed tests.
+#include "runtime/error.h"
+#include "tools/bench/gemm_bench.h"
+
+#include <CLI/CLI.hpp>
+
+#include <Eigen/Core>
+
+#include <cstdio>
+
+int main(int argc, char** argv) {
+  CLI::App app{"lightloc-bench: benchmarks of LightLoc-VK against peers run side by side"};
+  app.require_subcommand(1);
+  int threads = 2;
+  app.add_option("--threads", threads, "threads of the CPU peer (Eigen)")->capture_default_str();
+
+  lightloc::bench::GemmBenchOptions gemm;
+  auto* gemm_cmd = app.add_subcommand("gemm", "GEMM GFLOP/s for LightLoc's shapes vs Eigen");
+  gemm_cmd->add_option("--seconds", gemm.min_seconds, "timing budget per shape and implementation")
+      ->capture_default_str();
+  gemm_cmd->add_flag("--quick", gemm.quick, "only the 16384x512x512 shapes");
+
+  CLI11_PARSE(app, argc, argv);
+  Eigen::setNbThreads(threads);
+  try {
+    if (gemm_cmd->parsed()) return lightloc::bench::runGemmBench(gemm);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,106 @@
+// GEMM benchmark: the shapes LightLoc trains with, on the Vulkan device, next to Eigen's GEMM on
+// the host CPU in the same process, with the ratio. Every device result is spot-checked against a
+// double-precision dot product, so a fast wrong kernel cannot report a figure.
+#include "tools/bench/gemm_bench.h"
+
+#include "ops/gemm.h"
+#include "ops/tensor.h"
+#include "runtime/context.h"
+#include "runtime/stream.h"
+#include "tools/bench/bench_util.h"
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace lightloc::bench {
+
+namespace {
+
+struct Shape {
+  ops::Transpose t;
+  uint64_t m, n, k;
+  const char* role;
+};
+
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+const char* tname(ops::Transpose t) { return t == ops::Transpose::NN ? "NN" : t == ops::Transpose::NT ? "NT" : "TN"; }
+
+// Max relative error of 64 sampled outputs against double-precision dot products.
+double spotCheck(const Shape& s, const RowMatrix& a, const RowMatrix& b, const std::vector<float>& c) {
+  std::mt19937_64 rng(7);
+  double worst = 0.0;
+  for (int i = 0; i < 64; ++i) {
+    const uint64_t r = rng() % s.m, col = rng() % s.n;
+    double acc = 0.0, mag = 0.0;
+    for (uint64_t p = 0; p < s.k; ++p) {
+      const double av = s.t == ops::Transpose::TN ? a(p, r) : a(r, p);
+      const double bv = s.t == ops::Transpose::NT ? b(col, p) : b(p, col);
+      acc += av * bv;
+      mag += std::abs(av * bv);
+    }
+    worst = std::max(worst, std::abs(acc - c[r * s.n + col]) / (mag + 1e-30));
+  }
+  return worst;
+}
+
+}  // namespace
+
+int runGemmBench(const GemmBenchOptions& options) {
+  auto ctx = rt::Context::create();
+  std::printf("device: %s (subgroup %u)\n", ctx->description().name.c_str(), ctx->limits().subgroup_size);
+  std::printf("peer:   Eigen %d.%d.%d GEMM on the host CPU, %d threads\n", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
+              EIGEN_MINOR_VERSION, Eigen::nbThreads());
+  std::vector<Shape> shapes = {
+      {ops::Transpose::NT, 16384, 512, 512, "reference shape (forward)"},
+      {ops::Transpose::NN, 16384, 512, 512, "reference shape (input grad)"},
+      {ops::Transpose::TN, 512, 512, 16384, "reference shape (weight grad)"},
+      {ops::Transpose::NT, 65536, 537, 537, "head C->C forward"},
+      {ops::Transpose::NT, 65536, 1074, 537, "head C->H forward"},
+      {ops::Transpose::NT, 65536, 537, 1074, "head H->C forward"},
+      {ops::Transpose::NN, 65536, 537, 1074, "head C->H input grad"},
+      {ops::Transpose::TN, 537, 537, 65536, "head C->C weight grad"},
+      {ops::Transpose::TN, 1074, 537, 65536, "head C->H weight grad"},
+      {ops::Transpose::TN, 537, 1074, 65536, "head H->C weight grad"},
+  };
+  if (options.quick) shapes.resize(3);
+  std::printf("\n%-4s %-22s %-30s %10s %10s %8s %10s\n", "form", "M x N x K", "role", "Vulkan", "Eigen", "ratio",
+              "max rel err");
+  std::printf("%-4s %-22s %-30s %10s %10s %8s %10s\n", "", "", "", "GFLOP/s", "GFLOP/s", "", "");
+  bool all_ok = true;
+  for (const auto& s : shapes) {
+    const uint64_t ar = s.t == ops::Transpose::TN ? s.k : s.m, ac = s.t == ops::Transpose::TN ? s.m : s.k;
+    const uint64_t br = s.t == ops::Transpose::NT ? s.n : s.k, bc = s.t == ops::Transpose::NT ? s.k : s.n;
+    RowMatrix a = RowMatrix::Random(ar, ac), b = RowMatrix::Random(br, bc);
+    ops::Tensor ta = ops::Tensor::fromHost(*ctx, "A", ar, ac, {a.data(), size_t(a.size())});
+    ops::Tensor tb = ops::Tensor::fromHost(*ctx, "B", br, bc, {b.data(), size_t(b.size())});
+    ops::Tensor tc(*ctx, "C", s.m, s.n);
+    rt::Stream stream(*ctx);
+    const double t_gpu = timeMedian([&] {
+      ops::gemm(stream, s.t, ta, tb, tc);
+      stream.submitAndWait();
+    }, options.min_seconds);
+    const double err = spotCheck(s, a, b, tc.download());
+    RowMatrix c(s.m, s.n);
+    const double t_cpu = timeMedian([&] {
+      if (s.t == ops::Transpose::NN) c.noalias() = a * b;
+      else if (s.t == ops::Transpose::NT) c.noalias() = a * b.transpose();
+      else c.noalias() = a.transpose() * b;
+    }, options.min_seconds);
+    const double flops = ops::gemmFlops(s.m, s.n, s.k);
+    const double g_gpu = flops / t_gpu * 1e-9, g_cpu = flops / t_cpu * 1e-9;
+    const std::string dims = std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k);
+    std::printf("%-4s %-22s %-30s %10.1f %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role, g_gpu, g_cpu,
+                g_gpu / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
+    std::fflush(stdout);
+    if (err > 1e-4) all_ok = false;
+  }
+  return all_ok ? 0 : 1;
+}
+
+}  // namespace lightloc::bench

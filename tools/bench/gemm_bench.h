@@ -1,0 +1,14 @@
+// The GEMM benchmark (lightloc-bench gemm).
+#pragma once
+
+namespace lightloc::bench {
+
+struct GemmBenchOptions {
+  double min_seconds = 1.0;  // timing budget per shape and implementation
+  bool quick = false;        // only the 16384x512x512 reference shapes
+};
+
+// Runs the benchmark, prints the table; returns 1 when a device result is wrong.
+int runGemmBench(const GemmBenchOptions& options);
+
+}  // namespace lightloc::bench

@@ -1,0 +1,44 @@
+// `lightloc devices`: lists every Vulkan device with its type, driver, subgroup size and the
+// limits LightLoc-VK enforces, and marks the one LIGHTLOC_DEVICE selects.
+#include "runtime/device_info.h"
+#include "runtime/env.h"
+#include "tools/lightloc/command.h"
+
+#include <cstdio>
+
+namespace lightloc::cli {
+namespace {
+
+std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
+
+std::function<int()> setupDevices(CLI::App& app) {
+  app.description("List the Vulkan devices LightLoc-VK can run on (choose one with LIGHTLOC_DEVICE=<index|name>)");
+  return [] {
+    const auto devices = rt::listDevices();
+    const uint32_t chosen = rt::selectDevice(devices, rt::environment().device);
+    for (const auto& d : devices) {
+      const auto& l = d.limits;
+      std::printf("%s [%u] %s\n", d.index == chosen ? "*" : " ", d.index, d.name.c_str());
+      std::printf("      type %s, Vulkan %s, driver %s\n", d.type.c_str(), d.api_version.c_str(), d.driver.c_str());
+      std::printf("      subgroup size %u, unified memory %s, device-local memory %s\n", l.subgroup_size,
+                  d.unified_memory ? "yes" : "no", mib(l.device_local_bytes).c_str());
+      std::printf("      max storage binding %s, max texel binding %llu texels, max allocation %s\n",
+                  mib(l.max_storage_buffer_range).c_str(), static_cast<unsigned long long>(l.max_texel_buffer_elements),
+                  mib(l.max_memory_allocation).c_str());
+      std::printf("      max workgroups %u x %u x %u, max invocations %u, push constants %u B, timestamps %s\n",
+                  l.max_workgroup_count[0], l.max_workgroup_count[1], l.max_workgroup_count[2],
+                  l.max_workgroup_invocations, l.max_push_constants, l.timestamp_period_ns > 0 ? "yes" : "no");
+      std::printf("      int64 %s, int64 atomics %s, fp16 %s, subgroup shuffle %s\n",
+                  d.features.shader_int64 ? "yes" : "no", d.features.buffer_int64_atomics ? "yes" : "no",
+                  d.features.shader_float16 ? "yes" : "no", d.features.subgroup_shuffle ? "yes" : "no");
+    }
+    std::printf("(* = the device LightLoc-VK uses; set LIGHTLOC_DEVICE=<index|name substring> to choose)\n");
+    return 0;
+  };
+}
+
+}  // namespace
+
+LIGHTLOC_COMMAND("devices", setupDevices);
+
+}  // namespace lightloc::cli
