@@ -1,9 +1,10 @@
 # ops/: tensors and differentiable operators. Each operator is ops/<name>.{h,cpp} (launcher and CPU
-# reference) + shaders/<name>*.comp + tests/ops/<name>_test.cpp.
-add_library(lightloc_ops STATIC
-  elementwise.cpp
-  gemm.cpp
-  reduce.cpp
-  tensor.cpp)
+# reference) + shaders/<name>*.comp (listed in shaders/<name>.shaders.cmake or shaders/CMakeLists.txt)
+# + tests/ops/<name>_test.cpp. Sources are globbed so that operators can be added independently.
+file(GLOB LIGHTLOC_OPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(lightloc_ops STATIC ${LIGHTLOC_OPS_SOURCES})
 target_link_libraries(lightloc_ops PUBLIC lightloc_runtime)
 target_link_libraries(lightloc INTERFACE lightloc_ops)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sparse/CMakeLists.txt)
+  add_subdirectory(sparse)
+endif()

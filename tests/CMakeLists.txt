@@ -1,5 +1,5 @@
 # Shared test support: main() and small CPU helpers (temporary directories, shared-data path).
-add_library(lightloc_test_support STATIC support/test_main.cpp support/test_paths.cpp)
+add_library(lightloc_test_support STATIC support/test_main.cpp support/test_paths.cpp support/finite_difference.cpp)
 target_link_libraries(lightloc_test_support PUBLIC lightloc_headers GTest::gtest)
 target_compile_definitions(lightloc_test_support PUBLIC LIGHTLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # GPU test support (the Vulkan context fixture that fails a test on validation messages).

@@ -1,5 +1,7 @@
+# One executable for all dense operators; every tests/ops/*_test.cpp is part of it.
+file(GLOB LIGHTLOC_OPS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 lightloc_add_test(lightloc_ops_test
-  SOURCES elementwise_test.cpp gemm_test.cpp reduce_test.cpp
+  SOURCES ${LIGHTLOC_OPS_TEST_SOURCES}
   LIBS lightloc_ops
   GPU)
 # The GEMM tests again at lavapipe's 512-bit width, where a subgroup has 16 lanes.
