@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <thread>
 
 namespace lightloc::data {
 namespace {
@@ -103,6 +104,28 @@ TEST(KittiReader, BadLayoutsNameTheFile) {
   spec.path = empty;
   spec.options = nlohmann::json::object();
   expectInputError([&] { openSequence(spec); }, {(empty / "velodyne").string(), "does not exist"});
+}
+
+TEST(KittiReader, LoadPointsIsSafeFromManyThreads) {
+  const auto dir = lightloc::test::makeTempDir();
+  const Sequence seq = openSequence(writeKitti(dir, 16));
+  std::vector<std::thread> threads;
+  std::vector<int> wrong(4, 0);
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&seq, &wrong, t] {
+      for (int round = 0; round < 50; ++round) {
+        for (size_t i = 0; i < seq.size(); ++i) {
+          if (seq.loadPoints(i).points[0].x() != static_cast<float>(i)) ++wrong[t];
+        }
+      }
+    });
+  }
+  for (auto& thread : threads) thread.join();
+  EXPECT_EQ(wrong, std::vector<int>(4, 0));
+  const Sequence tail = seq.slice(10, 15);
+  EXPECT_EQ(tail.size(), 6u);
+  EXPECT_EQ(tail.loadPoints(0).points[0].x(), 10.0f);
+  expectInputError([&] { seq.slice(3, 16); }, {"sequence k", "outside 0..15"});
 }
 
 TEST(KittiReader, FindsPosesInKittisOwnTree) {
