@@ -1,0 +1,90 @@
+// `lightloc simulate`: simulates LiDAR drives through a procedural street along real routes and
+// writes a KITTI-layout dataset with its manifest (see docs/simulator.md).
+#include "lightloc/data/sim/dataset_writer.h"
+#include "lightloc/data/sim/scene_config.h"
+#include "lightloc/data/sim/simulation.h"
+#include "tools/lightloc/command.h"
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace lightloc::cli {
+
+namespace {
+
+struct SimulateArgs {
+  std::string scene;
+  std::string out;
+  std::optional<std::string> sensor;
+  std::optional<size_t> frames;
+  std::optional<int> rate;
+  std::optional<uint64_t> seed;
+  std::optional<double> start_m, length_m;
+  int threads = 2;
+};
+
+// Redraws one stderr line: bar, frames done, frames/s and time left.
+void printProgress(const data::sim::SurveyProgress& p) {
+  constexpr int kWidth = 30;
+  const double fraction = p.frames_total ? static_cast<double>(p.frames_done) / p.frames_total : 1.0;
+  const int filled = static_cast<int>(fraction * kWidth);
+  const double rate = p.elapsed_s > 0.0 ? p.frames_done / p.elapsed_s : 0.0;
+  const double eta = rate > 0.0 ? (p.frames_total - p.frames_done) / rate : 0.0;
+  std::fprintf(stderr, "\r%-8s [%s%s] %zu/%zu  %.1f frames/s  ETA %4.0f s ", p.drive.c_str(),
+               std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(), p.frames_done,
+               p.frames_total, rate, eta);
+  if (p.frames_done == p.frames_total) std::fprintf(stderr, "\n");
+}
+
+int runSimulate(const SimulateArgs& args) {
+  data::sim::SceneConfig scene =
+      data::sim::loadSceneConfig(args.scene.empty() ? data::sim::defaultScenePath() : std::filesystem::path(args.scene));
+  if (args.sensor) scene.sensor.model = *args.sensor;
+  if (args.rate) scene.sensor.rate_hz = *args.rate;
+  if (args.seed) scene.seed = *args.seed;
+  if (args.start_m) scene.stretch.start_m = *args.start_m;
+  if (args.length_m) scene.stretch.length_m = *args.length_m;
+  data::sim::SimulationOptions options;
+  if (args.frames) options.max_frames = *args.frames;
+  options.threads = args.threads;
+
+  const data::sim::Simulation simulation(scene, options);
+  std::fprintf(stderr, "simulate: scene %s, sensor %s at %d Hz (%zu rays/scan), %zu drives\n", scene.name.c_str(),
+               simulation.sensor().name.c_str(), simulation.sensor().rate_hz,
+               simulation.sensor().elevations_deg.size() * simulation.sensor().azimuth_steps,
+               simulation.drives().size());
+  const data::sim::SurveySummary summary = data::sim::writeKittiDataset(simulation, args.out, printProgress);
+  std::printf("wrote %zu frames (%.0f points/frame) to %s\n", summary.frames,
+              summary.frames ? static_cast<double>(summary.points) / summary.frames : 0.0,
+              summary.manifest.string().c_str());
+  std::printf("%.1f frames/s (%.1f frames/s ray casting only) on %d threads, %.1f s in all\n",
+              summary.framesPerSecond(), summary.scan_seconds > 0 ? summary.frames / summary.scan_seconds : 0.0,
+              args.threads, summary.total_seconds);
+  return 0;
+}
+
+std::function<int()> setupSimulate(CLI::App& app) {
+  app.description("Simulate LiDAR drives along real routes and write a KITTI-layout dataset with its manifest");
+  auto args = std::make_shared<SimulateArgs>();
+  app.add_option("--scene", args->scene, "Scene JSON (default: the shipped data/scenes/default.json)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--out", args->out, "Output folder for the dataset")->required();
+  app.add_option("--sensor", args->sensor, "Sensor model (overrides the scene)")
+      ->check(CLI::IsMember({"hdl32", "hdl64", "os0-64"}));
+  app.add_option("--frames", args->frames, "At most this many frames per drive")->check(CLI::PositiveNumber);
+  app.add_option("--rate", args->rate, "Rotation rate in Hz (overrides the scene)")->check(CLI::IsMember({10, 20}));
+  app.add_option("--seed", args->seed, "Random seed (overrides the scene)");
+  app.add_option("--start-m", args->start_m, "Start of the stretch, metres along the first drive's route")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--length-m", args->length_m, "Length of the stretch in metres")->check(CLI::PositiveNumber);
+  app.add_option("--threads", args->threads, "Worker threads for ray casting", true)->check(CLI::Range(1, 256));
+  return [args] { return runSimulate(*args); };
+}
+
+}  // namespace
+
+LIGHTLOC_COMMAND("simulate", setupSimulate);
+
+}  // namespace lightloc::cli
