@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   gemm_cmd->add_option("--seconds", gemm.min_seconds, "timing budget per shape and implementation")
       ->capture_default_str();
   gemm_cmd->add_flag("--quick", gemm.quick, "only the 16384x512x512 shapes");
+  gemm_cmd->add_flag("--sweep", gemm.sweep, "compare tile configurations (interleaved rounds)");
 
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -51,8 +52,49 @@ double spotCheck(const Shape& s, const RowMatrix& a, const RowMatrix& b, const s
 
 }  // namespace
 
+// Interleaved rounds over the tile configurations of one shape per transpose, so that a loaded
+// machine affects every configuration alike; prints the median GFLOP/s of each.
+static int runSweep(rt::Context& ctx, double min_seconds) {
+  const uint32_t sg = ctx.limits().subgroup_size;
+  struct Config { ops::Transpose t; ops::GemmTiles tiles; std::vector<double> gflops; };
+  std::vector<Config> configs;
+  for (uint32_t tm : {4u, 8u, 12u, 16u, 24u}) {
+    configs.push_back({ops::Transpose::NT, {sg, tm}, {}});
+    configs.push_back({ops::Transpose::NN, {sg, tm}, {}});
+  }
+  for (uint32_t tm : {4u, 8u, 16u}) {
+    if (sg % (tm / 4) == 0) configs.push_back({ops::Transpose::TN, {sg, tm}, {}});
+  }
+  const uint64_t m = 16384, n = 512, k = 512;
+  RowMatrix a = RowMatrix::Random(m, k), b = RowMatrix::Random(k, n);
+  ops::Tensor ta = ops::Tensor::fromHost(ctx, "A", m, k, {a.data(), size_t(a.size())});
+  ops::Tensor tb = ops::Tensor::fromHost(ctx, "B", k, n, {b.data(), size_t(b.size())});
+  ops::Tensor tc(ctx, "C", m, n), tw(ctx, "W", n, n);
+  rt::Stream stream(ctx);
+  for (int round = 0; round < 3; ++round) {
+    for (auto& c : configs) {
+      ops::GemmOptions o;
+      o.tiles = c.tiles;
+      const double t = timeMedian([&] {
+        if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
+        else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
+        stream.submitAndWait();
+      }, min_seconds / 3, 1);
+      c.gflops.push_back(ops::gemmFlops(m, n, k) / t * 1e-9);
+    }
+  }
+  std::printf("\n%-4s %-8s %-8s %12s   (16384x512x512, median of 3 interleaved rounds)\n", "form", "lanes", "rows",
+              "GFLOP/s");
+  for (auto& c : configs) {
+    std::sort(c.gflops.begin(), c.gflops.end());
+    std::printf("%-4s %-8u %-8u %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, c.gflops[1]);
+  }
+  return 0;
+}
+
 int runGemmBench(const GemmBenchOptions& options) {
   auto ctx = rt::Context::create();
+  if (options.sweep) return runSweep(*ctx, options.min_seconds);
   std::printf("device: %s (subgroup %u)\n", ctx->description().name.c_str(), ctx->limits().subgroup_size);
   std::printf("peer:   Eigen %d.%d.%d GEMM on the host CPU, %d threads\n", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
               EIGEN_MINOR_VERSION, Eigen::nbThreads());
