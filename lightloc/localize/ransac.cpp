@@ -106,7 +106,7 @@ PoseEstimate solveRansac(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
                                                         config.confidence, config.max_iterations));
   }
   if (best_inliers == 0) {
-    PoseEstimate failed = failedEstimate(total, "no non-degenerate sample passed the edge-length check");
+    PoseEstimate failed = failedEstimate(total, "no sample passed the edge-length and collinearity checks with any inlier");
     failed.hypotheses = static_cast<std::size_t>(iteration);
     return failed;
   }

@@ -1,11 +1,14 @@
 // Weighted Kabsch: centroids, cross-covariance, SVD, reflection guard.
 #include "lightloc/localize/rigid_fit.h"
 
+#include "runtime/error.h"
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace lightloc::localize {
 namespace {
@@ -45,7 +48,12 @@ bool spansPlane(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& weights) 
 RigidFit fitRigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const Eigen::VectorXd& weights) {
   RigidFit fit;
   const Eigen::Index n = source.cols();
-  if (n == 0 || target.cols() != n || (weights.size() != 0 && weights.size() != n)) return fit;
+  if (target.cols() != n || (weights.size() != 0 && weights.size() != n)) {
+    throw InputError("fitRigid: " + std::to_string(n) + " source points, " + std::to_string(target.cols()) +
+                     " target points and " + std::to_string(weights.size()) + " weights do not match");
+  }
+  if (!weights.allFinite()) throw InputError("fitRigid: a weight is NaN or infinite");
+  if (n == 0) return fit;
   const Eigen::VectorXd w = clampedWeights(weights, n);
   const double weight_sum = w.sum();
   if (!(weight_sum > 0.0)) return fit;

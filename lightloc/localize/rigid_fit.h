@@ -21,6 +21,7 @@ inline constexpr double kCollinearRelativeSpread = 1e-6;
 // Least-squares rotation and translation with det(R) = +1 (the reflection guard flips the axis of
 // the smallest singular value) that maps source columns onto target columns. `weights` is empty
 // (all 1) or one non-negative weight per column; negative weights count as 0, as in the reference.
+// Throws InputError when the column counts differ or a weight is not finite.
 RigidFit fitRigid(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
                   const Eigen::VectorXd& weights = Eigen::VectorXd());
 

@@ -12,6 +12,7 @@
 
 namespace lightloc::localize {
 
+// An 8-bit sRGB colour.
 struct Rgb {
   std::uint8_t r = 0, g = 0, b = 0;
 };

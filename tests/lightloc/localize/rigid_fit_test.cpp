@@ -1,8 +1,10 @@
 // fitRigid / spansPlane against hand-computed alignments.
 #include "lightloc/localize/rigid_fit.h"
+#include "runtime/error.h"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numbers>
 
 namespace lightloc::localize {
@@ -91,6 +93,13 @@ TEST(FitRigid, CollinearCoincidentAndTooFewPointsAreDegenerate) {
   // Planar points pin down the rotation: not degenerate.
   const Eigen::Matrix3Xd triangle = tetrahedron().leftCols(3);
   EXPECT_FALSE(fitRigid(triangle, triangle).degenerate);
+}
+
+TEST(FitRigid, RejectsMismatchedSizesAndNonFiniteWeights) {
+  const Eigen::Matrix3Xd source = tetrahedron();
+  EXPECT_THROW(fitRigid(source, source.leftCols(3)), InputError);
+  EXPECT_THROW(fitRigid(source, source, Eigen::Vector3d(1, 1, 1)), InputError);
+  EXPECT_THROW(fitRigid(source, source, Eigen::Vector4d(1, NAN, 1, 1)), InputError);
 }
 
 TEST(SpansPlane, DistinguishesLinesFromTriangles) {
