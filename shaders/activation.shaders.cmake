@@ -1,0 +1,2 @@
+# ReLU forward and backward (ops/activation.cpp).
+lightloc_shader(activation SOURCE activation.comp)
