@@ -1,0 +1,37 @@
+// Kernel maps of MinkowskiEngine-style sparse convolutions: a dense nbr[N_out][K] int32 table
+// (-1 = no neighbour) built by one hash lookup per (output row, offset) on the device.
+#pragma once
+
+#include "ops/sparse/coordinate_map.h"
+#include "ops/tensor.h"
+#include "runtime/stream.h"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+
+namespace lightloc::ops::sparse {
+
+// Offset k of a kernel of `kernel_size` per axis, in units of the input tensor stride
+// (MinkowskiEngine kernel_region): x = k % S, y = (k / S) % S, z = k / S^2, minus S / 2 when S
+// is odd (centred), not shifted when S is even.
+std::array<int32_t, 3> kernelOffset(int32_t kernel_size, int32_t k);
+
+// The kernel map of a convolution from `in` to `out` and, once requested, its transpose.
+struct KernelMap {
+  std::shared_ptr<const CoordinateMap> in, out;
+  int32_t kernel_size = 3;
+  int32_t stride = 1;  // 1: out == in; 2: out = in strided by 2
+  // out->rows() x K: nbr[o][k] = row of out[o] + offset_k * in->tensorStride() in `in`, or -1.
+  Tensor nbr;
+  // in->rows() x K for stride != 1 (built on demand by CoordinateManager::transposed): the row of
+  // in[i] - offset_k * in->tensorStride() in `out`, or -1. Stride 1 uses nbr with k -> K-1-k.
+  Tensor nbr_transposed;
+  int32_t volume() const { return kernel_size * kernel_size * kernel_size; }
+};
+
+// Records nbr[q][k] = row of query[q] + offset_k * step in `table`'s map, or -1 (q x K int32).
+Tensor buildNeighbourTable(rt::Stream& stream, const CoordinateMap& query, const CoordinateMap& table,
+                           int32_t kernel_size, int32_t step, const std::string& name);
+
+}  // namespace lightloc::ops::sparse

@@ -1,0 +1,303 @@
+// Launchers of shaders/sparse_conv.comp (implicit GEMM), shaders/sparse_conv_wgrad.comp (weight
+// gradient) and the layer-level forward/backward. Operands that may exceed one binding (input
+// features, output rows, the map) are processed in chunks: output-row chunks x input-row windows,
+// accumulated in a fixed order.
+#include "ops/sparse/sparse_conv.h"
+
+#include "ops/reduce.h"
+#include "ops/shape_check.h"
+#include "runtime/context.h"
+#include "runtime/error.h"
+#include "runtime/pipeline.h"
+
+#include <algorithm>
+#include <memory>
+
+namespace lightloc::ops::sparse {
+
+namespace {
+
+// Mirrors `SparseConvParams` in shaders/sparse_conv.comp.
+struct SparseConvParams {
+  uint32_t m, n, cin, lda, ldb, ldc, ldn, kvol, in_first, in_count, flags;
+};
+static_assert(sizeof(SparseConvParams) == 44, "must match shaders/sparse_conv.comp");
+
+// Mirrors `SparseWgradParams` in shaders/sparse_conv_wgrad.comp.
+struct SparseWgradParams {
+  uint32_t rows, cin, cout, lda, ldb, ldc, ldn, kvol, in_first, in_count, splits, slab_rows, accumulate;
+};
+static_assert(sizeof(SparseWgradParams) == 52, "must match shaders/sparse_conv_wgrad.comp");
+
+// Mirrors `SumSlabsParams` in shaders/sparse_sum_slabs.comp.
+struct SumSlabsParams {
+  uint32_t count4, slabs;
+};
+
+// Mirrors `TransposeParams` in shaders/sparse_transpose_weights.comp.
+struct TransposeParams {
+  uint32_t kernel_volume, cin, cout, ldw, ldt;
+};
+static_assert(sizeof(TransposeParams) == 20, "must match shaders/sparse_transpose_weights.comp");
+
+constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8;
+constexpr uint32_t kWorkgroup = 64;
+constexpr uint32_t kWgradChannels = 8;  // input channels per weight-gradient workgroup
+
+using K = rt::BindingKind;
+
+struct Limits {
+  uint64_t storage, texel;
+};
+
+Limits bindingLimits(const rt::Context& ctx, uint64_t override_bytes) {
+  Limits l{ctx.limits().max_storage_buffer_range, ctx.limits().max_texel_buffer_elements * 16};
+  if (override_bytes) {
+    l.storage = std::min(l.storage, override_bytes);
+    l.texel = std::min(l.texel, override_bytes);
+  }
+  return l;
+}
+
+// Rows of `row_bytes` each that fit `limit` bytes, rounded down to a multiple of `multiple`.
+uint64_t rowsPerChunk(uint64_t limit, uint64_t row_bytes, uint64_t multiple) {
+  uint64_t rows = std::max<uint64_t>(limit / std::max<uint64_t>(row_bytes, 16), 1);
+  if (rows >= multiple) rows = rows / multiple * multiple;
+  return rows;
+}
+
+uint32_t convTileRows(const rt::Context& ctx, const SparseConvOptions& options) {
+  if (options.tile_rows) return options.tile_rows;
+  return ctx.limits().subgroup_size;
+}
+
+void checkMap(const char* op, const Tensor& nbr, uint64_t rows, uint32_t volume) {
+  requireDefined(op, nbr, "kernel map");
+  if (nbr.dtype() != DType::I32 || nbr.rows() != rows || nbr.cols() != volume) {
+    throw Error(std::string(op) + ": kernel map " + describe(nbr) + " must be an int32 " + std::to_string(rows) +
+                " x " + std::to_string(volume) + " table");
+  }
+}
+
+}  // namespace
+
+void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const Tensor& in, const Tensor& weights,
+                      Tensor& out, const GemmEpilogue& epilogue, const SparseConvOptions& options) {
+  const char* op = "sparse conv";
+  requireDefined(op, in, "input");
+  requireDefined(op, weights, "weights");
+  requireDefined(op, out, "output");
+  const uint64_t cin = in.cols(), cout = out.cols();
+  if (cin == 0 || weights.rows() % cin != 0 || weights.cols() != cout) {
+    throw Error(std::string(op) + ": weights " + describe(weights) + " must be (K x " + std::to_string(cin) +
+                ") x " + std::to_string(cout) + " for input " + describe(in) + " and output " + describe(out));
+  }
+  const uint32_t volume = static_cast<uint32_t>(weights.rows() / cin);
+  checkMap(op, nbr, out.rows(), volume);
+  if (epilogue.bias && (epilogue.bias->rows() != 1 || epilogue.bias->cols() != cout)) {
+    throw Error(std::string(op) + ": bias " + describe(*epilogue.bias) + " must be 1 x " + std::to_string(cout));
+  }
+  if (out.rows() == 0 || cout == 0) return;
+  rt::Context& ctx = out.context();
+  const Limits lim = bindingLimits(ctx, options.max_binding_bytes);
+  if (weights.bytes() > lim.texel) {
+    throw DeviceError(std::string(op) + ": weights '" + weights.name() + "' exceed one texel binding");
+  }
+  const uint32_t sg = ctx.limits().subgroup_size;
+  const uint32_t tm = convTileRows(ctx, options);
+  const rt::Pipeline& p = ctx.pipelines().get(
+      {"sparse_conv", {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage}, sizeof(SparseConvParams),
+       {sg, tm}});
+  const Tensor& bias = epilogue.bias ? *epilogue.bias : weights;  // any valid binding when unused
+  const uint64_t out_step =
+      rowsPerChunk(std::min(lim.storage, lim.texel), std::max(out.stride(), nbr.stride()) * 4, tm);
+  const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
+  const uint64_t in_rows = std::max<uint64_t>(in.rows(), 1);  // an empty input still binds (all -1)
+  const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
+  for (uint64_t o0 = 0; o0 < out.rows(); o0 += out_step) {
+    const uint64_t rows = std::min(out_step, out.rows() - o0);
+    for (uint64_t i0 = 0; i0 < in_rows; i0 += in_step) {
+      const uint64_t window = std::min(in_step, in_rows - i0);
+      const bool first = i0 == 0, last = i0 + window >= in_rows;
+      uint32_t flags = mirror ? kFlagMirror : 0;
+      if (first && epilogue.bias) flags |= kFlagBias;
+      if (!first || epilogue.accumulate) flags |= kFlagAccumulate;
+      if (last && epilogue.relu) flags |= kFlagRelu;
+      SparseConvParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(cout), static_cast<uint32_t>(cin),
+                              static_cast<uint32_t>(in.stride()), static_cast<uint32_t>(weights.stride()),
+                              static_cast<uint32_t>(out.stride()), static_cast<uint32_t>(nbr.stride()), volume,
+                              static_cast<uint32_t>(i0), static_cast<uint32_t>(in.rows() ? window : 0), flags};
+      const rt::BufferView in_view = in.rows() ? in.rowView(i0, window) : in.view();
+      stream.dispatch(p, {in_view, weights.view(), bias.view(), nbr.rowView(o0, rows), out.rowView(o0, rows)},
+                      &params, groups_x, (rows + tm - 1) / tm, "sparse_conv");
+    }
+  }
+}
+
+void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
+                                Tensor& grad_weights, const SparseConvOptions& options) {
+  const char* op = "sparse conv weight gradient";
+  requireDefined(op, in, "input");
+  requireDefined(op, grad_out, "output gradient");
+  requireDefined(op, grad_weights, "weight gradient");
+  const uint64_t cin = in.cols(), cout = grad_out.cols();
+  if (cin == 0 || grad_weights.rows() % cin != 0 || grad_weights.cols() != cout) {
+    throw Error(std::string(op) + ": " + describe(grad_weights) + " must be (K x " + std::to_string(cin) + ") x " +
+                std::to_string(cout));
+  }
+  const uint32_t volume = static_cast<uint32_t>(grad_weights.rows() / cin);
+  checkMap(op, nbr, grad_out.rows(), volume);
+  rt::Context& ctx = grad_weights.context();
+  if (grad_out.rows() == 0 || in.rows() == 0) {
+    stream.fill(grad_weights.view(), 0u);
+    return;
+  }
+  const Limits lim = bindingLimits(ctx, options.max_binding_bytes);
+  const uint32_t sg = ctx.limits().subgroup_size;
+  const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
+  const uint64_t tiles_c = (cin + kWgradChannels - 1) / kWgradChannels;
+  const uint64_t groups_per_split = uint64_t(volume) * tiles_c;
+  uint64_t splits = options.wgrad_splits;
+  if (splits == 0) {
+    // Enough workgroups to fill the device; on lavapipe a few dozen keep both cores busy.
+    const uint64_t wanted = ctx.isLavapipe() ? 32 : 4096;
+    splits = std::clamp<uint64_t>((wanted + groups_x * groups_per_split - 1) / (groups_x * groups_per_split), 1,
+                                  std::max<uint64_t>(grad_out.rows() / 512, 1));
+  }
+  const uint64_t slab_bytes = grad_weights.bytes();
+  splits = std::min<uint64_t>(splits, std::max<uint64_t>(lim.storage / std::max<uint64_t>(slab_bytes, 16), 1));
+  if (slab_bytes > lim.storage) {
+    throw DeviceError(std::string(op) + ": '" + grad_weights.name() + "' exceeds one storage binding");
+  }
+  Tensor target = grad_weights;
+  if (splits > 1) {
+    target = Tensor(ctx, grad_weights.name() + ".slabs", splits * grad_weights.rows(), cout);
+    stream.keepAlive(std::make_shared<Tensor>(target));
+  }
+  const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad", {K::TexelVec4, K::TexelVec4, K::TexelInt,
+                                               K::Storage}, sizeof(SparseWgradParams), {sg, kWgradChannels}});
+  const uint64_t out_step = rowsPerChunk(lim.texel, std::max(grad_out.stride(), nbr.stride()) * 4, 1);
+  const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
+  bool first = true;
+  for (uint64_t o0 = 0; o0 < grad_out.rows(); o0 += out_step) {
+    const uint64_t rows = std::min(out_step, grad_out.rows() - o0);
+    for (uint64_t i0 = 0; i0 < in.rows(); i0 += in_step) {
+      const uint64_t window = std::min(in_step, in.rows() - i0);
+      SparseWgradParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(cin), static_cast<uint32_t>(cout),
+                               static_cast<uint32_t>(in.stride()), static_cast<uint32_t>(grad_out.stride()),
+                               static_cast<uint32_t>(target.stride()), static_cast<uint32_t>(nbr.stride()), volume,
+                               static_cast<uint32_t>(i0), static_cast<uint32_t>(window),
+                               static_cast<uint32_t>(splits), static_cast<uint32_t>(grad_weights.rows()),
+                               first ? 0u : 1u};
+      stream.dispatch(p, {in.rowView(i0, window), grad_out.rowView(o0, rows), nbr.rowView(o0, rows), target.view()},
+                      &params, groups_x, splits * groups_per_split, "sparse_conv_wgrad");
+      first = false;
+    }
+  }
+  if (splits > 1) {
+    const rt::Pipeline& sum = ctx.pipelines().get({"sparse_sum_slabs", {K::TexelVec4, K::Storage},
+                                                   sizeof(SumSlabsParams), {kWorkgroup}});
+    SumSlabsParams params{static_cast<uint32_t>(grad_weights.bytes() / 16), static_cast<uint32_t>(splits)};
+    stream.dispatchLinear(sum, {target.view(), grad_weights.view()}, &params,
+                          (params.count4 + kWorkgroup - 1) / kWorkgroup, "sparse_sum_slabs");
+  }
+}
+
+void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t volume, Tensor& transposed) {
+  const char* op = "transposeKernelWeights";
+  requireDefined(op, weights, "weights");
+  if (volume == 0 || weights.rows() % volume != 0) {
+    throw Error(std::string(op) + ": " + describe(weights) + " is not " + std::to_string(volume) + " stacked blocks");
+  }
+  const uint64_t cin = weights.rows() / volume, cout = weights.cols();
+  if (transposed.rows() != volume * cout || transposed.cols() != cin) {
+    throw Error(std::string(op) + ": " + describe(transposed) + " must be " + std::to_string(volume * cout) + " x " +
+                std::to_string(cin));
+  }
+  if (transposed.rows() == 0 || cin == 0) return;
+  rt::Context& ctx = weights.context();
+  const rt::Pipeline& p = ctx.pipelines().get(
+      {"sparse_transpose_weights", {K::TexelFloat, K::Storage}, sizeof(TransposeParams), {kWorkgroup}});
+  TransposeParams params{volume, static_cast<uint32_t>(cin), static_cast<uint32_t>(cout),
+                         static_cast<uint32_t>(weights.stride()), static_cast<uint32_t>(transposed.stride())};
+  const uint64_t texels = transposed.bytes() / 16;
+  stream.dispatchLinear(p, {weights.view(), transposed.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
+                        "sparse_transpose_weights");
+}
+
+namespace {
+
+void checkLayer(const char* op, const SparseTensor& in, const SparseConvSpec& spec, const Tensor& weights) {
+  if (!in.map) throw Error(std::string(op) + ": input sparse tensor has no coordinate map");
+  requireDefined(op, in.features, "input features");
+  if (in.features.rows() != in.rows() || in.features.cols() != spec.in_channels) {
+    throw Error(std::string(op) + ": input features " + describe(in.features) + " must be " +
+                std::to_string(in.rows()) + " x " + std::to_string(spec.in_channels));
+  }
+  if (weights.rows() != uint64_t(spec.volume()) * spec.in_channels || weights.cols() != spec.out_channels) {
+    throw Error(std::string(op) + ": weights " + describe(weights) + " must be " +
+                std::to_string(spec.volume() * spec.in_channels) + " x " + std::to_string(spec.out_channels));
+  }
+}
+
+bool isPlainGemm(const SparseConvSpec& spec) { return spec.kernel_size == 1 && spec.stride == 1; }
+
+}  // namespace
+
+SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                               const SparseConvSpec& spec, const Tensor& weights, const Tensor* bias, bool relu,
+                               const SparseConvOptions& options) {
+  checkLayer("sparseConvForward", in, spec, weights);
+  rt::Context& ctx = manager.context();
+  GemmEpilogue epilogue;
+  epilogue.bias = bias;
+  epilogue.relu = relu;
+  if (isPlainGemm(spec)) {
+    Tensor out(ctx, "sparse conv 1x1 output", in.rows(), spec.out_channels);
+    gemm(stream, Transpose::NN, in.features, weights, out, epilogue);
+    return {in.map, std::move(out)};
+  }
+  const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
+  Tensor out(ctx, "sparse conv output", km.out->rows(), spec.out_channels);
+  implicitGemmConv(stream, km.nbr, false, in.features, weights, out, epilogue, options);
+  return {km.out, std::move(out)};
+}
+
+SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                                       const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
+                                       const SparseConvOptions& options) {
+  checkLayer("sparseConvBackward", in, spec, weights);
+  rt::Context& ctx = manager.context();
+  SparseConvGradients g{Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels),
+                        Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
+                        Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
+  if (isPlainGemm(spec)) {
+    if (grad_out.rows() != in.rows() || grad_out.cols() != spec.out_channels) {
+      throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
+                  std::to_string(in.rows()) + " x " + std::to_string(spec.out_channels));
+    }
+    gemm(stream, Transpose::NT, grad_out, weights, g.input);
+    gemm(stream, Transpose::TN, in.features, grad_out, g.weights);
+    sumColumns(stream, grad_out, g.bias);
+    return g;
+  }
+  const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
+  if (grad_out.rows() != km.out->rows() || grad_out.cols() != spec.out_channels) {
+    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
+                std::to_string(km.out->rows()) + " x " + std::to_string(spec.out_channels));
+  }
+  auto wt = std::make_shared<Tensor>(ctx, "sparse conv transposed weights", weights.rows() / spec.in_channels *
+                                     spec.out_channels, spec.in_channels);
+  stream.keepAlive(wt);
+  transposeKernelWeights(stream, weights, spec.volume(), *wt);
+  if (spec.stride == 1) {
+    implicitGemmConv(stream, km.nbr, true, grad_out, *wt, g.input, {}, options);
+  } else {
+    implicitGemmConv(stream, manager.transposed(stream, km), false, grad_out, *wt, g.input, {}, options);
+  }
+  implicitGemmWeightGradient(stream, km.nbr, in.features, grad_out, g.weights, options);
+  sumColumns(stream, grad_out, g.bias);
+  return g;
+}
+
+}  // namespace lightloc::ops::sparse

@@ -1,0 +1,65 @@
+// Sparse 3-D convolution with MinkowskiEngine semantics, forward and backward, deterministic:
+//   out[o] = bias + sum_k in[o + offset_k * s_in] W[k],   W[k] = rows [k Cin, (k+1) Cin) of W,
+// weights stored [K][Cin][Cout], i.e. a (K Cin) x Cout Tensor (K = 27 for kernel size 3, 1 for
+// kernel size 1). Output coordinates: the input map (stride 1) or its stride-2 map. A 1x1 stride-1
+// convolution is a plain GEMM (ops/gemm.h). Every output value is written once with a fixed
+// summation order: no float atomics anywhere, reruns are bit-identical.
+#pragma once
+
+#include "ops/gemm.h"
+#include "ops/sparse/coordinate_manager.h"
+#include "ops/sparse/sparse_tensor.h"
+#include "ops/tensor.h"
+#include "runtime/stream.h"
+
+#include <cstdint>
+
+namespace lightloc::ops::sparse {
+
+struct SparseConvSpec {
+  uint32_t in_channels = 0;
+  uint32_t out_channels = 0;
+  int32_t kernel_size = 3;  // 1 or 3
+  int32_t stride = 1;       // 1 or 2
+  uint32_t volume() const { return uint32_t(kernel_size * kernel_size * kernel_size); }
+};
+
+struct SparseConvOptions {
+  uint32_t tile_rows = 0;          // output rows per workgroup of the implicit GEMM; 0: device default
+  uint64_t max_binding_bytes = 0;  // 0: device limits; smaller values force chunking (tests)
+  uint32_t wgrad_splits = 0;       // row ranges of the weight gradient; 0: chosen for the device
+};
+
+// Records out = [out +] [bias +] sum_k in[nbr[o][k']] W[k] [ReLU] (epilogue order as in gemm), where
+// k' = k, or K-1-k when `mirror` (the transpose of a stride-1 map). nbr is out.rows() x K with
+// global rows of `in` or -1; weights are (K in.cols()) x out.cols().
+void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const Tensor& in, const Tensor& weights,
+                      Tensor& out, const GemmEpilogue& epilogue = {}, const SparseConvOptions& options = {});
+
+// Records grad_weights = sum_o in[nbr[o][k]]^T grad_out[o] per offset k (overwrites), split over
+// row ranges and reduced in a fixed order.
+void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
+                                Tensor& grad_weights, const SparseConvOptions& options = {});
+
+// Records Wt = the per-offset transpose of W: (K Cout) x Cin, Wt[k] = W[k]^T.
+void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t volume, Tensor& transposed);
+
+// One convolution layer forward: builds (or reuses) the kernel map, allocates and returns the
+// output sparse tensor; `bias` (1 x Cout) may be null; ReLU is fused when `relu`.
+SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                               const SparseConvSpec& spec, const Tensor& weights, const Tensor* bias, bool relu,
+                               const SparseConvOptions& options = {});
+
+struct SparseConvGradients {
+  Tensor input;    // in.rows() x Cin
+  Tensor weights;  // (K Cin) x Cout
+  Tensor bias;     // 1 x Cout
+};
+
+// Gradients of a layer without activation given grad_out = dL/d(out) (out.rows() x Cout; apply the
+// ReLU backward first when the forward fused one). Records only (the maps exist from the forward).
+SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                                       const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
+                                       const SparseConvOptions& options = {});
+
+}  // namespace lightloc::ops::sparse
