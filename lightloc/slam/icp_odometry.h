@@ -50,7 +50,9 @@ class IcpOdometry {
 
   // One pose per registered frame.
   const std::vector<Eigen::Isometry3d>& poses() const { return poses_; }
+  // The local map around the latest pose (world frame), e.g. to save or inspect it.
   const VoxelHashMap& localMap() const { return map_; }
+  // The validated configuration.
   const IcpConfig& config() const { return config_; }
 
  private:

@@ -60,7 +60,9 @@ NormalEquations buildSystem(const std::vector<Eigen::Vector3d>& points, const Vo
   {
     std::vector<std::jthread> pool;
     for (int w = 1; w < workers; ++w) {
-      pool.emplace_back([&, w] { partial[w] = accumulate(points, n * w / workers, n * (w + 1) / workers, map, max_d2, kernel); });
+      pool.emplace_back([&, w] {
+        partial[w] = accumulate(points, n * w / workers, n * (w + 1) / workers, map, max_d2, kernel);
+      });
     }
     partial[0] = accumulate(points, 0, n / workers, map, max_d2, kernel);
   }
@@ -88,7 +90,8 @@ Eigen::Isometry3d se3Exp(const Vector6d& twist) {
     V = Eigen::Matrix3d::Identity() + 0.5 * W + W * W / 6.0;
   } else {
     const double t2 = theta * theta;
-    V = Eigen::Matrix3d::Identity() + (1.0 - std::cos(theta)) / t2 * W + (theta - std::sin(theta)) / (t2 * theta) * W * W;
+    V = Eigen::Matrix3d::Identity() + (1.0 - std::cos(theta)) / t2 * W +
+        (theta - std::sin(theta)) / (t2 * theta) * W * W;
   }
   T.translation() = V * rho;
   return T;

@@ -3,6 +3,7 @@
 
 #include "runtime/error.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -66,7 +67,8 @@ UpdateResult KalmanFusion::update(const Eigen::Vector3d& z, double confidence) {
   if (!z.allFinite()) throw InputError("KalmanFusion::update: measured cluster centre is not finite");
   if (confidence < options_.min_confidence) return UpdateResult::kLowConfidence;
 
-  const double v = std::max(options_.measurement_variance_scale * (1.0 - confidence), options_.min_measurement_variance);
+  const double v =
+      std::max(options_.measurement_variance_scale * (1.0 - confidence), options_.min_measurement_variance);
   const Eigen::Matrix3d innovation_cov = covariance_ + Eigen::Matrix3d::Identity() * v;
   const Eigen::Vector3d innovation = z - position_;
   if (innovation.norm() > options_.max_innovation_m) return UpdateResult::kInnovationTooLarge;

@@ -47,6 +47,7 @@ class KalmanFusion {
 
   // The fused pose: filtered position, odometry-propagated orientation.
   Eigen::Isometry3d pose() const;
+  // Current position estimate x and its covariance P.
   const Eigen::Vector3d& position() const { return position_; }
   const Eigen::Matrix3d& covariance() const { return covariance_; }
 

@@ -53,6 +53,7 @@ class VoxelHashMap {
   // All map points (order unspecified), e.g. to save or view the local map.
   std::vector<Eigen::Vector3d> points() const;
 
+  // Whether the map holds no voxel, how many it holds, and their side [m].
   bool empty() const { return voxels_.empty(); }
   std::size_t voxelCount() const { return voxels_.size(); }
   double voxelSize() const { return voxel_size_; }
