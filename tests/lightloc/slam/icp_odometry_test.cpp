@@ -74,6 +74,12 @@ TEST(IcpRegistration, RecoversAKnownOffsetAgainstAStaticMap) {
       alignPointsToMap(voxelDownsample(source, 1.5), map, guess, 2.0, 0.5, IcpSolverOptions{});
   EXPECT_LT((estimate.translation() - truth.translation()).norm(), 0.03);
   EXPECT_LT(rotationAngle(estimate.linear().transpose() * truth.linear()), 0.002);
+  // Splitting the work over threads only changes the summation order.
+  IcpSolverOptions threaded;
+  threaded.num_threads = 2;
+  const Eigen::Isometry3d parallel = alignPointsToMap(voxelDownsample(source, 1.5), map, guess, 2.0, 0.5, threaded);
+  EXPECT_LT((parallel.translation() - estimate.translation()).norm(), 1e-6);
+  EXPECT_LT(rotationAngle(parallel.linear().transpose() * estimate.linear()), 1e-7);
 }
 
 TEST(IcpOdometry, TracksASyntheticDriveWithSmallDrift) {
