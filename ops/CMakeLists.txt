@@ -3,7 +3,8 @@
 # + tests/ops/<name>_test.cpp. Sources are globbed so that operators can be added independently.
 file(GLOB LIGHTLOC_OPS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lightloc_ops STATIC ${LIGHTLOC_OPS_SOURCES})
-target_link_libraries(lightloc_ops PUBLIC lightloc_runtime)
+find_package(ZLIB REQUIRED)
+target_link_libraries(lightloc_ops PUBLIC lightloc_runtime ZLIB::ZLIB)
 target_link_libraries(lightloc INTERFACE lightloc_ops)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sparse/CMakeLists.txt)
   add_subdirectory(sparse)

@@ -10,7 +10,7 @@ packages=(
   glslang-tools spirv-tools
   libeigen3-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev
-  libembree-dev libhdf5-dev libnanoflann-dev
+  libembree-dev libhdf5-dev libnanoflann-dev zlib1g-dev
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch python3-numpy)
