@@ -23,6 +23,7 @@ struct BatchNorm1d {
   float momentum = 0.1f;
   float eps = 1e-5f;
 
+  // Features C normalised by this layer.
   uint64_t features() const { return gamma.cols(); }
   // PyTorch's initial state for `features` columns: gamma 1, beta 0, mean 0, var 1.
   static BatchNorm1d create(rt::Context& context, const std::string& name, uint64_t features);

@@ -20,6 +20,7 @@ struct GatherIndex {
   Tensor offsets;            // 1 x (source_rows + 1) I32: sources of row j are [offsets[j], offsets[j+1])
   Tensor sources;            // 1 x n I32: output rows grouped by the source row they read, ascending
   uint64_t source_rows = 0;  // rows of the gathered tensor
+  // Rows gathered (n).
   uint64_t size() const { return index.defined() ? index.cols() : 0; }
 
   // Validates `index` (InputError naming `name` and the position of a value outside
