@@ -1,4 +1,4 @@
-// Launcher for shaders/cross_entropy.comp (row pass + single-invocation finish pass).
+// Launcher for shaders/cross_entropy.comp (row pass + one-subgroup finish pass).
 #include "ops/cross_entropy.h"
 
 #include "ops/l1_loss.h"
@@ -62,10 +62,19 @@ void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels
   const rt::Pipeline& rows_pass = ctx.pipelines().get({"cross_entropy_rows",
                                                        {K::TexelVec4, K::TexelInt, K::Storage, K::Storage},
                                                        sizeof(CrossEntropyParams), {kWorkgroup}});
+  const uint32_t sg = ctx.limits().subgroup_size;
   const rt::Pipeline& finish = ctx.pipelines().get(
-      {"cross_entropy_finish", {K::Storage, K::Storage, K::Storage}, sizeof(CrossEntropyParams), {1}});
-  const uint64_t per = lossRowsPerInvocation(logits.rows());
+      {"cross_entropy_finish", {K::Storage, K::Storage, K::Storage}, sizeof(CrossEntropyParams), {sg}});
+  // Per row: the argmax loop over the classes and two loops over their vec4s.
+  const uint64_t iterations_per_row = logits.cols() + 2 * logits.stride() / 4 + 1;
+  if (iterations_per_row > kLossLoopBudget) {
+    throw Error("crossEntropy: logits " + describe(logits) + " have more classes than one invocation can loop over");
+  }
+  const uint64_t per = lossRowsPerInvocation(logits.rows(), iterations_per_row);
   const uint64_t partials = (logits.rows() + per - 1) / per;
+  if ((partials + sg - 1) / sg > kLossLoopBudget) {
+    throw Error("crossEntropy: logits " + describe(logits) + " have too many rows");
+  }
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * kPartialBytes, logits.name() + ".ce_partials");
   stream.keepAlive(scratch);
   const rt::BufferView partial_view{scratch.get(), 0, partials * kPartialBytes};

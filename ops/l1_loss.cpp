@@ -1,4 +1,4 @@
-// Launcher for shaders/l1_loss.comp (row pass + single-invocation finish pass).
+// Launcher for shaders/l1_loss.comp (row pass + one-subgroup finish pass).
 #include "ops/l1_loss.h"
 
 #include "ops/shape_check.h"
@@ -46,9 +46,12 @@ void l1Loss(rt::Stream& stream, const Tensor& pred, const Tensor& target, Tensor
   const rt::Pipeline& rows_pass = ctx.pipelines().get(
       {"l1_loss_rows", {K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage}, sizeof(L1LossParams),
        {kWorkgroup}});
-  const rt::Pipeline& finish = ctx.pipelines().get({"l1_loss_finish", {K::Storage, K::Storage}, sizeof(L1LossParams), {1}});
-  const uint64_t per = lossRowsPerInvocation(pred.rows());
+  const uint32_t sg = ctx.limits().subgroup_size;
+  const rt::Pipeline& finish =
+      ctx.pipelines().get({"l1_loss_finish", {K::Storage, K::Storage}, sizeof(L1LossParams), {sg}});
+  const uint64_t per = lossRowsPerInvocation(pred.rows(), pred.stride() / 4 + 1);
   const uint64_t partials = (pred.rows() + per - 1) / per;
+  if ((partials + sg - 1) / sg > kLossLoopBudget) throw Error("l1Loss: " + describe(pred) + " has too many rows");
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * 4, pred.name() + ".l1_partials");
   stream.keepAlive(scratch);
   const rt::BufferView partial_view{scratch.get(), 0, partials * 4};

@@ -26,8 +26,16 @@ struct L1LossResult {
 L1LossResult l1LossReference(const std::vector<float>& pred, const std::vector<float>& target, uint64_t rows,
                              uint64_t cols);
 
-// Rows summed by one invocation of the first reduction pass: at least 32, and enough that at most
-// 4096 partial sums remain for the single-invocation second pass. Shared by the loss reductions.
-inline uint64_t lossRowsPerInvocation(uint64_t rows) { return std::max<uint64_t>(32, (rows + 4095) / 4096); }
+// Loop iterations one lane may spend in a loss reduction pass: lavapipe ends an invocation after
+// 65,535 loop iterations in all (LP_MAX_TGSI_LOOP_ITERATIONS, shared by every loop of the shader).
+constexpr uint64_t kLossLoopBudget = 50000;
+
+// Rows summed by one invocation of the first reduction pass, for rows costing `iterations_per_row`
+// loop iterations each: enough that about 4096 partial sums remain for the one-subgroup second
+// pass, at least 32, and never beyond kLossLoopBudget. Shared by the loss reductions.
+inline uint64_t lossRowsPerInvocation(uint64_t rows, uint64_t iterations_per_row) {
+  const uint64_t cap = std::max<uint64_t>(kLossLoopBudget / iterations_per_row, 1);
+  return std::min(cap, std::max<uint64_t>(32, (rows + 4095) / 4096));
+}
 
 }  // namespace lightloc::ops

@@ -29,6 +29,10 @@ static_assert(sizeof(SegmentPoolBackwardParams) == 24, "must match shaders/segme
 
 constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kAccumulate = 1, kFinish = 2;
+// Rows one forward pass walks per output: lavapipe ends an invocation after 65,535 loop iterations
+// in all (LP_MAX_TGSI_LOOP_ITERATIONS); the shader visits 16 rows per iteration, so longer inputs
+// are split over row chunks of 2^19 rows (32,768 iterations).
+constexpr uint64_t kMaxRowsPerPass = 1u << 19;
 
 const char* modeName(SegmentReduce mode) {
   switch (mode) {
@@ -114,7 +118,7 @@ void segmentPool(rt::Stream& stream, SegmentReduce mode, const Tensor& in, const
   const rt::Pipeline& p =
       ctx.pipelines().get({std::string("segment_pool_") + modeName(mode),
                            {K::TexelVec4, K::TexelInt, K::Storage, K::Storage}, sizeof(SegmentPoolParams), {kWorkgroup}});
-  const uint64_t step = chunkRows(in, max_binding_bytes);
+  const uint64_t step = std::min(chunkRows(in, max_binding_bytes), kMaxRowsPerPass);
   const uint64_t stride4 = in.stride() / 4;
   const uint64_t groups = (segments * stride4 + kWorkgroup - 1) / kWorkgroup;
   const rt::BufferView argmax_view = is_max ? argmax->view() : out.view();

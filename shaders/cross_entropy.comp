@@ -5,12 +5,14 @@
 // plus the number of rows whose argmax (first index on ties) equals the label. A label outside
 // [0, K) makes the loss NaN (so training notices) and gives its row a zero gradient.
 // Deterministic two-pass reduction as in l1_loss.comp: PASS 1 sums fixed runs of rows, PASS 2 (one
-// invocation) sums the partials in order.
+// subgroup) sums fixed blocks of partials per lane and combines the lanes with a fixed butterfly.
 #version 450
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 
-layout(constant_id = 0) const uint WG = 64;
+layout(constant_id = 0) const uint WG = 64;  // PASS 2: the subgroup size
 layout(local_size_x_id = 0) in;
 
 layout(push_constant) uniform CrossEntropyParams {
@@ -87,14 +89,20 @@ layout(binding = 1) buffer Loss { float mean_loss[]; };
 layout(binding = 2) buffer Correct { uint correct_count[]; };
 
 void main() {
-  if (gl_GlobalInvocationID.x != 0u) return;
+  uint lane = gl_LocalInvocationID.x, block = (p.partials + WG - 1u) / WG;
   float sum = 0.0;
   uint correct = 0u;
-  for (uint j = 0; j < p.partials; ++j) {
+  for (uint j = lane * block; j < min((lane + 1u) * block, p.partials); ++j) {
     sum += partial[j].loss;
     correct += partial[j].correct;
   }
-  mean_loss[0] = sum / float(p.rows);
-  correct_count[0] = correct;
+  for (uint o = WG / 2u; o > 0u; o /= 2u) {
+    sum += subgroupShuffleXor(sum, o);
+    correct += subgroupShuffleXor(correct, o);
+  }
+  if (lane == 0u) {
+    mean_loss[0] = sum / float(p.rows);
+    correct_count[0] = correct;
+  }
 }
 #endif

@@ -1,13 +1,16 @@
 // L1 regression loss (paper Eq. 1): per row l = sum over the columns of |pred - target|, the mean
 // of l over rows, and d mean / d pred = sign(pred - target) / rows (0 where they are equal).
 // Deterministic two-pass reduction: PASS 1 gives each invocation a fixed run of rows_per_invocation
-// consecutive rows and stores the in-order sum of their losses as one partial; PASS 2 (a single
-// invocation) sums the partials in order.
+// consecutive rows and stores the in-order sum of their losses as one partial; PASS 2 (one
+// subgroup) lets each lane sum a fixed block of partials in order and combines the lanes with a
+// fixed shuffle butterfly. The launcher keeps every lane under lavapipe's 65,535 loop iterations.
 #version 450
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 
-layout(constant_id = 0) const uint WG = 64;
+layout(constant_id = 0) const uint WG = 64;  // PASS 2: the subgroup size
 layout(local_size_x_id = 0) in;
 
 layout(push_constant) uniform L1LossParams {
@@ -52,9 +55,10 @@ layout(binding = 0) buffer Partials { float partial[]; };
 layout(binding = 1) buffer Mean { float mean_loss[]; };
 
 void main() {
-  if (gl_GlobalInvocationID.x != 0u) return;
+  uint lane = gl_LocalInvocationID.x, block = (p.partials + WG - 1u) / WG;
   float sum = 0.0;
-  for (uint j = 0; j < p.partials; ++j) sum += partial[j];
-  mean_loss[0] = sum / float(p.rows);
+  for (uint j = lane * block; j < min((lane + 1u) * block, p.partials); ++j) sum += partial[j];
+  for (uint o = WG / 2u; o > 0u; o /= 2u) sum += subgroupShuffleXor(sum, o);
+  if (lane == 0u) mean_loss[0] = sum / float(p.rows);
 }
 #endif

@@ -40,18 +40,31 @@ void main() {
 #if MODE == 2
   vec4 best = accumulate ? out_data[i] : vec4(0);
   ivec4 arg = accumulate ? argmax_data[i] : ivec4(-1);
-  for (uint r = a; r < b; ++r) {
-    vec4 v = texelFetch(In, int((r - p.row0) * p.stride4 + c4));
-    // Strictly greater replaces, so ties keep the earliest row; an unset argmax (-1) takes any value.
-    bvec4 take = bvec4(uvec4(greaterThan(v, best)) | uvec4(equal(arg, ivec4(-1))));
-    best = mix(best, v, take);
-    arg = mix(arg, ivec4(int(r)), take);
+  // Strictly greater replaces, so ties keep the earliest row; an unset argmax (-1) takes any value.
+#define VISIT(row)                                                                   \
+  {                                                                                  \
+    vec4 v = texelFetch(In, int(((row) - p.row0) * p.stride4 + c4));                 \
+    bvec4 take = bvec4(uvec4(greaterThan(v, best)) | uvec4(equal(arg, ivec4(-1)))); \
+    best = mix(best, v, take);                                                       \
+    arg = mix(arg, ivec4(int(row)), take);                                           \
   }
+#else
+  vec4 sum = accumulate ? out_data[i] : vec4(0);
+#define VISIT(row) sum += texelFetch(In, int(((row) - p.row0) * p.stride4 + c4));
+#endif
+  // Rows in order, 16 per loop iteration: lavapipe ends an invocation after 65,535 loop iterations
+  // in all (LP_MAX_TGSI_LOOP_ITERATIONS), so unrolling lets one pass walk 16 times more rows.
+  uint r = a;
+  for (; r + 16u <= b; r += 16u) {
+    VISIT(r) VISIT(r + 1u) VISIT(r + 2u) VISIT(r + 3u) VISIT(r + 4u) VISIT(r + 5u) VISIT(r + 6u) VISIT(r + 7u)
+    VISIT(r + 8u) VISIT(r + 9u) VISIT(r + 10u) VISIT(r + 11u) VISIT(r + 12u) VISIT(r + 13u) VISIT(r + 14u)
+    VISIT(r + 15u)
+  }
+  for (; r < b; ++r) VISIT(r)
+#if MODE == 2
   out_data[i] = mix(vec4(0), best, valid);
   argmax_data[i] = mix(ivec4(0), arg, valid);
 #else
-  vec4 sum = accumulate ? out_data[i] : vec4(0);
-  for (uint r = a; r < b; ++r) sum += texelFetch(In, int((r - p.row0) * p.stride4 + c4));
 #if MODE == 1
   if ((p.flags & FINISH) != 0u && hi > lo) sum /= float(hi - lo);
 #endif

@@ -73,6 +73,19 @@ TEST_F(CrossEntropyTest, AwkwardShapesMatchReference) {
   }
 }
 
+TEST_F(CrossEntropyTest, ManyClassesStayInsideTheLoopLimit) {
+  // 10,000 classes: 32 rows per lane would be ~480k loop iterations, far beyond lavapipe's 65,535.
+  auto& ctx = context();
+  const uint64_t rows = 70, cols = 10000;
+  const auto z = test::randomFloats(rows * cols, 12, -4.0f, 4.0f);
+  const auto y = randomLabels(rows, cols, 13);
+  const GpuResult got = run(ctx, z, rows, cols, y);
+  const CrossEntropyResult want = crossEntropyReference(z, rows, cols, y, kLabelSmoothing);
+  EXPECT_NEAR(got.loss, want.loss, 1e-5 * (1 + std::abs(want.loss)));
+  EXPECT_EQ(got.correct, want.correct);
+  test::expectClose(got.grad, want.grad, 1e-4, 1e-9, "grad");
+}
+
 TEST_F(CrossEntropyTest, ZeroRowsGiveZero) {
   auto& ctx = context();
   const GpuResult r = run(ctx, {}, 0, 4, {});

@@ -6,6 +6,8 @@
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 
@@ -69,7 +71,8 @@ void checkCase(rt::Context& ctx, const std::vector<int32_t>& counts, uint64_t co
     SCOPED_TRACE("mode " + std::to_string(int(mode)));
     const auto want = segmentPoolReference(mode, x, cols, off);
     const Pooled got = runPool(ctx, mode, x, rows, cols, off, max_binding_bytes);
-    test::expectClose(got.out, want.out, 1e-5, 1e-5, "forward");
+    const double longest = *std::max_element(counts.begin(), counts.end());
+    test::expectClose(got.out, want.out, 1e-5, 1e-6 + 1e-7 * longest, "forward");  // fp32 in-order row sums
     if (mode == SegmentReduce::Max) {
       EXPECT_EQ(got.argmax, want.argmax);
     }
@@ -85,7 +88,8 @@ TEST_F(SegmentPoolTest, AwkwardShapesMatchReference) {
   checkCase(ctx, {3, 0, 5, 0, 0, 7}, 5);  // empty segments, including consecutive ones
   checkCase(ctx, {0, 0}, 3);              // 0 rows
   checkCase(ctx, {0, 4, 1}, 9);           // leading empty segment, odd width
-  checkCase(ctx, {20000}, 6);             // one segment with many rows
+  checkCase(ctx, {100000}, 2);            // one segment longer than lavapipe's 65,535-iteration loop limit
+  checkCase(ctx, {3, 600000, 2}, 1);      // longer than one forward pass (2^19 rows)
   std::vector<int32_t> many(300);
   std::mt19937 rng(5);
   for (auto& c : many) c = static_cast<int32_t>(rng() % 9);
@@ -140,13 +144,14 @@ TEST_F(SegmentPoolTest, MoreThan65535Workgroups) {
   size_t wrong = 0;
   for (uint64_t r = 0; r < rows; ++r) wrong += dx[r * 2] != (r < rows / 2 ? a : float(5.0 / double(rows - rows / 2)));
   EXPECT_EQ(wrong, 0u);
-  // Forward: > 65535 * 64 (segment, vec4) pairs.
-  std::vector<int32_t> counts(65535 * 64 + 9, 1);
-  counts[7] = 0;
+  // Forward: > 65535 * 64 (segment, vec4) pairs, nearly all of them empty segments.
+  std::vector<int32_t> counts(65535 * 64 + 9, 0);
+  for (size_t i = 0; i < counts.size(); i += 4099) counts[i] = 1 + i % 3;
+  counts.back() = 2;
   const auto off2 = offsetsOf(counts);
   const auto x = test::randomFloats(off2.back(), 11);
   const Pooled sum = runPool(ctx, SegmentReduce::Sum, x, off2.back(), 1, off2);
-  EXPECT_EQ(sum.out, segmentPoolReference(SegmentReduce::Sum, x, 1, off2).out);  // sums of one row are exact
+  test::expectClose(sum.out, segmentPoolReference(SegmentReduce::Sum, x, 1, off2).out, 1e-6, 1e-7, "sum");
 }
 
 TEST_F(SegmentPoolTest, BackwardMatchesFiniteDifferences) {
