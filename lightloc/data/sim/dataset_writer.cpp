@@ -20,9 +20,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double secondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 std::string scanName(size_t frame) {
   char name[32];
@@ -109,8 +107,8 @@ SurveySummary writeKittiDataset(const Simulation& simulation, const std::filesys
       const Clock::time_point scan_start = Clock::now();
       const std::vector<float> points = scanner.scan(frame);
       summary.scan_seconds += secondsSince(scan_start);
-      writeFileAtomically(velodyne / scanName(frame),
-                          std::string_view(reinterpret_cast<const char*>(points.data()), points.size() * sizeof(float)));
+      writeFileAtomically(velodyne / scanName(frame), std::string_view(reinterpret_cast<const char*>(points.data()),
+                                                                       points.size() * sizeof(float)));
       poses.push_back(simulation.routeFramePose(drive, frame));
       summary.points += points.size() / 4;
       ++summary.frames;
@@ -132,7 +130,8 @@ SurveySummary writeKittiDataset(const Simulation& simulation, const std::filesys
   summary.manifest = std::filesystem::absolute(out) / "manifest.json";
   writeManifest(manifest, summary.manifest);
   summary.total_seconds = secondsSince(start);
-  writeFileAtomically(std::filesystem::absolute(out) / "simulation.json", provenance(simulation, summary).dump(2) + "\n");
+  writeFileAtomically(std::filesystem::absolute(out) / "simulation.json",
+                      provenance(simulation, summary).dump(2) + "\n");
   return summary;
 }
 

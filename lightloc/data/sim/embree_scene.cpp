@@ -48,12 +48,10 @@ EmbreeScene::EmbreeScene(const EmbreeDevice& device, const TriangleMesh& mesh) :
   rtcSetSceneBuildQuality(scene_, mesh.triangleCount() > 10000 ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
   if (mesh.triangleCount() > 0) {
     RTCGeometry geometry = rtcNewGeometry(device.handle(), RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                                 RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                                 mesh.vertices().size()));
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0,
-                                                                   RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                                                   mesh.triangleCount()));
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                                 3 * sizeof(float), mesh.vertices().size()));
+    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                   3 * sizeof(unsigned), mesh.triangleCount()));
     device.check("rtcSetNewGeometryBuffer");
     std::memcpy(vertices, mesh.vertices().data(), mesh.vertices().size() * 3 * sizeof(float));
     std::memcpy(indices, mesh.triangles().data(), mesh.triangleCount() * 3 * sizeof(unsigned));

@@ -84,8 +84,7 @@ void LidarScanner::scanColumns(const EmbreeScene& scene, const EmbreeScene* dyna
       const double range = rays[b].ray.tfar;
       if (range < model_.range_min_m) continue;
       const Eigen::Vector3f dir(rays[b].ray.dir_x, rays[b].ray.dir_y, rays[b].ray.dir_z);
-      const double cos_incidence =
-          normal[b].squaredNorm() > 0.0f ? std::abs(normal[b].normalized().dot(dir)) : 1.0;
+      const double cos_incidence = normal[b].squaredNorm() > 0.0f ? std::abs(normal[b].normalized().dot(dir)) : 1.0;
       const double rho = hit_surface[b].reflectivity;
       const double fade = 0.5 * std::pow(range / model_.range_max_m, 2.0) * (1.0 - rho * cos_incidence);
       if (dropout.chance(ray, model_.dropout + (1.0 - model_.dropout) * fade)) continue;
@@ -111,8 +110,8 @@ std::vector<float> LidarScanner::scan(const EmbreeScene& scene, const EmbreeScen
   std::vector<std::thread> workers;
   for (int t = 1; t < threads_; ++t) {
     workers.emplace_back([&, t] {
-      scanColumns(scene, dynamic, sensor_to_world, frame_key, phase, steps * t / threads_,
-                  steps * (t + 1) / threads_, all);
+      scanColumns(scene, dynamic, sensor_to_world, frame_key, phase, steps * t / threads_, steps * (t + 1) / threads_,
+                  all);
     });
   }
   scanColumns(scene, dynamic, sensor_to_world, frame_key, phase, 0, steps / threads_, all);

@@ -20,8 +20,8 @@ class LidarScanner {
   // Scans from `sensor_to_world` (in the scenes' frame). Returns x, y, z, intensity per point in
   // the sensor frame, ordered by azimuth step then beam. All randomness is keyed by
   // (seed, frame_key, ray), so the result does not depend on the thread count. `dynamic` may be null.
-  std::vector<float> scan(const EmbreeScene& scene, const EmbreeScene* dynamic, const Eigen::Isometry3d& sensor_to_world,
-                          uint64_t frame_key) const;
+  std::vector<float> scan(const EmbreeScene& scene, const EmbreeScene* dynamic,
+                          const Eigen::Isometry3d& sensor_to_world, uint64_t frame_key) const;
 
   const SensorModel& model() const { return model_; }
   size_t raysPerScan() const { return model_.elevations_deg.size() * static_cast<size_t>(model_.azimuth_steps); }

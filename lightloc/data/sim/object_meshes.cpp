@@ -8,7 +8,7 @@ namespace lightloc::data::sim {
 
 namespace {
 
-constexpr float kGlass = 0.08f;   // windows return little
+constexpr float kGlass = 0.08f;  // windows return little
 constexpr float kTyre = 0.05f;
 constexpr float kMetal = 0.45f;
 constexpr float kRetroReflector = 0.95f;
@@ -22,7 +22,7 @@ CarShape carShapeFor(double u, double v) {
   } else if (u < 0.9) {
     shape = {4.7, 1.9, 1.75, 0.5f};  // SUV
   } else {
-    shape = {5.4, 2.0, 2.3, 0.5f};   // van
+    shape = {5.4, 2.0, 2.3, 0.5f};  // van
   }
   shape.paint = static_cast<float>(0.15 + 0.7 * v);
   return shape;
@@ -32,11 +32,12 @@ void addBuilding(const BuildingSpec& b, TriangleMesh& mesh) {
   const Eigen::Matrix3d r = yawRotation(b.yaw);
   const Surface wall{SurfaceKind::kBuilding, b.reflectivity};
   const Surface trim{SurfaceKind::kBuilding, std::min(1.0f, b.reflectivity + 0.15f)};
-  auto local = [&](double x, double y, double z) -> Eigen::Vector3d { return b.front_centre + r * Eigen::Vector3d(x, y, z); };
+  auto local = [&](double x, double y, double z) -> Eigen::Vector3d {
+    return b.front_centre + r * Eigen::Vector3d(x, y, z);
+  };
   const double half_w = 0.5 * b.width;
   // The main block, whose front face is the facade plane y = 0.
-  mesh.addBox(local(0, 0.5 * b.depth, 0.5 * b.height), r, Eigen::Vector3d(half_w, 0.5 * b.depth, 0.5 * b.height),
-              wall);
+  mesh.addBox(local(0, 0.5 * b.depth, 0.5 * b.height), r, Eigen::Vector3d(half_w, 0.5 * b.depth, 0.5 * b.height), wall);
   // Pilasters stand proud of the facade by 0.3 m; the recesses between them read as window bays.
   const int bays = std::max(1, static_cast<int>(std::round(b.width / b.bay_width)));
   for (int i = 0; i <= bays; ++i) {

@@ -75,15 +75,16 @@ class Planner {
       b.bay_width = r.uniform(6, 2.8, 4.5);
       b.reflectivity = static_cast<float>(r.uniform(7, 0.2, 0.6));
       const double front_d = layout_.buildingLine() + r.uniform(8, 0.0, 3.0);
-      b.yaw = outwardYaw(side, mid) + (side == Side::kLeft ? -M_PI_2 : M_PI_2);  // x along the street
+      // Local x runs along the street so that local y (x turned left) points away from the road.
+      b.yaw = outwardYaw(side, mid) - M_PI_2;
       b.front_centre = layout_.at(mid, layout_.lateralOf(side, front_d), 0.0);
       const Eigen::Vector2d along(std::cos(b.yaw), std::sin(b.yaw));
-      const Eigen::Vector2d outward(std::cos(outwardYaw(side, mid)), std::sin(outwardYaw(side, mid)));
+      const Eigen::Vector2d outward(-along.y(), along.x());
       const Eigen::Vector2d c = b.front_centre.head<2>();
       bool fits = true;
       for (double u : {-0.5, 0.0, 0.5}) {
-        for (double v : {0.0, 1.0}) fits = fits && clear(layout_, c + u * b.width * along + v * b.depth * outward,
-                                                         layout_.buildingLine());
+        for (double v : {0.0, 1.0})
+          fits = fits && clear(layout_, c + u * b.width * along + v * b.depth * outward, layout_.buildingLine());
       }
       if (!fits) continue;
       b.front_centre.z() = layout_.sidewalkHeight(mid) - 0.3;  // sunk a little: no gap under uneven ground

@@ -19,7 +19,7 @@ struct BuildingSpec {
   double yaw = 0.0;              // heading of the local x axis
   double width = 10.0, depth = 10.0, height = 10.0;
   double floor_height = 3.2;
-  double bay_width = 3.5;        // spacing of the pilasters
+  double bay_width = 3.5;  // spacing of the pilasters
   float reflectivity = 0.4f;
 };
 
@@ -27,14 +27,14 @@ struct BuildingSpec {
 struct PoleSpec {
   Eigen::Vector3d base;
   double height = 8.0;
-  double arm_yaw = 0.0;          // the arm's horizontal direction
+  double arm_yaw = 0.0;  // the arm's horizontal direction
   double arm_length = 2.0;
 };
 
 // A traffic sign: a post and a square or diamond plate facing the oncoming traffic.
 struct SignSpec {
   Eigen::Vector3d base;
-  double facing_yaw = 0.0;       // direction the plate's front faces
+  double facing_yaw = 0.0;  // direction the plate's front faces
   double post_height = 2.2;
   double plate_size = 0.7;
   bool diamond = false;
@@ -51,7 +51,7 @@ struct TreeSpec {
 // A place where a car may be parked, along the curb.
 struct ParkingSlot {
   uint64_t id = 0;
-  double s = 0.0;                // arc length of the slot centre on the reference route
+  double s = 0.0;  // arc length of the slot centre on the reference route
   Side side = Side::kRight;
   double length = 6.5;
 };

@@ -91,8 +91,7 @@ std::vector<RoutePoint> readKittiPoses(const RouteSource& source) {
         throw InputError(source.times_file->string() + ": more times than the " + std::to_string(points.size()) +
                          " poses of " + source.file.string());
       }
-      points[count].time_s =
-          parseNumber(value, source.times_file->string() + ": entry " + std::to_string(count + 1));
+      points[count].time_s = parseNumber(value, source.times_file->string() + ": entry " + std::to_string(count + 1));
       ++count;
     }
     if (count != points.size()) {

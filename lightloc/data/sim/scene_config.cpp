@@ -33,8 +33,8 @@ int integerInRange(const json& object, const char* key, const std::string& where
   const std::optional<size_t> value = optionalIndex(object, key, where);
   if (!value) return fallback;
   if (*value < static_cast<size_t>(lo) || *value > static_cast<size_t>(hi)) {
-    throw InputError(where + "." + key + ": " + std::to_string(*value) + " is outside [" + std::to_string(lo) +
-                     ", " + std::to_string(hi) + "]");
+    throw InputError(where + "." + key + ": " + std::to_string(*value) + " is outside [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]");
   }
   return static_cast<int>(*value);
 }
@@ -93,8 +93,9 @@ DriveConfig parseDrive(const json& j, const std::string& where, const std::files
 }
 
 StreetConfig parseStreet(const json& j, const std::string& where) {
-  checkKnownKeys(j, {"lane_width_m", "lanes_per_side", "ego_lane", "parking_width_m", "curb_height_m",
-                     "sidewalk_width_m", "building_setback_m", "ground_roughness_m", "corridor_half_width_m"},
+  checkKnownKeys(j,
+                 {"lane_width_m", "lanes_per_side", "ego_lane", "parking_width_m", "curb_height_m", "sidewalk_width_m",
+                  "building_setback_m", "ground_roughness_m", "corridor_half_width_m"},
                  where);
   StreetConfig s;
   s.lane_width_m = numberInRange(j, "lane_width_m", where, s.lane_width_m, 2.0, 6.0);
@@ -110,8 +111,9 @@ StreetConfig parseStreet(const json& j, const std::string& where) {
 }
 
 DensityConfig parseDensity(const json& j, const std::string& where) {
-  checkKnownKeys(j, {"buildings_per_100m", "poles_per_100m", "signs_per_100m", "trees_per_100m",
-                     "parked_car_occupancy", "moving_cars_per_km", "pedestrians_per_100m", "leaf_clusters_per_m3"},
+  checkKnownKeys(j,
+                 {"buildings_per_100m", "poles_per_100m", "signs_per_100m", "trees_per_100m", "parked_car_occupancy",
+                  "moving_cars_per_km", "pedestrians_per_100m", "leaf_clusters_per_m3"},
                  where);
   DensityConfig d;
   d.buildings_per_100m = numberInRange(j, "buildings_per_100m", where, d.buildings_per_100m, 0.0, 20.0);

@@ -10,14 +10,14 @@
 namespace lightloc::data::sim {
 
 struct SensorModel {
-  std::string name;                       // "hdl32", "hdl64", "os0-64": the manifest's sensor name
-  std::vector<double> elevations_deg;     // one per beam, lowest first
-  int azimuth_steps = 0;                  // firings per revolution at the chosen rate
+  std::string name;                    // "hdl32", "hdl64", "os0-64": the manifest's sensor name
+  std::vector<double> elevations_deg;  // one per beam, lowest first
+  int azimuth_steps = 0;               // firings per revolution at the chosen rate
   int rate_hz = 10;
-  double range_min_m = 1.0;               // closer returns are dropped (the sensor's own blind zone)
-  double range_max_m = 100.0;             // returns from bright targets up to here
-  double range_noise_m = 0.02;            // 1-sigma Gaussian range error
-  double dropout = 0.02;                  // probability of losing a return even at short range
+  double range_min_m = 1.0;     // closer returns are dropped (the sensor's own blind zone)
+  double range_max_m = 100.0;   // returns from bright targets up to here
+  double range_noise_m = 0.02;  // 1-sigma Gaussian range error
+  double dropout = 0.02;        // probability of losing a return even at short range
 };
 
 // The data-sheet model for `config.model` at `config.rate_hz`, with the config's overrides applied.

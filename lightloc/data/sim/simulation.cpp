@@ -66,8 +66,8 @@ DriveScanner::DriveScanner(const Simulation& simulation, size_t drive)
 
 std::vector<float> DriveScanner::scan(size_t frame) const {
   const PlannedFrame& planned = simulation_.drives().at(drive_).frames.at(frame);
-  const TriangleMesh movers = traffic_.meshAt(planned.time_s, planned.sensor_to_world.translation(),
-                                              simulation_.sensor().range_max_m + 10.0);
+  const TriangleMesh movers =
+      traffic_.meshAt(planned.time_s, planned.sensor_to_world.translation(), simulation_.sensor().range_max_m + 10.0);
   const EmbreeScene dynamic_scene(simulation_.device(), movers);
   return scanner_.scan(static_scene_, &dynamic_scene, planned.sensor_to_world,
                        static_cast<uint64_t>(drive_) << 32 | frame);

@@ -19,7 +19,7 @@ namespace lightloc::data::sim {
 
 struct SimulationOptions {
   size_t max_frames = std::numeric_limits<size_t>::max();  // per drive
-  int threads = 2;                                          // scan workers (and Embree build threads)
+  int threads = 2;                                         // scan workers (and Embree build threads)
 };
 
 class Simulation {

@@ -47,8 +47,9 @@ double StreetLayout::valueNoise(const Eigen::Vector2d& xy, double cell_m, uint64
   const double fx = std::floor(gx), fy = std::floor(gy);
   const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
   auto lattice = [&](int64_t x, int64_t y) {
-    return 2.0 * toUnit(randomBits(seed_, RngStream::kTerrain, {octave, static_cast<uint64_t>(x),
-                                                                 static_cast<uint64_t>(y)})) - 1.0;
+    return 2.0 * toUnit(randomBits(seed_, RngStream::kTerrain,
+                                   {octave, static_cast<uint64_t>(x), static_cast<uint64_t>(y)})) -
+           1.0;
   };
   const double tx = smoothstep(gx - fx), ty = smoothstep(gy - fy);
   const double bottom = lattice(ix, iy) + tx * (lattice(ix + 1, iy) - lattice(ix, iy));

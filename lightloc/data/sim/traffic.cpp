@@ -8,8 +8,8 @@
 
 namespace lightloc::data::sim {
 
-Traffic::Traffic(const StreetLayout& layout, const DensityConfig& density, double s_begin, double s_end,
-                 uint64_t seed, int drive)
+Traffic::Traffic(const StreetLayout& layout, const DensityConfig& density, double s_begin, double s_end, uint64_t seed,
+                 int drive)
     : layout_(layout), s_begin_(s_begin), s_end_(s_end) {
   const double length = s_end - s_begin;
   const StreetConfig& street = layout.config();

@@ -26,11 +26,11 @@ class Traffic {
   struct Mover {
     bool is_car = true;
     Side side = Side::kRight;
-    double d = 0.0;        // distance out from the road centre
-    double s0 = 0.0;       // arc length at time 0
-    double velocity = 0.0; // signed, metres per second of arc length
-    CarShape shape;        // cars
-    double height = 1.7;   // pedestrians
+    double d = 0.0;         // distance out from the road centre
+    double s0 = 0.0;        // arc length at time 0
+    double velocity = 0.0;  // signed, metres per second of arc length
+    CarShape shape;         // cars
+    double height = 1.7;    // pedestrians
   };
 
   const StreetLayout& layout_;

@@ -61,7 +61,7 @@ class TriangleMesh {
 
   std::vector<Eigen::Vector3f> vertices_;  // float: the world is shifted near the origin first
   std::vector<std::array<uint32_t, 3>> triangles_;
-  std::vector<Surface> surfaces_;          // one per triangle
+  std::vector<Surface> surfaces_;  // one per triangle
 };
 
 // A rotation whose x axis is the horizontal heading `yaw_rad` and whose z axis is up.

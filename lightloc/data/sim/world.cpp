@@ -80,9 +80,9 @@ TriangleMesh World::staticMesh(int drive) const {
   const Surface leaf{SurfaceKind::kFoliage, 0.35f};
   for (const TreeSpec& tree : roadside_.trees) {
     for (const LeafCluster& c : leaves(tree, drive)) {
-      const Eigen::Matrix3d rotation = (Eigen::AngleAxisd(c.yaw, Eigen::Vector3d::UnitZ()) *
-                                        Eigen::AngleAxisd(c.tilt, Eigen::Vector3d::UnitX()))
-                                           .toRotationMatrix();
+      const Eigen::Matrix3d rotation =
+          (Eigen::AngleAxisd(c.yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(c.tilt, Eigen::Vector3d::UnitX()))
+              .toRotationMatrix();
       mesh.addTetrahedron(c.centre, rotation, c.size, leaf);
     }
   }

@@ -39,8 +39,8 @@ void printProgress(const data::sim::SurveyProgress& p) {
 }
 
 int runSimulate(const SimulateArgs& args) {
-  data::sim::SceneConfig scene =
-      data::sim::loadSceneConfig(args.scene.empty() ? data::sim::defaultScenePath() : std::filesystem::path(args.scene));
+  data::sim::SceneConfig scene = data::sim::loadSceneConfig(args.scene.empty() ? data::sim::defaultScenePath()
+                                                                               : std::filesystem::path(args.scene));
   if (args.sensor) scene.sensor.model = *args.sensor;
   if (args.rate) scene.sensor.rate_hz = *args.rate;
   if (args.seed) scene.seed = *args.seed;
@@ -79,7 +79,8 @@ std::function<int()> setupSimulate(CLI::App& app) {
   app.add_option("--start-m", args->start_m, "Start of the stretch, metres along the first drive's route")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--length-m", args->length_m, "Length of the stretch in metres")->check(CLI::PositiveNumber);
-  app.add_option("--threads", args->threads, "Worker threads for ray casting", true)->check(CLI::Range(1, 256));
+  app.add_option("--threads", args->threads, "Worker threads for ray casting")
+      ->capture_default_str()->check(CLI::Range(1, 256));
   return [args] { return runSimulate(*args); };
 }
 

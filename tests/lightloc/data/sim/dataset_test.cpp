@@ -66,8 +66,8 @@ TEST(SimDataset, RewritingWithTheSameSeedGivesTheSameFiles) {
   const Simulation simulation(test::loadTestScene(dir, test::testSceneJson(dir)), options);
   writeKittiDataset(simulation, dir / "a", {});
   writeKittiDataset(simulation, dir / "b", {});
-  for (const char* file : {"drive1/velodyne/000001.bin", "drive2/velodyne/000000.bin", "drive1/poses.txt",
-                           "drive2/times.txt"}) {
+  for (const char* file :
+       {"drive1/velodyne/000001.bin", "drive2/velodyne/000000.bin", "drive1/poses.txt", "drive2/times.txt"}) {
     const std::string a = fileBytes(dir / "a" / file);
     EXPECT_FALSE(a.empty()) << file;
     EXPECT_EQ(a, fileBytes(dir / "b" / file)) << file;

@@ -18,14 +18,17 @@ struct PointsAdaptor {
   size_t kdtree_get_point_count() const { return p.size(); }
   double kdtree_get_pt(size_t i, size_t d) const { return p[i][static_cast<int>(d)]; }
   template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
 };
 
 class SimDrivesTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = test::makeTempDir();
-    simulation_ = std::make_unique<Simulation>(test::loadTestScene(dir_, test::testSceneJson(dir_)), SimulationOptions{});
+    simulation_ =
+        std::make_unique<Simulation>(test::loadTestScene(dir_, test::testSceneJson(dir_)), SimulationOptions{});
   }
   std::filesystem::path dir_;
   std::unique_ptr<Simulation> simulation_;
@@ -44,8 +47,9 @@ TEST_F(SimDrivesTest, SecondDriveRunsLaterallyOffset) {
     EXPECT_LE(p.s, 140.0 + 1e-6);
   }
   for (size_t i = 1; i < drives[0].frames.size(); ++i) {
-    const double step = (drives[0].frames[i].sensor_to_world.translation() -
-                         drives[0].frames[i - 1].sensor_to_world.translation()).norm();
+    const double step =
+        (drives[0].frames[i].sensor_to_world.translation() - drives[0].frames[i - 1].sensor_to_world.translation())
+            .norm();
     EXPECT_NEAR(step, 2.0, 0.05);
     EXPECT_GT(drives[0].frames[i].time_s, drives[0].frames[i - 1].time_s);
   }
@@ -78,6 +82,24 @@ TEST_F(SimDrivesTest, ParkedCarsAndFoliagePartlyChangeBetweenDrives) {
   EXPECT_NEAR(static_cast<double>(shared) / a.size(), 0.7, 0.1);
 }
 
+TEST_F(SimDrivesTest, RoadsideObjectsStayOffTheStreet) {
+  const StreetLayout& layout = simulation_->layout();
+  const RoadsideLayout& roadside = simulation_->world().roadside();
+  ASSERT_FALSE(roadside.buildings.empty());
+  for (const BuildingSpec& b : roadside.buildings) {
+    const Eigen::Vector2d along(std::cos(b.yaw), std::sin(b.yaw)), outward(-along.y(), along.x());
+    for (double u : {-0.5, 0.5}) {
+      for (double v : {0.0, 1.0}) {
+        const Eigen::Vector2d corner = b.front_centre.head<2>() + u * b.width * along + v * b.depth * outward;
+        EXPECT_GT(layout.distanceFromCentre(corner), layout.sidewalkEdge());
+      }
+    }
+  }
+  for (const PoleSpec& p : roadside.poles) EXPECT_GT(layout.distanceFromCentre(p.base.head<2>()), layout.curbEdge());
+  for (const SignSpec& g : roadside.signs) EXPECT_GT(layout.distanceFromCentre(g.base.head<2>()), layout.curbEdge());
+  for (const TreeSpec& t : roadside.trees) EXPECT_GT(layout.distanceFromCentre(t.base.head<2>()), layout.curbEdge());
+}
+
 // Scans of both drives from nearby poses, mapped to the world: most points of one lie on the
 // surfaces seen by the other (static structure), but not all (traffic, parked cars, leaves).
 TEST_F(SimDrivesTest, ScansShareStaticStructureButDiffer) {
@@ -101,7 +123,8 @@ TEST_F(SimDrivesTest, ScansShareStaticStructureButDiffer) {
   const std::vector<Eigen::Vector3d> a = worldPoints(0, frame1), b = worldPoints(1, frame2);
 
   const PointsAdaptor cloud{a};
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor, 3, size_t>;
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor,
+                                                   3, size_t>;
   Tree tree(3, cloud);
   tree.buildIndex();
   // Within 25 m the other drive's rings are dense enough for a shared surface to be < 0.5 m away.

@@ -42,9 +42,8 @@ TEST(SimSceneConfig, MissingRouteFileNamesSceneFileAndField) {
   const auto dir = test::makeTempDir();
   nlohmann::json scene = test::testSceneJson(dir);
   scene["drives"][1]["route"]["file"] = "no_such_route.txt";
-  EXPECT_THAT(loadError(dir, scene),
-              AllOf(HasSubstr((dir / "scene.json").string()), HasSubstr("drives[1].route.file"),
-                    HasSubstr("no_such_route.txt")));
+  EXPECT_THAT(loadError(dir, scene), AllOf(HasSubstr((dir / "scene.json").string()), HasSubstr("drives[1].route.file"),
+                                           HasSubstr("no_such_route.txt")));
 }
 
 TEST(SimSceneConfig, BadFieldsNameTheField) {

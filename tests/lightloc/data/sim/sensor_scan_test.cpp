@@ -91,6 +91,7 @@ TEST_F(SimScanTest, ReturnsArePlausibleForTheSensor) {
   EXPECT_GE(count, 12000u);
   EXPECT_LE(count, 32000u);
   size_t on_ground = 0;
+  std::vector<size_t> open_view(12, 0);  // returns beyond 4 m per 30 deg sector
   for (size_t i = 0; i < count; ++i) {
     const Eigen::Vector3d p(scan[4 * i], scan[4 * i + 1], scan[4 * i + 2]);
     const double range = p.norm();
@@ -105,9 +106,12 @@ TEST_F(SimScanTest, ReturnsArePlausibleForTheSensor) {
     // Nothing lies deeper than the road below the sensor (flat test street, 1 % climb, 0.25 m relief).
     ASSERT_GT(p.z(), -simulation.scene().sensor.height_m - 1.0);
     if (std::abs(p.z() + simulation.scene().sensor.height_m) < 0.3 && p.head<2>().norm() < 30.0) ++on_ground;
+    if (p.head<2>().norm() > 4.0) ++open_view[static_cast<size_t>((std::atan2(p.y(), p.x()) + M_PI) / (M_PI / 6)) % 12];
   }
   // The lower beams land on the road: a good share of the returns lie ~1.9 m below the sensor.
   EXPECT_GT(on_ground, count / 5);
+  // Nothing stands right next to the sensor: every direction sees the street around it.
+  for (size_t sector = 0; sector < open_view.size(); ++sector) EXPECT_GT(open_view[sector], 300u) << sector;
 }
 
 }  // namespace
