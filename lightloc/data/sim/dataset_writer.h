@@ -25,11 +25,11 @@ struct SurveySummary {
   size_t frames = 0;
   size_t points = 0;
   double scan_seconds = 0.0;   // ray casting only
-  double total_seconds = 0.0;  // BVH builds, scans and file output
+  double loop_seconds = 0.0;   // the frame loops: scans and file output, BVH builds excluded
+  double total_seconds = 0.0;  // everything, BVH builds included
   std::filesystem::path manifest;
-  // Frames per second of the whole frame loop (scans and output, BVH builds excluded).
+  // Frames per second of the frame loops.
   double framesPerSecond() const { return loop_seconds > 0.0 ? frames / loop_seconds : 0.0; }
-  double loop_seconds = 0.0;
 };
 
 using ProgressCallback = std::function<void(const SurveyProgress&)>;
