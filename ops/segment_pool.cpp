@@ -115,9 +115,9 @@ void segmentPool(rt::Stream& stream, SegmentReduce mode, const Tensor& in, const
   if (segments == 0) return;
   rt::Context& ctx = in.context();
   using K = rt::BindingKind;
-  const rt::Pipeline& p =
-      ctx.pipelines().get({std::string("segment_pool_") + modeName(mode),
-                           {K::TexelVec4, K::TexelInt, K::Storage, K::Storage}, sizeof(SegmentPoolParams), {kWorkgroup}});
+  const rt::Pipeline& p = ctx.pipelines().get({std::string("segment_pool_") + modeName(mode),
+                                               {K::TexelVec4, K::TexelInt, K::Storage, K::Storage},
+                                               sizeof(SegmentPoolParams), {kWorkgroup}});
   const uint64_t step = std::min(chunkRows(in, max_binding_bytes), kMaxRowsPerPass);
   const uint64_t stride4 = in.stride() / 4;
   const uint64_t groups = (segments * stride4 + kWorkgroup - 1) / kWorkgroup;

@@ -162,7 +162,9 @@ TEST_F(SegmentPoolTest, BackwardMatchesFiniteDifferences) {
   const auto w = test::randomFloats(4 * cols, 22);  // loss = sum w * pooled
   for (SegmentReduce mode : kModes) {
     SCOPED_TRACE("mode " + std::to_string(int(mode)));
-    auto loss = [&](const std::vector<float>& xp) { return test::weightedSum(runPool(ctx, mode, xp, rows, cols, off).out, w); };
+    auto loss = [&](const std::vector<float>& xp) {
+      return test::weightedSum(runPool(ctx, mode, xp, rows, cols, off).out, w);
+    };
     const Pooled fwd = runPool(ctx, mode, x, rows, cols, off);
     const auto analytic = runBackward(ctx, mode, w, rows, cols, off, fwd.argmax);
     // Random inputs in [-1, 1) differ by far more than eps, so max never switches rows.
