@@ -43,8 +43,9 @@ class AdamW {
   // uses the buffer (between submits). Throws InputError for step 0 or a negative/non-finite lr.
   void setStep(uint64_t step, float lr);
 
-  // Records one update of every parameter. `clip_state` is GradientClipper::state(): its factor
-  // multiplies every gradient (fused clipping; the gradient tensors stay unscaled). nullptr: 1.
+  // Records one update of every parameter with the values of the last setStep() (lr 0 before the
+  // first call). `clip_state` is GradientClipper::state(): its factor multiplies every gradient
+  // (fused clipping; the gradient tensors stay unscaled). nullptr: factor 1.
   void record(rt::Stream& stream, const Tensor* clip_state = nullptr) const;
 
   // Dispatches one record() adds.
