@@ -1,0 +1,55 @@
+// The fused regression-head training step on the ops/ operators and the module layer.
+#include "lightloc/train/scr_step.h"
+
+#include "ops/l1_loss.h"
+#include "ops/module.h"
+#include "runtime/error.h"
+
+#include <string>
+#include <vector>
+
+namespace lightloc::train {
+
+ScrTrainStep::ScrTrainStep(rt::Context& context, model::RegressorHead& head, const ScrStepConfig& config)
+    : context_(context), head_(head), config_(config) {
+  ops::validateOneCycle(config.schedule);
+  ops::validateAdamW(config.adamw);
+  if (!(config.max_grad_norm > 0.0f)) throw InputError("scr step: max_grad_norm must be positive");
+  std::vector<ops::Tensor> values, grads;
+  for (ops::Parameter* p : ops::parameters(head)) {
+    values.push_back(p->value);  // shares the parameter's buffer
+    grads.push_back(p->grad);
+  }
+  clipper_ = std::make_unique<ops::GradientClipper>(context, grads, config.max_grad_norm, config.tensors_per_dispatch);
+  optimizer_ = std::make_unique<ops::AdamW>(context, values, grads, config.adamw, config.tensors_per_dispatch);
+  mean_loss_ = ops::Tensor(context, "scr.mean_loss", 1, 1);
+}
+
+void ScrTrainStep::record(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target) {
+  if (!target.defined() || target.rows() != x.rows() || target.cols() != 3) {
+    throw Error("scr step: targets must be " + std::to_string(x.rows()) + " x 3 for '" + x.name() + "'");
+  }
+  ops::ensureShape(context_, row_loss_, "scr.row_loss", 1, x.rows());
+  ops::ensureShape(context_, grad_pred_, "scr.grad_pred", x.rows(), 3);
+  const ops::Tensor& pred = head_.forward(stream, x, {true, nullptr});
+  ops::l1Loss(stream, pred, target, row_loss_, mean_loss_, &grad_pred_);
+  // The first layer's input gradient is never needed; every parameter gradient is overwritten.
+  head_.backward(stream, grad_pred_, {false, false});
+  clipper_->recordNorm(stream);
+  optimizer_->record(stream, &clipper_->state());  // the clip factor is fused into the update
+}
+
+ScrStepResult ScrTrainStep::run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target) {
+  ScrStepResult result;
+  result.lr = ops::oneCycleLr(config_.schedule, steps_);
+  optimizer_->setStep(steps_ + 1, static_cast<float>(result.lr));
+  record(stream, x, target);
+  result.dispatches = stream.pendingDispatches();
+  stream.submitAndWait();
+  ++steps_;
+  result.loss = mean_loss_.download()[0];
+  result.grad_norm = clipper_->state().download()[0];
+  return result;
+}
+
+}  // namespace lightloc::train

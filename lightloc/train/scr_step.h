@@ -1,0 +1,64 @@
+// One training step of the LightLoc regression head (scene-coordinate regression), recorded into a
+// single stream and submitted once: forward, L1 loss (mean over rows of |dx| + |dy| + |dz|),
+// backward, global gradient-norm clipping on the true fp32 gradients, and AdamW whose learning rate
+// comes from the one-cycle schedule through the optimizer's hyper-parameter buffer, so the
+// recorded commands do not depend on the step (released recipe: docs in the reference, 4.3).
+#pragma once
+
+#include "lightloc/model/regressor_head.h"
+#include "ops/adamw.h"
+#include "ops/grad_clip.h"
+#include "ops/schedule.h"
+#include "ops/tensor.h"
+#include "runtime/stream.h"
+
+#include <cstdint>
+#include <memory>
+
+namespace lightloc::train {
+
+// Optimisation settings of the regression head (released: clip 1.0, AdamW wd 0.01, OneCycle 5e-3).
+struct ScrStepConfig {
+  float max_grad_norm = 1.0f;
+  ops::AdamWConfig adamw;
+  ops::OneCycleConfig schedule;  // total_steps must be set
+  // Parameter tensors per AdamW / clipping dispatch: 0 = the device's choice (ops/grad_clip.h), 8 =
+  // fewest dispatches (24 tensors in 3 + 4 dispatches instead of 24 + 25).
+  uint32_t tensors_per_dispatch = 0;
+};
+
+// What one step reports (read back after its single submit).
+struct ScrStepResult {
+  double loss = 0.0;       // mean L1 loss of the batch before the update
+  double grad_norm = 0.0;  // global gradient norm before clipping
+  double lr = 0.0;         // learning rate used by this step
+  size_t dispatches = 0;   // dispatches recorded for the step (Stream::pendingDispatches before submit)
+};
+
+class ScrTrainStep {
+ public:
+  // Trains `head` (not owned; must outlive this object). Allocates the optimizer state, the
+  // clipper and the loss buffers. InputError when the schedule or AdamW config is invalid.
+  ScrTrainStep(rt::Context& context, model::RegressorHead& head, const ScrStepConfig& config);
+
+  // Records one whole step for inputs x (N x C) and targets (N x 3) into `stream`; no submit.
+  // The hyper-parameters of the step must have been set (run() does both).
+  void record(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
+  // Sets the learning rate of the next schedule step, records the step and submits it once.
+  ScrStepResult run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
+
+  // Optimizer steps taken so far.
+  uint64_t stepsDone() const { return steps_; }
+  const ops::Tensor& meanLoss() const { return mean_loss_; }
+
+ private:
+  rt::Context& context_;
+  model::RegressorHead& head_;
+  ScrStepConfig config_;
+  std::unique_ptr<ops::GradientClipper> clipper_;
+  std::unique_ptr<ops::AdamW> optimizer_;
+  ops::Tensor row_loss_, mean_loss_, grad_pred_;
+  uint64_t steps_ = 0;
+};
+
+}  // namespace lightloc::train

@@ -1,0 +1,4 @@
+lightloc_add_test(lightloc_model_tests
+  SOURCES heads_test.cpp
+  LIBS lightloc_model
+  GPU)
