@@ -8,3 +8,5 @@ set_target_properties(lightloc_bench PROPERTIES OUTPUT_NAME lightloc-bench RUNTI
 # -Wno-maybe-uninitialized: GCC 12 false positives inside its own AVX-512 headers, used by Eigen.
 target_compile_options(lightloc_bench PRIVATE -march=native -Wno-maybe-uninitialized)
 target_link_libraries(lightloc_bench PRIVATE lightloc_ops CLI11::CLI11 OpenMP::OpenMP_CXX)
+# lightloc-bench heads trains the regression head: the model and trainer layers.
+target_link_libraries(lightloc_bench PRIVATE lightloc_model lightloc_train)

@@ -2,6 +2,7 @@
 // Speed is shown here, never by timed tests.
 #include "runtime/error.h"
 #include "tools/bench/gemm_bench.h"
+#include "tools/bench/heads_bench.h"
 
 #include <CLI/CLI.hpp>
 
@@ -22,10 +23,19 @@ int main(int argc, char** argv) {
   gemm_cmd->add_flag("--quick", gemm.quick, "only the 16384x512x512 shapes");
   gemm_cmd->add_flag("--sweep", gemm.sweep, "compare tile configurations (interleaved rounds)");
 
+  lightloc::bench::HeadsBenchOptions heads;
+  auto* heads_cmd = app.add_subcommand("heads", "regression-head training step and inference vs PyTorch CPU");
+  heads_cmd->add_option("--rows", heads.rows, "rows per step")->capture_default_str();
+  heads_cmd->add_option("--classes", heads.classes, "k (C = 512 + k)")->capture_default_str();
+  heads_cmd->add_option("--steps", heads.steps, "timed steps after a warm-up")->capture_default_str();
+  heads_cmd->add_flag("!--no-peer", heads.peer, "skip the PyTorch peer");
+  heads_cmd->add_option("--torch-script", heads.torch_script, "path of tools/heads_torch.py");
+
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);
   try {
     if (gemm_cmd->parsed()) return lightloc::bench::runGemmBench(gemm);
+    if (heads_cmd->parsed()) return lightloc::bench::runHeadsBench(heads);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
     return 1;
