@@ -21,6 +21,8 @@ struct GemmParams {
 static_assert(sizeof(GemmParams) == 28, "must match shaders/gemm.comp");
 
 constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4;
+// Iterations of the kernel's main loop per dispatch: lavapipe ends loops after 65,535.
+constexpr uint64_t kMaxLoopIterations = 32768;
 
 const char* shaderName(Transpose t) {
   switch (t) {
@@ -110,7 +112,11 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
                             std::to_string(d.n) + "x" + std::to_string(d.k);
 
   if (t != Transpose::TN) {
-    // Rows of A and C are independent: chunk M. B is bound whole.
+    // Rows of A and C are independent: chunk M. B is bound whole. The kernel loops K/4 times.
+    if ((d.k + 3) / 4 > kMaxLoopIterations) {
+      throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
+                  " is longer than one dispatch can loop over (" + std::to_string(4 * kMaxLoopIterations) + ")");
+    }
     if (b.bytes() > limit_texel) {
       throw DeviceError("gemm: operand B '" + b.name() + "' exceeds the device's texel-binding limit");
     }
@@ -133,7 +139,12 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
     throw DeviceError("gemm TN: output C '" + c.name() + "' exceeds the device's storage-binding limit");
   }
   const uint64_t row_bytes = std::max(a.stride(), b.stride()) * 4;
-  const uint64_t step = std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1);
+  // lavapipe stops any shader loop silently after 65,535 iterations (LP_MAX_TGSI_LOOP_ITERATIONS);
+  // the TN kernel runs K / (rows of A per fetch round) iterations, so cap K per dispatch well below.
+  const uint64_t rows_per_round = tiles.subgroup / (tiles.rows / 4);
+  const uint64_t loop_cap = kMaxLoopIterations * rows_per_round;
+  const uint64_t step =
+      std::min(loop_cap, std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1));
   const uint64_t groups_y = (d.m + tiles.rows - 1) / tiles.rows;
   if (d.k > step && e.relu) {
     throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");

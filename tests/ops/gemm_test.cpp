@@ -94,6 +94,11 @@ TEST_F(GemmTest, RowsOver65536) {
   check(Transpose::TN, {9, 10, 65536 + 7}, false, false, false);  // the weight-gradient form, long K
 }
 
+// lavapipe silently ends shader loops after 65,535 iterations: a long reduction must be split.
+TEST_F(GemmTest, WeightGradientOverVeryLongReduction) {
+  check(Transpose::TN, {4, 4, 300001}, false, false, false);
+}
+
 TEST_F(GemmTest, MoreThan65535WorkgroupsAlongOneAxis) {
   const uint64_t tm = gemmTiles(context(), Transpose::NN).rows;
   const uint64_t m = 65535 * tm + 3 * tm + 1;  // the y grid must be folded into z
