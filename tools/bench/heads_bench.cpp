@@ -113,6 +113,7 @@ int runHeadsBench(const HeadsBenchOptions& o) {
     std::fprintf(stderr, "lightloc-bench heads: the training loss is not finite (%g)\n", d.loss);
     return 1;
   }
+  std::fflush(stdout);  // the peer runs for minutes: show the device figures first
   if (!o.peer) return 0;
 
   const auto script = findTorchScript(o.torch_script);
