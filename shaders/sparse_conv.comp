@@ -7,7 +7,8 @@
 // summation order is fixed. The input gradient runs the same kernel with the transposed weights
 // and the transposed map (MIRROR: column K-1-k of the map, the stride-1 transpose).
 // in_first/in_count bind a window of input rows (chunking): neighbours outside it are skipped
-// and later windows accumulate.
+// and later windows accumulate. ORDERED: map row p describes output row order[p]; the launcher
+// sorts rows by their neighbour mask so that the rows of a tile skip the same offsets.
 #version 450
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -27,7 +28,7 @@ layout(push_constant) uniform SparseConvParams {
   uint kvol;      // kernel volume (columns of the map used)
   uint in_first;  // first input row bound
   uint in_count;  // input rows bound
-  uint flags;     // 1 bias, 2 ReLU, 4 accumulate, 8 mirror the map
+  uint flags;     // 1 bias, 2 ReLU, 4 accumulate, 8 mirror the map, 16 ordered rows
 } p;
 
 layout(binding = 0) uniform samplerBuffer A;     // input features (window)
@@ -35,8 +36,9 @@ layout(binding = 1) uniform samplerBuffer B;     // weights, (kvol * cin) x N
 layout(binding = 2) uniform samplerBuffer Bias;  // 1 x N
 layout(binding = 3) uniform isamplerBuffer Nbr;  // M x ldn ints: global input rows or -1
 layout(binding = 4) buffer COut { vec4 C[]; };
+layout(binding = 5) uniform isamplerBuffer Order;  // M x 1 ints (4 per row): output row of map row p
 
-const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u, FLAG_MIRROR = 8u;
+const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u, FLAG_MIRROR = 8u, FLAG_ORDERED = 16u;
 const uint RA = (TM + SG - 1) / SG;
 
 vec4 acc[TM];
@@ -99,9 +101,11 @@ void main() {
   uint ldc4 = p.ldc / 4;
   vec4 bias = (p.flags & FLAG_BIAS) != 0 ? texelFetch(Bias, int(n4)) : vec4(0);
   bvec4 valid = lessThan(uvec4(n4 * 4) + uvec4(0, 1, 2, 3), uvec4(p.N));
+  bool ordered = (p.flags & FLAG_ORDERED) != 0;
   for (uint i = 0; i < TM; ++i) {
-    uint row = m0 + i;
-    if (row >= p.M) break;
+    uint pos = m0 + i;
+    if (pos >= p.M) break;
+    uint row = ordered ? uint(texelFetch(Order, int(pos * 4)).x) : pos;
     vec4 v = acc[i];
     if ((p.flags & FLAG_ACCUMULATE) != 0) v += C[row * ldc4 + n4];
     v += bias;

@@ -4,7 +4,8 @@
 // offset and a vec4 of output channels per lane; each round the subgroup gathers KR rows at once
 // (T4 texels each) and shares them with subgroupShuffle. Rows are split into `splits` fixed
 // ranges written to separate slabs (reduced afterwards in a fixed order), so nothing is summed
-// atomically. Rounds where no row has the neighbour are skipped.
+// atomically. Rounds where no row has the neighbour are skipped. With `ordered`, map row p
+// belongs to output row order[p] (rows sorted by neighbour mask, so rounds skip together).
 #version 450
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -25,12 +26,14 @@ layout(push_constant) uniform SparseWgradParams {
   uint splits;       // row ranges, one slab each
   uint slab_rows;    // rows of one slab: kvol * cin
   uint accumulate;   // add to the slab instead of overwriting it
+  uint ordered;      // map rows are permuted: dY row = order[p]
 } p;
 
 layout(binding = 0) uniform samplerBuffer A;     // input features (window)
 layout(binding = 1) uniform samplerBuffer B;     // dY rows
 layout(binding = 2) uniform isamplerBuffer Nbr;  // rows x ldn
 layout(binding = 3) buffer COut { vec4 C[]; };   // splits slabs of (kvol * cin) x cout
+layout(binding = 4) uniform isamplerBuffer Order;  // rows x 1 ints (4 per row)
 
 vec4 acc[TM];
 
@@ -62,7 +65,8 @@ void main() {
     vec4 a_reg = ok ? texelFetch(A, int(uint(idx) * lda4 + mt)) : vec4(0);
     uint rmax = min(KR, o_end - o0);
     for (uint r = 0; r < rmax; ++r) {
-      vec4 b = texelFetch(B, int((o0 + r) * ldb4 + n4c));
+      uint orow = p.ordered != 0u ? uint(texelFetch(Order, int((o0 + r) * 4)).x) : o0 + r;
+      vec4 b = texelFetch(B, int(orow * ldb4 + n4c));
       for (uint t = 0; t < T4; ++t) {
         vec4 a = subgroupShuffle(a_reg, r * T4 + t);
         acc[4 * t + 0] += a.x * b;

@@ -69,6 +69,7 @@ const KernelMap& CoordinateManager::kernelMap(rt::Stream& stream, const std::sha
   km->stride = stride;
   km->nbr = buildNeighbourTable(stream, *km->out, *in, kernel_size, in->tensorStride(),
                                 "kernel map k" + std::to_string(kernel_size) + " s" + std::to_string(stride));
+  if (kernel_size > 1) km->tiled = tileByNeighbourMask(stream, km->nbr, "kernel map");
   ++kernel_maps_built_;
   return *(kernel_maps_[key] = std::move(km));
 }
@@ -84,6 +85,9 @@ const Tensor& CoordinateManager::transposed(rt::Stream& stream, const KernelMap&
   if (!owned.nbr_transposed.defined()) {
     owned.nbr_transposed = buildNeighbourTable(stream, *map.in, *map.out, map.kernel_size, -map.in->tensorStride(),
                                                "transposed kernel map k" + std::to_string(map.kernel_size));
+    if (map.kernel_size > 1) {
+      owned.tiled_transposed = tileByNeighbourMask(stream, owned.nbr_transposed, "transposed kernel map");
+    }
   }
   return map.nbr_transposed;
 }

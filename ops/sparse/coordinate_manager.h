@@ -47,11 +47,12 @@ class CoordinateManager {
   // of their input rows; cached. Submits the stream on first use.
   std::shared_ptr<const CoordinateMap> strided(rt::Stream& stream, const std::shared_ptr<const CoordinateMap>& in,
                                                int32_t factor);
-  // The kernel map of a kernel_size^3 convolution with `stride` (1 or 2) on `in`; cached. Records
-  // the table build (a strided output map is built first, which submits).
+  // The kernel map of a kernel_size^3 convolution with `stride` (1 or 2) on `in`, with its
+  // mask-ordered copy (kernel size 3); cached. Submits the stream on first use.
   const KernelMap& kernelMap(rt::Stream& stream, const std::shared_ptr<const CoordinateMap>& in,
                              int32_t kernel_size, int32_t stride);
-  // The transposed table of a strided kernel map (cached in `map`); stride-1 maps need none.
+  // The transposed table of a strided kernel map and its mask-ordered copy (cached in `map`;
+  // submits on first use); stride-1 maps need none.
   const Tensor& transposed(rt::Stream& stream, const KernelMap& map);
 
   rt::Context& context() const { return context_; }

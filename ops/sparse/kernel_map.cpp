@@ -5,6 +5,9 @@
 #include "runtime/error.h"
 #include "runtime/pipeline.h"
 
+#include <algorithm>
+#include <numeric>
+
 namespace lightloc::ops::sparse {
 
 namespace {
@@ -54,6 +57,28 @@ Tensor buildNeighbourTable(rt::Stream& stream, const CoordinateMap& query, const
                           &params, (elements + kWorkgroup - 1) / kWorkgroup, "sparse_kernel_map");
   }
   return nbr;
+}
+
+TiledTable tileByNeighbourMask(rt::Stream& stream, const Tensor& nbr, const std::string& name) {
+  stream.submitAndWait();
+  const uint64_t rows = nbr.rows(), volume = nbr.cols();
+  const std::vector<int32_t> table = nbr.downloadInts();
+  std::vector<uint64_t> mask(rows, 0);  // K <= 27 < 64 bits
+  for (uint64_t r = 0; r < rows; ++r) {
+    for (uint64_t k = 0; k < volume; ++k) mask[r] |= uint64_t(table[r * volume + k] >= 0) << k;
+  }
+  std::vector<int32_t> order(rows);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return mask[a] < mask[b]; });
+  std::vector<int32_t> sorted(rows * volume);
+  for (uint64_t p = 0; p < rows; ++p) {
+    std::copy_n(&table[uint64_t(order[p]) * volume], volume, &sorted[p * volume]);
+  }
+  TiledTable t{Tensor(nbr.context(), name + ".order", rows, 1, DType::I32),
+               Tensor(nbr.context(), name + ".tiled", rows, volume, DType::I32)};
+  t.order.uploadInts(order);
+  t.nbr.uploadInts(sorted);
+  return t;
 }
 
 }  // namespace lightloc::ops::sparse

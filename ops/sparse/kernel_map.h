@@ -17,6 +17,15 @@ namespace lightloc::ops::sparse {
 // is odd (centred), not shifted when S is even.
 std::array<int32_t, 3> kernelOffset(int32_t kernel_size, int32_t k);
 
+// A neighbour table with its rows reordered for the kernels: nbr[p] = table[order[p]], rows
+// stably sorted by their neighbour mask, so that a tile of consecutive rows skips the same
+// kernel offsets (the output of row p is still written to row order[p], once).
+struct TiledTable {
+  Tensor order;  // rows x 1 int32
+  Tensor nbr;    // rows x K int32
+  bool defined() const { return order.defined(); }
+};
+
 // The kernel map of a convolution from `in` to `out` and, once requested, its transpose.
 struct KernelMap {
   std::shared_ptr<const CoordinateMap> in, out;
@@ -27,11 +36,16 @@ struct KernelMap {
   // in->rows() x K for stride != 1 (built on demand by CoordinateManager::transposed): the row of
   // in[i] - offset_k * in->tensorStride() in `out`, or -1. Stride 1 uses nbr with k -> K-1-k.
   Tensor nbr_transposed;
+  TiledTable tiled, tiled_transposed;  // the same tables in mask order
   int32_t volume() const { return kernel_size * kernel_size * kernel_size; }
 };
 
 // Records nbr[q][k] = row of query[q] + offset_k * step in `table`'s map, or -1 (q x K int32).
 Tensor buildNeighbourTable(rt::Stream& stream, const CoordinateMap& query, const CoordinateMap& table,
                            int32_t kernel_size, int32_t step, const std::string& name);
+
+// Downloads `nbr` (submitting the stream), sorts its rows by neighbour mask (stable, so the order
+// is deterministic) and uploads the reordered table with its row order.
+TiledTable tileByNeighbourMask(rt::Stream& stream, const Tensor& nbr, const std::string& name);
 
 }  // namespace lightloc::ops::sparse

@@ -25,9 +25,9 @@ static_assert(sizeof(SparseConvParams) == 44, "must match shaders/sparse_conv.co
 
 // Mirrors `SparseWgradParams` in shaders/sparse_conv_wgrad.comp.
 struct SparseWgradParams {
-  uint32_t rows, cin, cout, lda, ldb, ldc, ldn, kvol, in_first, in_count, splits, slab_rows, accumulate;
+  uint32_t rows, cin, cout, lda, ldb, ldc, ldn, kvol, in_first, in_count, splits, slab_rows, accumulate, ordered;
 };
-static_assert(sizeof(SparseWgradParams) == 52, "must match shaders/sparse_conv_wgrad.comp");
+static_assert(sizeof(SparseWgradParams) == 56, "must match shaders/sparse_conv_wgrad.comp");
 
 // Mirrors `SumSlabsParams` in shaders/sparse_sum_slabs.comp.
 struct SumSlabsParams {
@@ -40,9 +40,8 @@ struct TransposeParams {
 };
 static_assert(sizeof(TransposeParams) == 20, "must match shaders/sparse_transpose_weights.comp");
 
-constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8;
+constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8, kFlagOrdered = 16;
 constexpr uint32_t kWorkgroup = 64;
-constexpr uint32_t kWgradChannels = 8;  // input channels per weight-gradient workgroup
 
 using K = rt::BindingKind;
 
@@ -68,7 +67,22 @@ uint64_t rowsPerChunk(uint64_t limit, uint64_t row_bytes, uint64_t multiple) {
 
 uint32_t convTileRows(const rt::Context& ctx, const SparseConvOptions& options) {
   if (options.tile_rows) return options.tile_rows;
-  return ctx.limits().subgroup_size;
+  // Measured on lavapipe at subgroup size 8 (LightLoc-like frames, mask-ordered rows): 24-32 rows
+  // amortize the weight fetches best; wider subgroups keep one row per lane.
+  const uint32_t sg = ctx.limits().subgroup_size;
+  return sg <= 8 ? 32 : sg;
+}
+
+// Input channels per weight-gradient workgroup: the whole channel block up to 32, so that a round
+// handles one map row and skips exactly the rows without the offset (a multiple of 4 dividing 4 SG).
+uint32_t wgradChannels(uint64_t cin, uint32_t sg) {
+  uint32_t best = 4;
+  for (uint32_t t : {4u, 8u, 16u, 32u}) {
+    if ((4 * sg) % t != 0) break;
+    best = t;
+    if (t >= cin) break;
+  }
+  return best;
 }
 
 void checkMap(const char* op, const Tensor& nbr, uint64_t rows, uint32_t volume) {
@@ -82,7 +96,8 @@ void checkMap(const char* op, const Tensor& nbr, uint64_t rows, uint32_t volume)
 }  // namespace
 
 void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const Tensor& in, const Tensor& weights,
-                      Tensor& out, const GemmEpilogue& epilogue, const SparseConvOptions& options) {
+                      Tensor& out, const GemmEpilogue& epilogue, const SparseConvOptions& options,
+                      const Tensor* order) {
   const char* op = "sparse conv";
   requireDefined(op, in, "input");
   requireDefined(op, weights, "weights");
@@ -106,11 +121,14 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   const uint32_t sg = ctx.limits().subgroup_size;
   const uint32_t tm = convTileRows(ctx, options);
   const rt::Pipeline& p = ctx.pipelines().get(
-      {"sparse_conv", {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage}, sizeof(SparseConvParams),
-       {sg, tm}});
+      {"sparse_conv", {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
+       sizeof(SparseConvParams), {sg, tm}});
   const Tensor& bias = epilogue.bias ? *epilogue.bias : weights;  // any valid binding when unused
+  if (order) checkMap(op, *order, out.rows(), 1);
+  // Permuted rows scatter over the whole output, so the ordered path binds it whole.
   const uint64_t out_step =
-      rowsPerChunk(std::min(lim.storage, lim.texel), std::max(out.stride(), nbr.stride()) * 4, tm);
+      order ? out.rows()
+            : rowsPerChunk(std::min(lim.storage, lim.texel), std::max(out.stride(), nbr.stride()) * 4, tm);
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   const uint64_t in_rows = std::max<uint64_t>(in.rows(), 1);  // an empty input still binds (all -1)
   const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
@@ -119,7 +137,7 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
     for (uint64_t i0 = 0; i0 < in_rows; i0 += in_step) {
       const uint64_t window = std::min(in_step, in_rows - i0);
       const bool first = i0 == 0, last = i0 + window >= in_rows;
-      uint32_t flags = mirror ? kFlagMirror : 0;
+      uint32_t flags = (mirror ? kFlagMirror : 0) | (order ? kFlagOrdered : 0);
       if (first && epilogue.bias) flags |= kFlagBias;
       if (!first || epilogue.accumulate) flags |= kFlagAccumulate;
       if (last && epilogue.relu) flags |= kFlagRelu;
@@ -128,14 +146,16 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
                               static_cast<uint32_t>(out.stride()), static_cast<uint32_t>(nbr.stride()), volume,
                               static_cast<uint32_t>(i0), static_cast<uint32_t>(in.rows() ? window : 0), flags};
       const rt::BufferView in_view = in.rows() ? in.rowView(i0, window) : in.view();
-      stream.dispatch(p, {in_view, weights.view(), bias.view(), nbr.rowView(o0, rows), out.rowView(o0, rows)},
+      const rt::BufferView order_view = order ? order->view() : nbr.rowView(o0, rows);
+      stream.dispatch(p,
+                      {in_view, weights.view(), bias.view(), nbr.rowView(o0, rows), out.rowView(o0, rows), order_view},
                       &params, groups_x, (rows + tm - 1) / tm, "sparse_conv");
     }
   }
 }
 
 void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
-                                Tensor& grad_weights, const SparseConvOptions& options) {
+                                Tensor& grad_weights, const SparseConvOptions& options, const Tensor* order) {
   const char* op = "sparse conv weight gradient";
   requireDefined(op, in, "input");
   requireDefined(op, grad_out, "output gradient");
@@ -155,7 +175,12 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
   const Limits lim = bindingLimits(ctx, options.max_binding_bytes);
   const uint32_t sg = ctx.limits().subgroup_size;
   const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
-  const uint64_t tiles_c = (cin + kWgradChannels - 1) / kWgradChannels;
+  const uint32_t tc = options.wgrad_channels ? options.wgrad_channels : wgradChannels(cin, sg);
+  if (tc % 4 != 0 || (4 * sg) % tc != 0) {
+    throw Error(std::string(op) + ": " + std::to_string(tc) +
+                " channels per workgroup must be a multiple of 4 dividing " + std::to_string(4 * sg));
+  }
+  const uint64_t tiles_c = (cin + tc - 1) / tc;
   const uint64_t groups_per_split = uint64_t(volume) * tiles_c;
   uint64_t splits = options.wgrad_splits;
   if (splits == 0) {
@@ -175,8 +200,11 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
     stream.keepAlive(std::make_shared<Tensor>(target));
   }
   const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad", {K::TexelVec4, K::TexelVec4, K::TexelInt,
-                                               K::Storage}, sizeof(SparseWgradParams), {sg, kWgradChannels}});
-  const uint64_t out_step = rowsPerChunk(lim.texel, std::max(grad_out.stride(), nbr.stride()) * 4, 1);
+                                               K::Storage, K::TexelInt}, sizeof(SparseWgradParams),
+                                               {sg, tc}});
+  if (order) checkMap(op, *order, grad_out.rows(), 1);
+  const uint64_t out_step =
+      order ? grad_out.rows() : rowsPerChunk(lim.texel, std::max(grad_out.stride(), nbr.stride()) * 4, 1);
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   bool first = true;
   for (uint64_t o0 = 0; o0 < grad_out.rows(); o0 += out_step) {
@@ -188,8 +216,11 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
                                static_cast<uint32_t>(target.stride()), static_cast<uint32_t>(nbr.stride()), volume,
                                static_cast<uint32_t>(i0), static_cast<uint32_t>(window),
                                static_cast<uint32_t>(splits), static_cast<uint32_t>(grad_weights.rows()),
-                               first ? 0u : 1u};
-      stream.dispatch(p, {in.rowView(i0, window), grad_out.rowView(o0, rows), nbr.rowView(o0, rows), target.view()},
+                               first ? 0u : 1u, order ? 1u : 0u};
+      const rt::BufferView order_view = order ? order->view() : nbr.rowView(o0, rows);
+      stream.dispatch(p,
+                      {in.rowView(i0, window), grad_out.rowView(o0, rows), nbr.rowView(o0, rows), target.view(),
+                       order_view},
                       &params, groups_x, splits * groups_per_split, "sparse_conv_wgrad");
       first = false;
     }
@@ -242,6 +273,24 @@ void checkLayer(const char* op, const SparseTensor& in, const SparseConvSpec& sp
 
 bool isPlainGemm(const SparseConvSpec& spec) { return spec.kernel_size == 1 && spec.stride == 1; }
 
+// The mask-ordered table when the kernels may use it (they bind `whole` in one piece), else null.
+const TiledTable* usableTiled(const TiledTable& t, const Tensor& whole, const SparseConvOptions& o) {
+  if (o.natural_order || !t.defined()) return nullptr;
+  const Limits lim = bindingLimits(whole.context(), o.max_binding_bytes);
+  if (whole.bytes() > std::min(lim.storage, lim.texel) || t.nbr.bytes() > lim.texel) return nullptr;
+  return &t;
+}
+
+// Runs the implicit GEMM on the mask-ordered table when usable, else on `nbr` in map order.
+void convolveWith(rt::Stream& stream, const Tensor& nbr, const TiledTable& tiled, bool mirror, const Tensor& in,
+                  const Tensor& weights, Tensor& out, const GemmEpilogue& epilogue, const SparseConvOptions& o) {
+  if (const TiledTable* t = usableTiled(tiled, out, o)) {
+    implicitGemmConv(stream, t->nbr, mirror, in, weights, out, epilogue, o, &t->order);
+  } else {
+    implicitGemmConv(stream, nbr, mirror, in, weights, out, epilogue, o);
+  }
+}
+
 }  // namespace
 
 SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
@@ -255,11 +304,13 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
   if (isPlainGemm(spec)) {
     Tensor out(ctx, "sparse conv 1x1 output", in.rows(), spec.out_channels);
     gemm(stream, Transpose::NN, in.features, weights, out, epilogue);
+    stream.keepAlive(std::make_shared<Tensor>(out));  // safe even if the caller drops it before the submit
     return {in.map, std::move(out)};
   }
   const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
   Tensor out(ctx, "sparse conv output", km.out->rows(), spec.out_channels);
-  implicitGemmConv(stream, km.nbr, false, in.features, weights, out, epilogue, options);
+  convolveWith(stream, km.nbr, km.tiled, false, in.features, weights, out, epilogue, options);
+  stream.keepAlive(std::make_shared<Tensor>(out));
   return {km.out, std::move(out)};
 }
 
@@ -268,35 +319,36 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
                                        const SparseConvOptions& options) {
   checkLayer("sparseConvBackward", in, spec, weights);
   rt::Context& ctx = manager.context();
+  const bool plain = isPlainGemm(spec);
+  // Maps first: building a transposed map submits the stream, which ends earlier keep-alives.
+  const KernelMap* km = plain ? nullptr : &manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
+  const Tensor* transposed = km && spec.stride != 1 ? &manager.transposed(stream, *km) : nullptr;
+  const uint64_t out_rows = km ? km->out->rows() : in.rows();
+  if (grad_out.rows() != out_rows || grad_out.cols() != spec.out_channels) {
+    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
+                std::to_string(out_rows) + " x " + std::to_string(spec.out_channels));
+  }
   SparseConvGradients g{Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels),
                         Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
                         Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
-  if (isPlainGemm(spec)) {
-    if (grad_out.rows() != in.rows() || grad_out.cols() != spec.out_channels) {
-      throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
-                  std::to_string(in.rows()) + " x " + std::to_string(spec.out_channels));
-    }
+  for (const Tensor* t : {&g.input, &g.weights, &g.bias}) stream.keepAlive(std::make_shared<Tensor>(*t));
+  sumColumns(stream, grad_out, g.bias);
+  if (plain) {
     gemm(stream, Transpose::NT, grad_out, weights, g.input);
     gemm(stream, Transpose::TN, in.features, grad_out, g.weights);
-    sumColumns(stream, grad_out, g.bias);
     return g;
   }
-  const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
-  if (grad_out.rows() != km.out->rows() || grad_out.cols() != spec.out_channels) {
-    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
-                std::to_string(km.out->rows()) + " x " + std::to_string(spec.out_channels));
-  }
-  auto wt = std::make_shared<Tensor>(ctx, "sparse conv transposed weights", weights.rows() / spec.in_channels *
-                                     spec.out_channels, spec.in_channels);
+  auto wt = std::make_shared<Tensor>(ctx, "sparse conv transposed weights",
+                                     uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
   stream.keepAlive(wt);
   transposeKernelWeights(stream, weights, spec.volume(), *wt);
-  if (spec.stride == 1) {
-    implicitGemmConv(stream, km.nbr, true, grad_out, *wt, g.input, {}, options);
+  if (transposed) {
+    convolveWith(stream, *transposed, km->tiled_transposed, false, grad_out, *wt, g.input, {}, options);
   } else {
-    implicitGemmConv(stream, manager.transposed(stream, km), false, grad_out, *wt, g.input, {}, options);
+    convolveWith(stream, km->nbr, km->tiled, true, grad_out, *wt, g.input, {}, options);
   }
-  implicitGemmWeightGradient(stream, km.nbr, in.features, grad_out, g.weights, options);
-  sumColumns(stream, grad_out, g.bias);
+  // Map order: the weight gradient reads grad_out by row, and sequential rows read fastest.
+  implicitGemmWeightGradient(stream, km->nbr, in.features, grad_out, g.weights, options);
   return g;
 }
 

@@ -28,24 +28,30 @@ struct SparseConvOptions {
   uint32_t tile_rows = 0;          // output rows per workgroup of the implicit GEMM; 0: device default
   uint64_t max_binding_bytes = 0;  // 0: device limits; smaller values force chunking (tests)
   uint32_t wgrad_splits = 0;       // row ranges of the weight gradient; 0: chosen for the device
+  uint32_t wgrad_channels = 0;     // input channels per weight-gradient workgroup (4, 8, 16, 32); 0: auto
+  bool natural_order = false;      // process rows in map order instead of mask order (tests)
 };
 
 // Records out = [out +] [bias +] sum_k in[nbr[o][k']] W[k] [ReLU] (epilogue order as in gemm), where
 // k' = k, or K-1-k when `mirror` (the transpose of a stride-1 map). nbr is out.rows() x K with
-// global rows of `in` or -1; weights are (K in.cols()) x out.cols().
+// global rows of `in` or -1; weights are (K in.cols()) x out.cols(). With `order` (a TiledTable's),
+// row p of nbr belongs to output row order[p]; the output is then bound whole.
 void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const Tensor& in, const Tensor& weights,
-                      Tensor& out, const GemmEpilogue& epilogue = {}, const SparseConvOptions& options = {});
+                      Tensor& out, const GemmEpilogue& epilogue = {}, const SparseConvOptions& options = {},
+                      const Tensor* order = nullptr);
 
 // Records grad_weights = sum_o in[nbr[o][k]]^T grad_out[o] per offset k (overwrites), split over
-// row ranges and reduced in a fixed order.
+// row ranges and reduced in a fixed order; `order` as in implicitGemmConv (grad_out bound whole).
 void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
-                                Tensor& grad_weights, const SparseConvOptions& options = {});
+                                Tensor& grad_weights, const SparseConvOptions& options = {},
+                                const Tensor* order = nullptr);
 
 // Records Wt = the per-offset transpose of W: (K Cout) x Cin, Wt[k] = W[k]^T.
 void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t volume, Tensor& transposed);
 
 // One convolution layer forward: builds (or reuses) the kernel map, allocates and returns the
-// output sparse tensor; `bias` (1 x Cout) may be null; ReLU is fused when `relu`.
+// output sparse tensor (the stream also keeps it alive until the submit); `bias` (1 x Cout) may
+// be null; ReLU is fused when `relu`.
 SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
                                const SparseConvSpec& spec, const Tensor& weights, const Tensor* bias, bool relu,
                                const SparseConvOptions& options = {});
@@ -57,7 +63,8 @@ struct SparseConvGradients {
 };
 
 // Gradients of a layer without activation given grad_out = dL/d(out) (out.rows() x Cout; apply the
-// ReLU backward first when the forward fused one). Records only (the maps exist from the forward).
+// ReLU backward first when the forward fused one). Records only, except that a strided layer's
+// transposed map is built (and the stream submitted) on first use.
 SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
                                        const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
                                        const SparseConvOptions& options = {});

@@ -183,16 +183,28 @@ TEST_F(SparseConvTest, ChunkedBindingsAndSplitsMatchUnchunked) {
     gw = g.weights.download();
   };
   std::vector<float> y0, gx0, gw0, y1, gx1, gw1;
-  run({}, y0, gx0, gw0);
-  SparseConvOptions chunked;
-  chunked.max_binding_bytes = 8192;  // 256-row windows of 32-byte rows: several per operand
-  ASSERT_GT(l.in.rows() * 32, 3 * 8192u) << "the case must need several input windows";
-  run(chunked, y1, gx1, gw1);
-  lightloc::test::expectClose(y1, y0, 1e-5, 1e-5, "forward");
-  lightloc::test::expectClose(gx1, gx0, 1e-5, 1e-5, "input gradient");
-  lightloc::test::expectClose(gw1, gw0, 1e-5, 1e-5, "weight gradient");
+  run({}, y0, gx0, gw0);  // mask-ordered rows, whole bindings
+  SparseConvOptions natural;
+  natural.natural_order = true;
+  run(natural, y1, gx1, gw1);
+  EXPECT_EQ(y1, y0) << "the row order of the tiles does not change a forward sum";
+  EXPECT_EQ(gx1, gx0);
+  lightloc::test::expectClose(gw1, gw0, 1e-5, 1e-5, "natural-order weight gradient");
+  for (bool natural_order : {true, false}) {
+    SCOPED_TRACE(natural_order ? "natural order" : "mask order");
+    SparseConvOptions chunked;
+    chunked.natural_order = natural_order;
+    chunked.max_binding_bytes = 8192;  // 256-row windows of 32-byte rows: several per operand
+    ASSERT_GT(l.in.rows() * 32, 3 * 8192u) << "the case must need several input windows";
+    run(chunked, y1, gx1, gw1);
+    lightloc::test::expectClose(y1, y0, 1e-5, 1e-5, "forward");
+    lightloc::test::expectClose(gx1, gx0, 1e-5, 1e-5, "input gradient");
+    lightloc::test::expectClose(gw1, gw0, 1e-5, 1e-5, "weight gradient");
+  }
   SparseConvOptions split;  // the slabs of a split weight gradient, reduced in a fixed order
   split.wgrad_splits = 3;
+  split.wgrad_channels = 4;  // another channel tiling: 2 tiles for 5 input channels
+  split.tile_rows = 12;      // and another row tiling of the forward (12 rows over a subgroup)
   run(split, y1, gx1, gw1);
   EXPECT_EQ(y1, y0);
   lightloc::test::expectClose(gw1, gw0, 1e-5, 1e-5, "split weight gradient");

@@ -113,7 +113,9 @@ std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, con
   }
   forEachTap(in_coords, s_in, out_coords, kernel_size, [&](size_t o, size_t i, size_t k) {
     for (size_t c = 0; c < cin; ++c) {
-      for (size_t j = 0; j < cout; ++j) acc[o * cout + j] += double(in[i * cin + c]) * weights[(k * cin + c) * cout + j];
+      for (size_t j = 0; j < cout; ++j) {
+        acc[o * cout + j] += double(in[i * cin + c]) * weights[(k * cin + c) * cout + j];
+      }
     }
   });
   return std::vector<float>(acc.begin(), acc.end());
