@@ -7,6 +7,6 @@ add_executable(lightloc_bench ${LIGHTLOC_BENCH_SOURCES})
 set_target_properties(lightloc_bench PROPERTIES OUTPUT_NAME lightloc-bench RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 # -Wno-maybe-uninitialized: GCC 12 false positives inside its own AVX-512 headers, used by Eigen.
 target_compile_options(lightloc_bench PRIVATE -march=native -Wno-maybe-uninitialized)
-target_link_libraries(lightloc_bench PRIVATE lightloc_ops CLI11::CLI11 OpenMP::OpenMP_CXX)
+target_link_libraries(lightloc_bench PRIVATE lightloc_ops lightloc_sparse CLI11::CLI11 OpenMP::OpenMP_CXX)
 # lightloc-bench heads trains the regression head: the model and trainer layers.
 target_link_libraries(lightloc_bench PRIVATE lightloc_model lightloc_train)

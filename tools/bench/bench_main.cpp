@@ -2,6 +2,7 @@
 // Speed is shown here, never by timed tests.
 #include "runtime/error.h"
 #include "tools/bench/gemm_bench.h"
+#include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"
 
 #include <CLI/CLI.hpp>
@@ -31,10 +32,17 @@ int main(int argc, char** argv) {
   heads_cmd->add_flag("!--no-peer", heads.peer, "skip the PyTorch peer");
   heads_cmd->add_option("--torch-script", heads.torch_script, "path of tools/heads_torch.py");
 
+  lightloc::bench::SparseBenchOptions sparse;
+  auto* sparse_cmd = app.add_subcommand("sparse", "LightLoc encoder sparse convs per layer; exports maps for the PyTorch peer");
+  sparse_cmd->add_option("--scan", sparse.scan, "KITTI .bin scan (default: a synthetic street frame)");
+  sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
+  sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);
   try {
     if (gemm_cmd->parsed()) return lightloc::bench::runGemmBench(gemm);
+    if (sparse_cmd->parsed()) return lightloc::bench::runSparseConvBench(sparse);
     if (heads_cmd->parsed()) return lightloc::bench::runHeadsBench(heads);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());

@@ -1,0 +1,270 @@
+// Sparse convolution benchmark: a LiDAR frame (a KITTI .bin scan, or a synthetic street scanned by
+// a 64-beam sensor) voxelized at 0.25 m, then each layer of LightLoc's encoder (and 32->32, 64->64
+// stride-1 convs) timed on the Vulkan device, forward and backward. Every layer's output is spot-
+// checked against a double-precision sum over its kernel map, so a fast wrong kernel cannot report
+// a figure. The kernel maps are exported for tools/sparse_conv_torch.py, which runs the same
+// layers on the same coordinates with PyTorch on the CPU.
+#include "tools/bench/sparse_conv_bench.h"
+
+#include "ops/sparse/coordinate_manager.h"
+#include "ops/sparse/sparse_conv.h"
+#include "runtime/context.h"
+#include "runtime/error.h"
+#include "runtime/stream.h"
+#include "tools/bench/bench_util.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <fstream>
+#include <random>
+
+namespace lightloc::bench {
+
+namespace {
+
+using ops::Tensor;
+using namespace ops::sparse;
+
+// A ray from the sensor hits the nearest of: ground, building blocks and cars (boxes), poles.
+struct Box {
+  std::array<float, 3> lo, hi;
+};
+
+float hitBox(const std::array<float, 3>& o, const std::array<float, 3>& d, const Box& b) {
+  float t0 = 0.0f, t1 = 1e30f;
+  for (int a = 0; a < 3; ++a) {
+    const float inv = 1.0f / d[a];
+    float ta = (b.lo[a] - o[a]) * inv, tb = (b.hi[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t0 <= t1 && t0 > 0.0f ? t0 : 1e30f;
+}
+
+float hitPole(const std::array<float, 3>& o, const std::array<float, 3>& d, float px, float py, float height) {
+  const float r = 0.15f, ox = o[0] - px, oy = o[1] - py;
+  const float a = d[0] * d[0] + d[1] * d[1], b = 2 * (ox * d[0] + oy * d[1]), c = ox * ox + oy * oy - r * r;
+  const float disc = b * b - 4 * a * c;
+  if (disc < 0 || a < 1e-12f) return 1e30f;
+  const float t = (-b - std::sqrt(disc)) / (2 * a);
+  const float z = o[2] + t * d[2];
+  return t > 0 && z >= 0 && z <= height ? t : 1e30f;
+}
+
+// A street along x: building blocks on both sides, poles, parked cars; sensor 1.8 m above ground,
+// 64 beams over +-22.5 degrees, 2048 azimuths, 120 m range, 2 cm noise.
+std::vector<float> syntheticFrame() {
+  std::vector<Box> boxes;
+  for (int side : {-1, 1}) {
+    for (float x0 = -110.0f; x0 < 110.0f; x0 += 26.0f) {
+      const float depth = 12.0f + 6.0f * std::fabs(std::sin(x0)), h = 8.0f + 10.0f * std::fabs(std::cos(x0));
+      const float y0 = side * 11.0f, y1 = side * (11.0f + depth);
+      boxes.push_back({{x0, std::min(y0, y1), 0.0f}, {x0 + 21.0f, std::max(y0, y1), h}});
+    }
+    for (float x0 = -60.0f; x0 < 60.0f; x0 += 9.5f) {
+      boxes.push_back({{x0, side * 5.2f - 0.9f, 0.0f}, {x0 + 4.5f, side * 5.2f + 0.9f, 1.5f}});
+    }
+  }
+  std::vector<std::array<float, 2>> poles;
+  for (float x = -100.0f; x < 100.0f; x += 15.0f) poles.push_back({x, -7.5f}), poles.push_back({x + 7.0f, 7.5f});
+  const std::array<float, 3> origin{0.0f, 0.0f, 1.8f};
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.02f);
+  std::vector<float> points;
+  for (int beam = 0; beam < 64; ++beam) {
+    const float elevation = (-22.5f + 45.0f * beam / 63.0f) * float(M_PI) / 180.0f;
+    for (int az = 0; az < 2048; ++az) {
+      const float azimuth = 2.0f * float(M_PI) * az / 2048.0f;
+      const std::array<float, 3> d{std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                                   std::sin(elevation)};
+      float t = d[2] < 0 ? -origin[2] / d[2] : 1e30f;
+      for (const Box& b : boxes) t = std::min(t, hitBox(origin, d, b));
+      for (const auto& p : poles) t = std::min(t, hitPole(origin, d, p[0], p[1], 6.0f));
+      if (t > 120.0f) continue;
+      t += noise(rng);
+      points.insert(points.end(), {origin[0] + t * d[0], origin[1] + t * d[1], origin[2] + t * d[2] - 1.8f});
+    }
+  }
+  return points;
+}
+
+// x, y, z of a KITTI .bin scan (float32 x, y, z, intensity records).
+std::vector<float> readKittiBin(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw InputError("sparse bench: cannot open scan '" + path + "'");
+  const auto bytes = static_cast<uint64_t>(in.tellg());
+  if (bytes == 0 || bytes % 16 != 0) {
+    throw InputError("sparse bench: scan '" + path + "' has " + std::to_string(bytes) +
+                     " bytes, not a whole number of (x, y, z, intensity) float32 records");
+  }
+  std::vector<float> raw(bytes / 4);
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(raw.data()), std::streamsize(bytes));
+  std::vector<float> xyz;
+  for (size_t i = 0; i < raw.size(); i += 4) xyz.insert(xyz.end(), {raw[i], raw[i + 1], raw[i + 2]});
+  return xyz;
+}
+
+struct Layer {
+  const char* name;
+  uint32_t cin, cout;
+  int32_t kernel, stride, in_stride;  // in_stride: tensor stride of the input map
+  bool relu;
+};
+
+// LightLoc's encoder (reference 1.2) and the two stride-1 reference convs of lavapipe-perf.md 6.
+const Layer kLayers[] = {
+    {"conv1", 3, 32, 3, 1, 1, true},          {"conv2", 32, 64, 3, 2, 1, true},
+    {"conv3", 64, 128, 3, 2, 2, true},        {"conv4", 128, 256, 3, 2, 4, true},
+    {"res1_conv1", 256, 256, 3, 1, 8, true},  {"res1_conv2", 256, 256, 1, 1, 8, true},
+    {"res1_conv3", 256, 256, 3, 1, 8, true},  {"res2_conv1", 256, 512, 3, 1, 8, true},
+    {"res2_conv2", 512, 512, 1, 1, 8, true},  {"res2_conv3", 512, 512, 3, 1, 8, true},
+    {"res2_skip", 256, 512, 1, 1, 8, false},  {"s1_32to32", 32, 32, 3, 1, 1, false},
+    {"s1_64to64", 64, 64, 3, 1, 1, false},
+};
+
+struct Measured {
+  std::vector<int32_t> nbr;  // n_out x volume (identity for 1x1 stride-1 layers)
+  uint64_t n_in = 0, n_out = 0, pairs = 0;
+  double fwd_ms = 0, bwd_ms = 0, check = 0;
+};
+
+// Largest relative error of 32 sampled output rows against a double-precision map sum.
+double spotCheck(const Layer& l, const Measured& m, const std::vector<float>& x, const std::vector<float>& w,
+                 const std::vector<float>& b, const std::vector<float>& y) {
+  const uint32_t volume = uint32_t(l.kernel * l.kernel * l.kernel);
+  std::mt19937_64 rng(5);
+  double worst = 0.0;
+  for (int s = 0; s < 32 && m.n_out > 0; ++s) {
+    const uint64_t o = rng() % m.n_out, j = rng() % l.cout;
+    double acc = b[j], mag = std::abs(b[j]);
+    for (uint32_t k = 0; k < volume; ++k) {
+      const int32_t i = m.nbr[o * volume + k];
+      if (i < 0) continue;
+      for (uint32_t c = 0; c < l.cin; ++c) {
+        const double t = double(x[uint64_t(i) * l.cin + c]) * w[(uint64_t(k) * l.cin + c) * l.cout + j];
+        acc += t;
+        mag += std::abs(t);
+      }
+    }
+    if (l.relu) acc = std::max(acc, 0.0);
+    worst = std::max(worst, std::abs(acc - y[o * l.cout + j]) / (mag + 1e-30));
+  }
+  return worst;
+}
+
+void writeExport(const std::string& path, const std::vector<Measured>& measured) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw InputError("sparse bench: cannot write '" + tmp + "'");
+    auto put = [&](const void* p, size_t n) { out.write(static_cast<const char*>(p), std::streamsize(n)); };
+    const uint32_t version = 1, count = uint32_t(measured.size());
+    put("LLSPARSE", 8);
+    put(&version, 4);
+    put(&count, 4);
+    for (size_t i = 0; i < measured.size(); ++i) {
+      const Layer& l = kLayers[i];
+      const Measured& m = measured[i];
+      char name[24] = {};
+      std::snprintf(name, sizeof(name), "%s", l.name);
+      const uint32_t head[6] = {uint32_t(m.n_in), uint32_t(m.n_out), l.cin, l.cout,
+                                uint32_t(l.kernel * l.kernel * l.kernel), l.relu ? 1u : 0u};
+      put(name, sizeof(name));
+      put(head, sizeof(head));
+      put(&m.fwd_ms, 8);
+      put(&m.bwd_ms, 8);
+      put(m.nbr.data(), m.nbr.size() * 4);
+    }
+    if (!out) throw InputError("sparse bench: writing '" + tmp + "' failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace
+
+int runSparseConvBench(const SparseBenchOptions& options) {
+  auto ctx = rt::Context::create();
+  const std::vector<float> points = options.scan.empty() ? syntheticFrame() : readKittiBin(options.scan);
+  const uint64_t n_points = points.size() / 3;
+  CoordinateManager manager(*ctx);
+  rt::Stream stream(*ctx);
+  Tensor pts = Tensor::fromHost(*ctx, "points", n_points, 3, points);
+  const std::vector<uint64_t> frames{n_points};
+  Voxelization vox = manager.voxelize(stream, pts, frames, options.voxel_size);  // warm-up (pipelines)
+  const double vox_ms = 1e3 * timeMedian([&] {
+    CoordinateManager m(*ctx);
+    Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
+  }, options.min_seconds);
+  std::printf("device: %s\nframe: %s, %llu points, %llu voxels at %.2f m (voxelization %.2f ms)\n",
+              ctx->description().name.c_str(), options.scan.empty() ? "synthetic street" : options.scan.c_str(),
+              (unsigned long long)n_points, (unsigned long long)vox.map->rows(), options.voxel_size, vox_ms);
+
+  std::map<int32_t, std::shared_ptr<const CoordinateMap>> maps{{1, vox.map}};
+  for (int32_t s = 2; s <= 8; s *= 2) maps[s] = manager.strided(stream, maps[s / 2], 2);
+  std::printf("%-11s %9s %3s %7s %7s %9s %9s %8s %9s %8s\n", "layer", "channels", "s", "rows_in", "rows_out", "pairs",
+              "fwd_ms", "GFLOP/s", "bwd_ms", "GFLOP/s");
+  std::vector<Measured> measured;
+  bool ok = true;
+  std::mt19937_64 rng(1);
+  for (const Layer& l : kLayers) {
+    const SparseConvSpec spec{l.cin, l.cout, l.kernel, l.stride};
+    SparseTensor in{maps.at(l.in_stride), {}};
+    std::uniform_real_distribution<float> dist(-1.0f, 1.0f);
+    std::vector<float> x(in.rows() * l.cin), w(uint64_t(spec.volume()) * l.cin * l.cout), b(l.cout);
+    for (auto& v : x) v = dist(rng);
+    for (auto& v : w) v = dist(rng) / std::sqrt(float(spec.volume() * l.cin));
+    for (auto& v : b) v = dist(rng);
+    in.features = Tensor::fromHost(*ctx, "x", in.rows(), l.cin, x);
+    Tensor weights = Tensor::fromHost(*ctx, "W", w.size() / l.cout, l.cout, w);
+    Tensor bias = Tensor::fromHost(*ctx, "b", 1, l.cout, b);
+
+    Measured m;
+    m.n_in = in.rows();
+    SparseTensor out = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu);
+    stream.submitAndWait();
+    m.n_out = out.rows();
+    if (l.kernel == 1 && l.stride == 1) {
+      m.nbr.resize(m.n_out);
+      for (uint64_t i = 0; i < m.n_out; ++i) m.nbr[i] = int32_t(i);
+    } else {
+      m.nbr = manager.kernelMap(stream, in.map, l.kernel, l.stride).nbr.downloadInts();
+    }
+    m.pairs = uint64_t(std::count_if(m.nbr.begin(), m.nbr.end(), [](int32_t v) { return v >= 0; }));
+    m.check = spotCheck(l, m, x, w, b, out.features.download());
+    const double flops = 2.0 * double(m.pairs) * l.cin * l.cout;
+    // Results stay alive until the submit has run: their buffers are bound by the recorded work.
+    m.fwd_ms = 1e3 * timeMedian([&] {
+      SparseTensor y = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu);
+      stream.submitAndWait();
+    }, options.min_seconds);
+    if (options.backward) {
+      Tensor grad_out = Tensor::fromHost(*ctx, "dY", out.rows(), l.cout, out.features.download());
+      m.bwd_ms = 1e3 * timeMedian([&] {
+        SparseConvGradients g = sparseConvBackward(stream, manager, in, spec, weights, grad_out);
+        stream.submitAndWait();
+      }, options.min_seconds);
+    }
+    const bool good = m.check < 1e-4;
+    ok = ok && good;
+    std::printf("%-11s %4u->%-4u %3d %7llu %7llu %9llu %9.2f %8.1f %9.2f %8.1f%s\n", l.name, l.cin, l.cout,
+                l.stride, (unsigned long long)m.n_in, (unsigned long long)m.n_out, (unsigned long long)m.pairs,
+                m.fwd_ms, flops / (m.fwd_ms * 1e6), m.bwd_ms, m.bwd_ms > 0 ? 2 * flops / (m.bwd_ms * 1e6) : 0.0,
+                good ? "" : "  CHECK FAILED");
+    std::fflush(stdout);
+    measured.push_back(std::move(m));
+  }
+  if (!options.export_path.empty()) {
+    writeExport(options.export_path, measured);
+    std::printf("kernel maps written to %s (run tools/sparse_conv_torch.py %s)\n", options.export_path.c_str(),
+                options.export_path.c_str());
+  }
+  return ok ? 0 : 1;
+}
+
+}  // namespace lightloc::bench

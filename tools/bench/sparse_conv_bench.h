@@ -1,0 +1,21 @@
+// The sparse convolution benchmark (lightloc-bench sparse): LightLoc's encoder layers on a
+// voxelized LiDAR frame, per layer ms and GFLOP/s forward and backward, and an export of the
+// coordinates' kernel maps for the PyTorch CPU peer tools/sparse_conv_torch.py.
+#pragma once
+
+#include <string>
+
+namespace lightloc::bench {
+
+struct SparseBenchOptions {
+  std::string scan;                 // KITTI .bin (float32 x, y, z, intensity); "" = synthetic frame
+  float voxel_size = 0.25f;         // metres (LightLoc Oxford)
+  double min_seconds = 0.5;         // timing budget per layer and direction
+  std::string export_path = "sparse_conv_layers.bin";  // kernel maps for the PyTorch peer; "" = none
+  bool backward = true;             // time the backward pass too
+};
+
+// Runs the benchmark and prints the table; returns 1 when a device result fails its spot check.
+int runSparseConvBench(const SparseBenchOptions& options);
+
+}  // namespace lightloc::bench
