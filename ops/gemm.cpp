@@ -73,13 +73,18 @@ Dims checkShapes(Transpose t, const Tensor& a, const Tensor& b, const Tensor& c,
 
 GemmTiles gemmTiles(const rt::Context& context, Transpose t) {
   const uint32_t sg = context.limits().subgroup_size;
-  // Measured on lavapipe (../shared/reference/lavapipe-perf.md): 12 rows per subgroup of 8 is the
-  // best NN shape at 256-bit width, 16 rows at 512-bit (subgroup 16); the TN kernel is correct and
-  // fastest with 8 rows. GPUs with wide subgroups use 8 rows for occupancy.
-  if (t == Transpose::TN) return {sg, 8};
-  if (sg <= 8) return {sg, 12};
-  if (sg == 16) return {sg, 16};
+  // Measured with `lightloc-bench gemm --sweep` on lavapipe (2 cores, subgroup 8): 16 rows per
+  // subgroup is the fastest NN/NT/TN shape (NN 59 vs 53 GFLOP/s at 12 rows; 24 rows spill); the
+  // TN loop-count cap in gemm() keeps 16 rows correct for any K. GPUs with wide subgroups use 8
+  // rows, which keeps more workgroups in flight.
+  if (sg <= 16) return {sg, 16};
   return {sg, 8};
+}
+
+uint64_t gemmTnChunk(const rt::Context&) {
+  // Chunking the reduction into cache-sized pieces measured no faster on lavapipe (--sweep), so
+  // no device chunks it by default; the option stays for tuning.
+  return 0;
 }
 
 void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Tensor& c, const GemmEpilogue& e,
@@ -143,8 +148,9 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   // the TN kernel runs K / (rows of A per fetch round) iterations, so cap K per dispatch well below.
   const uint64_t rows_per_round = tiles.subgroup / (tiles.rows / 4);
   const uint64_t loop_cap = kMaxLoopIterations * rows_per_round;
-  const uint64_t step =
-      std::min(loop_cap, std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1));
+  uint64_t step = std::min(loop_cap, std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1));
+  const uint64_t tuned_chunk = options.tn_k_chunk ? options.tn_k_chunk : gemmTnChunk(ctx);
+  if (tuned_chunk) step = std::min(step, tuned_chunk);
   const uint64_t groups_y = (d.m + tiles.rows - 1) / tiles.rows;
   if (d.k > step && e.relu) {
     throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");

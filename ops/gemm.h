@@ -37,6 +37,7 @@ struct GemmTiles {
 struct GemmOptions {
   GemmTiles tiles{0, 0};            // {0, 0}: the device's tuned tiles
   uint64_t max_binding_bytes = 0;   // 0: device limits; smaller values force chunking (tests)
+  uint64_t tn_k_chunk = 0;          // TN: rows of the reduction per dispatch (0: the device's tuned value)
 };
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.
@@ -45,6 +46,8 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
 
 // The tuned tiles for `t` on the context's device.
 GemmTiles gemmTiles(const rt::Context& context, Transpose t);
+// The tuned TN reduction chunk (rows of A and B per dispatch) on the context's device; 0 = unchunked.
+uint64_t gemmTnChunk(const rt::Context& context);
 
 // 2 * M * N * K.
 inline double gemmFlops(uint64_t m, uint64_t n, uint64_t k) { return 2.0 * double(m) * double(n) * double(k); }

@@ -62,8 +62,13 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
     configs.push_back({ops::Transpose::NT, {sg, tm}, {}});
     configs.push_back({ops::Transpose::NN, {sg, tm}, {}});
   }
-  for (uint32_t tm : {4u, 8u, 16u}) {
-    if (sg % (tm / 4) == 0) configs.push_back({ops::Transpose::TN, {sg, tm}, {}});
+  std::vector<uint64_t> tn_chunks;
+  for (uint32_t tm : {8u, 16u}) {
+    if (sg % (tm / 4) != 0) continue;
+    for (uint64_t chunk : {512ull, 2048ull, 8192ull, 1ull << 40}) {
+      configs.push_back({ops::Transpose::TN, {sg, tm}, {}});
+      tn_chunks.push_back(chunk);
+    }
   }
   const uint64_t m = 16384, n = 512, k = 512;
   RowMatrix a = RowMatrix::Random(m, k), b = RowMatrix::Random(k, n);
@@ -72,9 +77,11 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
   ops::Tensor tc(ctx, "C", m, n), tw(ctx, "W", n, n);
   rt::Stream stream(ctx);
   for (int round = 0; round < 3; ++round) {
+    size_t tn_index = 0;
     for (auto& c : configs) {
       ops::GemmOptions o;
       o.tiles = c.tiles;
+      if (c.t == ops::Transpose::TN) o.tn_k_chunk = tn_chunks[tn_index++];
       const double t = timeMedian([&] {
         if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
         else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
@@ -83,11 +90,17 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
       c.gflops.push_back(ops::gemmFlops(m, n, k) / t * 1e-9);
     }
   }
-  std::printf("\n%-4s %-8s %-8s %12s   (16384x512x512, median of 3 interleaved rounds)\n", "form", "lanes", "rows",
-              "GFLOP/s");
+  std::printf("\n%-4s %-8s %-8s %-10s %12s   (16384x512x512, median of 3 interleaved rounds)\n", "form", "lanes",
+              "rows", "K chunk", "GFLOP/s");
+  size_t tn_index = 0;
   for (auto& c : configs) {
     std::sort(c.gflops.begin(), c.gflops.end());
-    std::printf("%-4s %-8u %-8u %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, c.gflops[1]);
+    std::string chunk = "-";
+    if (c.t == ops::Transpose::TN) {
+      const uint64_t v = tn_chunks[tn_index++];
+      chunk = v >= (1ull << 40) ? "none" : std::to_string(v);
+    }
+    std::printf("%-4s %-8u %-8u %-10s %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(), c.gflops[1]);
   }
   return 0;
 }
