@@ -79,9 +79,15 @@ def main():
               "(Debian python3-torch: scripts/install-deps.sh --bench)", file=sys.stderr)
         return 2
     torch.manual_seed(0)
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, "
+    a, b = torch.randn(2048, 512), torch.randn(512, 512)
+    sgemm = 2.0 * 2048 * 512 * 512 / (median_ms(lambda: a @ b, 0.2) * 1e6)
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, sgemm {sgemm:.1f} GFLOP/s, "
           f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '(unset)')}, "
           f"GLIBC_TUNABLES={os.environ.get('GLIBC_TUNABLES', '(unset)')}")
+    if sgemm < 20.0:
+        # Debian's torch calls whatever libblas.so.3 the alternatives point to.
+        print("sparse_conv_torch.py: warning: sgemm is slow; libblas.so.3 is probably the reference BLAS "
+              "(install libopenblas0-pthread), so these figures flatter the Vulkan side", file=sys.stderr)
     print(f"{'layer':<11} {'channels':>9} {'pairs':>9} {'fwd_ms':>9} {'GFLOP/s':>8} {'fwdbwd_ms':>10} "
           f"{'vk_fwd_ms':>9} {'vk/torch':>8} {'vk_bwd_ms':>9}")
     for layer in layers:
