@@ -3,6 +3,7 @@
 #include "ops/gemm.h"
 
 #include "ops/shape_check.h"
+#include "ops/transpose.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
 
@@ -67,6 +68,46 @@ Dims checkShapes(Transpose t, const Tensor& a, const Tensor& b, const Tensor& c,
   }
   if (d.m > UINT32_MAX || d.n > UINT32_MAX || d.k > UINT32_MAX) throw Error(what + "dimension exceeds 2^32");
   return d;
+}
+
+// Bytes of scratch per chunk of the transposed TN path: at most the allocator's shared-block
+// size, so the scratch is carved from warm, reused memory (fresh pages cost ~10 us each here).
+constexpr uint64_t kTnScratchBytes = 32ull << 20;
+
+// On CPU devices the NN kernel is ~2.5x faster than the TN kernel (tools/bench --sweep), and a
+// transpose costs one memory pass: C = A^T B runs as transpose(A chunk) then NN, chunk by chunk.
+bool useTransposedTn(const rt::Context& ctx, const GemmOptions& o) {
+  return o.tn_path == TnPath::Transpose || (o.tn_path == TnPath::Auto && ctx.isLavapipe());
+}
+
+void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor& c, const GemmEpilogue& e,
+                       const GemmOptions& options, const Dims& d, uint64_t limit_storage) {
+  rt::Context& ctx = c.context();
+  if (d.k == 0) {
+    GemmOptions direct = options;
+    direct.tn_path = TnPath::Direct;
+    gemm(stream, Transpose::TN, a, b, c, e, direct);
+    return;
+  }
+  // Rows of the reduction per chunk: the M x kc scratch must fit the scratch budget and a
+  // binding, and the NN kernel loops kc / 4 times.
+  const uint64_t budget = std::min(kTnScratchBytes, limit_storage);
+  uint64_t kc = std::max<uint64_t>(budget / (4 * std::max<uint64_t>(d.m, 1)) / 4 * 4, 4);
+  kc = std::min({kc, 4 * kMaxLoopIterations, paddedStride(d.k)});
+  if (d.k > kc && e.relu) throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");
+  Tensor scratch(ctx, c.name() + ".tn_transposed", d.m, std::min(kc, d.k));
+  stream.keepAlive(std::make_shared<Tensor>(scratch));
+  GemmOptions nn = options;
+  nn.tiles = {0, 0};
+  for (uint64_t k0 = 0; k0 < d.k; k0 += kc) {
+    const uint64_t rows = std::min(kc, d.k - k0);
+    Tensor at = rows == scratch.cols() ? scratch : Tensor(ctx, c.name() + ".tn_transposed_tail", d.m, rows);
+    if (rows != scratch.cols()) stream.keepAlive(std::make_shared<Tensor>(at));
+    transpose(stream, a.rowSlice(k0, rows), at);
+    GemmEpilogue chunk = e;
+    if (k0 > 0) chunk = {nullptr, false, true};  // bias and the caller's accumulate apply once
+    gemm(stream, Transpose::NN, at, b.rowSlice(k0, rows), c, chunk, nn);
+  }
 }
 
 }  // namespace
@@ -136,6 +177,11 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
       stream.dispatch(p, {a.rowView(r0, rows), b.view(), bias.view(), c.rowView(r0, rows)}, &params, groups_x,
                       (rows + tiles.rows - 1) / tiles.rows, label, gemmFlops(rows, d.n, d.k));
     }
+    return;
+  }
+
+  if (useTransposedTn(ctx, options)) {
+    gemmTnByTranspose(stream, a, b, c, e, options, d, limit_storage);
     return;
   }
 

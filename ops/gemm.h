@@ -33,11 +33,15 @@ struct GemmTiles {
   uint32_t rows = 8;
 };
 
+// How TN (C = A^T B) runs: its own kernel, or a transpose of A followed by the NN kernel.
+enum class TnPath { Auto, Direct, Transpose };
+
 // Per-call options; defaults come from the device.
 struct GemmOptions {
   GemmTiles tiles{0, 0};            // {0, 0}: the device's tuned tiles
   uint64_t max_binding_bytes = 0;   // 0: device limits; smaller values force chunking (tests)
   uint64_t tn_k_chunk = 0;          // TN: rows of the reduction per dispatch (0: the device's tuned value)
+  TnPath tn_path = TnPath::Auto;    // Auto: transpose + NN on CPU devices, the direct kernel elsewhere
 };
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.

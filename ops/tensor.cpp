@@ -41,7 +41,7 @@ rt::Context& Tensor::context() const {
 
 rt::BufferView Tensor::view() const {
   if (!buffer_) throw Error("use of an undefined tensor");
-  return {buffer_.get(), 0, bytes()};
+  return {buffer_.get(), offset_, bytes()};
 }
 
 rt::BufferView Tensor::rowView(uint64_t first, uint64_t count) const {
@@ -50,41 +50,55 @@ rt::BufferView Tensor::rowView(uint64_t first, uint64_t count) const {
     throw Error("rows [" + std::to_string(first) + ", " + std::to_string(first + count) + ") are outside tensor '" +
                 name() + "' with " + std::to_string(rows_) + " rows");
   }
-  return {buffer_.get(), first * stride_ * 4, count * stride_ * 4};
+  return {buffer_.get(), offset_ + first * stride_ * 4, count * stride_ * 4};
+}
+
+Tensor Tensor::rowSlice(uint64_t first, uint64_t count) const {
+  rt::BufferView v = rowView(first, count);
+  Tensor t = *this;
+  t.offset_ = v.offset;
+  t.rows_ = count;
+  return t;
 }
 
 template <typename T>
-static void uploadPadded(rt::Buffer& buffer, uint64_t rows, uint64_t cols, uint64_t stride, std::span<const T> data) {
+static void uploadPadded(rt::Buffer& buffer, uint64_t offset, uint64_t rows, uint64_t cols, uint64_t stride,
+                         std::span<const T> data) {
   if (data.size() != rows * cols) {
     throw Error("upload to tensor '" + buffer.name() + "' (" + std::to_string(rows) + " x " + std::to_string(cols) +
                 ") got " + std::to_string(data.size()) + " values");
   }
   if (stride == cols) {
-    rt::writeBuffer(buffer, 0, data.data(), data.size() * 4);
+    rt::writeBuffer(buffer, offset, data.data(), data.size() * 4);
     return;
   }
   std::vector<T> padded(rows * stride, T{});
   for (uint64_t r = 0; r < rows; ++r) std::memcpy(&padded[r * stride], &data[r * cols], cols * 4);
-  rt::writeBuffer(buffer, 0, padded.data(), padded.size() * 4);
+  rt::writeBuffer(buffer, offset, padded.data(), padded.size() * 4);
 }
 
 template <typename T>
-static std::vector<T> downloadPadded(const rt::Buffer& buffer, uint64_t rows, uint64_t cols, uint64_t stride) {
+static std::vector<T> downloadPadded(const rt::Buffer& buffer, uint64_t offset, uint64_t rows, uint64_t cols,
+                                     uint64_t stride) {
   std::vector<T> padded(rows * stride);
-  rt::readBuffer(buffer, 0, padded.data(), padded.size() * 4);
+  rt::readBuffer(buffer, offset, padded.data(), padded.size() * 4);
   if (stride == cols) return padded;
   std::vector<T> out(rows * cols);
   for (uint64_t r = 0; r < rows; ++r) std::memcpy(&out[r * cols], &padded[r * stride], cols * 4);
   return out;
 }
 
-void Tensor::upload(std::span<const float> data) { uploadPadded<float>(*buffer_, rows_, cols_, stride_, data); }
-void Tensor::uploadInts(std::span<const int32_t> data) {
-  uploadPadded<int32_t>(*buffer_, rows_, cols_, stride_, data);
+void Tensor::upload(std::span<const float> data) {
+  uploadPadded<float>(*buffer_, offset_, rows_, cols_, stride_, data);
 }
-std::vector<float> Tensor::download() const { return downloadPadded<float>(*buffer_, rows_, cols_, stride_); }
+void Tensor::uploadInts(std::span<const int32_t> data) {
+  uploadPadded<int32_t>(*buffer_, offset_, rows_, cols_, stride_, data);
+}
+std::vector<float> Tensor::download() const {
+  return downloadPadded<float>(*buffer_, offset_, rows_, cols_, stride_);
+}
 std::vector<int32_t> Tensor::downloadInts() const {
-  return downloadPadded<int32_t>(*buffer_, rows_, cols_, stride_);
+  return downloadPadded<int32_t>(*buffer_, offset_, rows_, cols_, stride_);
 }
 
 }  // namespace lightloc::ops

@@ -46,6 +46,8 @@ class Tensor {
   rt::BufferView view() const;
   // Rows [first, first + count) as a binding (for chunked dispatches).
   rt::BufferView rowView(uint64_t first, uint64_t count) const;
+  // Rows [first, first + count) as a tensor sharing this tensor's memory (writes are shared).
+  Tensor rowSlice(uint64_t first, uint64_t count) const;
 
   // Uploads rows * cols floats (row-major, unpadded); synchronous.
   void upload(std::span<const float> data);
@@ -58,6 +60,7 @@ class Tensor {
 
  private:
   std::shared_ptr<rt::Buffer> buffer_;
+  uint64_t offset_ = 0;  // bytes into the buffer where row 0 starts (row slices)
   uint64_t rows_ = 0, cols_ = 0, stride_ = 0;
   DType dtype_ = DType::F32;
 };

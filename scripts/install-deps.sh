@@ -13,7 +13,9 @@ packages=(
   libembree-dev libhdf5-dev libnanoflann-dev zlib1g-dev
 )
 if [[ "${1:-}" == "--bench" ]]; then
-  packages+=(python3-torch python3-numpy)
+  # OpenBLAS: without it Debian's torch and numpy fall back to the reference BLAS (3-6 GFLOP/s),
+  # and the side-by-side peers would be artificially slow.
+  packages+=(python3-torch python3-numpy libopenblas0-pthread)
 fi
 
 missing=()

@@ -36,7 +36,16 @@ std::pair<uint64_t, uint64_t> shapeB(Transpose t, const GemmCase& g) {
 class GemmTest : public GpuTest {
  protected:
   // Runs gemm on the device and the reference on the host, and compares.
+  // TN has two paths (its own kernel, and transpose + NN); unless told, both are checked.
   void check(Transpose t, GemmCase g, bool bias, bool relu, bool accumulate, GemmOptions options = {}) {
+    if (t == Transpose::TN && options.tn_path == TnPath::Auto) {
+      for (TnPath path : {TnPath::Direct, TnPath::Transpose}) {
+        SCOPED_TRACE(path == TnPath::Direct ? "direct TN kernel" : "transpose + NN");
+        options.tn_path = path;
+        check(t, g, bias, relu, accumulate, options);
+      }
+      return;
+    }
     SCOPED_TRACE(std::string(name(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (bias ? " bias" : "") + (relu ? " relu" : "") + (accumulate ? " acc" : ""));
     auto [ar, ac] = shapeA(t, g);

@@ -63,6 +63,8 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
     configs.push_back({ops::Transpose::NN, {sg, tm}, {}});
   }
   std::vector<uint64_t> tn_chunks;
+  configs.push_back({ops::Transpose::TN, {sg, 0}, {}});  // rows 0: transpose + NN with tuned tiles
+  tn_chunks.push_back(0);
   for (uint32_t tm : {8u, 16u}) {
     if (sg % (tm / 4) != 0) continue;
     for (uint64_t chunk : {512ull, 2048ull, 8192ull, 1ull << 40}) {
@@ -81,7 +83,11 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
     for (auto& c : configs) {
       ops::GemmOptions o;
       o.tiles = c.tiles;
-      if (c.t == ops::Transpose::TN) o.tn_k_chunk = tn_chunks[tn_index++];
+      if (c.t == ops::Transpose::TN) {
+        o.tn_k_chunk = tn_chunks[tn_index++];
+        o.tn_path = c.tiles.rows == 0 ? ops::TnPath::Transpose : ops::TnPath::Direct;
+        if (c.tiles.rows == 0) o.tiles = {0, 0};
+      }
       const double t = timeMedian([&] {
         if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
         else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
@@ -98,7 +104,7 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
     std::string chunk = "-";
     if (c.t == ops::Transpose::TN) {
       const uint64_t v = tn_chunks[tn_index++];
-      chunk = v >= (1ull << 40) ? "none" : std::to_string(v);
+      chunk = v >= (1ull << 40) ? "none" : v == 0 ? "via NN" : std::to_string(v);
     }
     std::printf("%-4s %-8u %-8u %-10s %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(), c.gflops[1]);
   }

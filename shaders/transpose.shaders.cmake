@@ -1,0 +1,1 @@
+lightloc_shader(transpose SOURCE transpose.comp)
