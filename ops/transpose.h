@@ -8,7 +8,8 @@
 
 namespace lightloc::ops {
 
-// out (cols x rows) = in (rows x cols)^T.
+// out (cols x rows) = in (rows x cols)^T. Each tensor must fit one binding (the Stream names a
+// tensor that does not); the GEMM calls it on chunks that do.
 void transpose(rt::Stream& stream, const Tensor& in, Tensor& out);
 
 // CPU reference on unpadded row-major data.
