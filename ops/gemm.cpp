@@ -112,7 +112,7 @@ void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
 
 }  // namespace
 
-GemmTiles gemmTiles(const rt::Context& context, Transpose t) {
+GemmTiles gemmTiles(const rt::Context& context, Transpose) {
   const uint32_t sg = context.limits().subgroup_size;
   // Measured with `lightloc-bench gemm --sweep` on lavapipe (2 cores, subgroup 8): 16 rows per
   // subgroup is the fastest NN/NT/TN shape (NN 59 vs 53 GFLOP/s at 12 rows; 24 rows spill); the

@@ -48,7 +48,7 @@ struct GemmOptions {
 void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Tensor& c,
           const GemmEpilogue& epilogue = {}, const GemmOptions& options = {});
 
-// The tuned tiles for `t` on the context's device.
+// The tuned tiles on the context's device (today the same for every transpose).
 GemmTiles gemmTiles(const rt::Context& context, Transpose t);
 // The tuned TN reduction chunk (rows of A and B per dispatch) on the context's device; 0 = unchunked.
 uint64_t gemmTnChunk(const rt::Context& context);
