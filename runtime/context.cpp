@@ -26,9 +26,9 @@ VKAPI_ATTR VkBool32 VKAPI_CALL onValidationMessage(VkDebugUtilsMessageSeverityFl
 
 bool hasLayer(const char* name) {
   uint32_t count = 0;
-  vkEnumerateInstanceLayerProperties(&count, nullptr);
+  LL_VK_CHECK(vkEnumerateInstanceLayerProperties(&count, nullptr));
   std::vector<VkLayerProperties> layers(count);
-  vkEnumerateInstanceLayerProperties(&count, layers.data());
+  LL_VK_CHECK(vkEnumerateInstanceLayerProperties(&count, layers.data()));
   for (const auto& l : layers) {
     if (std::strcmp(l.layerName, name) == 0) return true;
   }
