@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <random>
 #include <vector>
@@ -126,6 +127,8 @@ int runHeadsBench(const HeadsBenchOptions& o) {
   const std::string command = "env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE GLIBC_TUNABLES=glibc.malloc.hugetlb=1 "
                               "/usr/bin/python3 '" + script.string() + "' --rows " + std::to_string(o.rows) +
                               " --classes " + std::to_string(o.classes) + " --steps " + std::to_string(o.steps) +
+                              // torch here defaults to 1 thread: give it every core lavapipe uses
+                              " --threads " + std::to_string(std::max(1u, std::thread::hardware_concurrency())) +
                               " > '" + out.string() + "'";
   const int rc = std::system(command.c_str());
   nlohmann::json peer;
