@@ -4,6 +4,7 @@
 #include "lightloc/data/sim/scene_config.h"
 #include "lightloc/data/sim/simulation.h"
 #include "tools/lightloc/command.h"
+#include "tools/lightloc/progress_bar.h"
 
 #include <cstdio>
 #include <memory>
@@ -25,19 +26,6 @@ struct SimulateArgs {
   int threads = 2;
 };
 
-// Redraws one stderr line: bar, frames done, frames/s and time left.
-void printProgress(const data::sim::SurveyProgress& p) {
-  constexpr int kWidth = 30;
-  const double fraction = p.frames_total ? static_cast<double>(p.frames_done) / p.frames_total : 1.0;
-  const int filled = static_cast<int>(fraction * kWidth);
-  const double rate = p.elapsed_s > 0.0 ? p.frames_done / p.elapsed_s : 0.0;
-  const double eta = rate > 0.0 ? (p.frames_total - p.frames_done) / rate : 0.0;
-  std::fprintf(stderr, "\r%-8s [%s%s] %zu/%zu  %.1f frames/s  ETA %4.0f s ", p.drive.c_str(),
-               std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(), p.frames_done,
-               p.frames_total, rate, eta);
-  if (p.frames_done == p.frames_total) std::fprintf(stderr, "\n");
-}
-
 int runSimulate(const SimulateArgs& args) {
   data::sim::SceneConfig scene = data::sim::loadSceneConfig(args.scene.empty() ? data::sim::defaultScenePath()
                                                                                : std::filesystem::path(args.scene));
@@ -55,7 +43,16 @@ int runSimulate(const SimulateArgs& args) {
                simulation.sensor().name.c_str(), simulation.sensor().rate_hz,
                simulation.sensor().elevations_deg.size() * simulation.sensor().azimuth_steps,
                simulation.drives().size());
-  const data::sim::SurveySummary summary = data::sim::writeKittiDataset(simulation, args.out, printProgress);
+  std::unique_ptr<ProgressBar> bar;  // one progress line per drive
+  std::string bar_drive;
+  auto progress = [&](const data::sim::SurveyProgress& p) {
+    if (!bar || bar_drive != p.drive) {
+      bar = std::make_unique<ProgressBar>(p.drive, p.frames_total, "frames");
+      bar_drive = p.drive;
+    }
+    bar->update(p.frames_done, p.elapsed_s);
+  };
+  const data::sim::SurveySummary summary = data::sim::writeKittiDataset(simulation, args.out, progress);
   std::printf("wrote %zu frames (%.0f points/frame) to %s\n", summary.frames,
               summary.frames ? static_cast<double>(summary.points) / summary.frames : 0.0,
               summary.manifest.string().c_str());
