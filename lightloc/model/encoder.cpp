@@ -1,0 +1,156 @@
+// The encoder as a fixed sequence of sparse convolutions with two feature additions.
+#include "lightloc/model/encoder.h"
+
+#include "ops/elementwise.h"
+#include "runtime/error.h"
+
+#include <cmath>
+#include <memory>
+#include <random>
+
+namespace lightloc::model {
+
+namespace {
+
+// Layer indices in encoderLayers() order.
+enum LayerIndex : size_t {
+  kConv1,
+  kConv2,
+  kConv3,
+  kConv4,
+  kRes1Conv1,
+  kRes1Conv2,
+  kRes1Conv3,
+  kRes2Conv1,
+  kRes2Conv2,
+  kRes2Conv3,
+  kRes2Skip,
+  kLayerCount
+};
+
+}  // namespace
+
+std::vector<EncoderLayer> encoderLayers(const EncoderConfig& config) {
+  const auto& p = config.conv_planes;
+  if (config.in_channels == 0) throw InputError("encoder config: in_channels must be positive");
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (p[i] == 0) throw InputError("encoder config: conv_planes[" + std::to_string(i) + "] must be positive");
+  }
+  if (p[6] != p[3]) {
+    throw InputError("encoder config: conv_planes[6] (" + std::to_string(p[6]) + ") must equal conv_planes[3] (" +
+                     std::to_string(p[3]) + ") for the res1 skip addition");
+  }
+  // {in, out, kernel size, stride} as in the released layer table.
+  return {
+      {"conv1", {config.in_channels, p[0], 3, 1}, true}, {"conv2", {p[0], p[1], 3, 2}, true},
+      {"conv3", {p[1], p[2], 3, 2}, true},               {"conv4", {p[2], p[3], 3, 2}, true},
+      {"res1_conv1", {p[3], p[4], 3, 1}, true},          {"res1_conv2", {p[4], p[5], 1, 1}, true},
+      {"res1_conv3", {p[5], p[6], 3, 1}, true},          {"res2_conv1", {p[6], p[7], 3, 1}, true},
+      {"res2_conv2", {p[7], p[8], 1, 1}, true},          {"res2_conv3", {p[8], p[8], 3, 1}, true},
+      {"res2_skip", {p[3], p[8], 1, 1}, false},
+  };
+}
+
+uint64_t encoderParameterCount(const EncoderConfig& config) {
+  uint64_t count = 0;
+  for (const EncoderLayer& layer : encoderLayers(config)) {
+    count += (uint64_t(layer.conv.volume()) * layer.conv.in_channels + 1) * layer.conv.out_channels;
+  }
+  return count;
+}
+
+Encoder::Encoder(rt::Context& context, const EncoderConfig& config)
+    : context_(context), config_(config), layers_(encoderLayers(config)) {
+  std::mt19937_64 rng(config.seed);
+  weights_.reserve(layers_.size());
+  for (const EncoderLayer& layer : layers_) {
+    const uint64_t rows = uint64_t(layer.conv.volume()) * layer.conv.in_channels;
+    const uint64_t cout = layer.conv.out_channels;
+    const std::string prefix = layer.name + ".net.0.";
+    // Frozen: no gradient tensors, so the parameters cost only their values in device memory.
+    LayerWeights w{ops::Parameter{prefix + "kernel", ops::Tensor(context, prefix + "kernel", rows, cout), {}, false},
+                   ops::Parameter{prefix + "bias", ops::Tensor(context, prefix + "bias", 1, cout), {}, false}};
+    const float bound = 1.0f / std::sqrt(static_cast<float>(rows));
+    std::uniform_real_distribution<float> uniform(-bound, bound);
+    std::vector<float> kernel(rows * cout), bias(cout);
+    for (float& v : kernel) v = uniform(rng);
+    for (float& v : bias) v = uniform(rng);
+    w.kernel.value.upload(kernel);
+    w.bias.value.upload(bias);
+    weights_.push_back(std::move(w));
+  }
+}
+
+uint64_t Encoder::parameterCount() const {
+  uint64_t count = 0;
+  for (const LayerWeights& w : weights_) count += w.kernel.value.numel() + w.bias.value.numel();
+  return count;
+}
+
+ops::sparse::SparseTensor Encoder::forward(rt::Stream& stream, ops::sparse::CoordinateManager& manager,
+                                           const ops::sparse::SparseTensor& in) {
+  if (!in.map) throw InputError("encoder input: sparse tensor has no coordinate map");
+  if (in.tensorStride() != 1) {
+    throw InputError("encoder input: tensor stride is " + std::to_string(in.tensorStride()) + ", expected 1");
+  }
+  if (!in.features.defined() || in.features.cols() != config_.in_channels || in.features.rows() != in.rows()) {
+    throw InputError("encoder input: features are " + std::to_string(in.features.rows()) + " x " +
+                     std::to_string(in.features.cols()) + ", expected " + std::to_string(in.rows()) + " x " +
+                     std::to_string(config_.in_channels));
+  }
+  ops::sparse::SparseTensor x = runLayer(stream, manager, kConv1, in);
+  x = runLayer(stream, manager, kConv2, x);
+  x = runLayer(stream, manager, kConv3, x);
+  ops::sparse::SparseTensor res = runLayer(stream, manager, kConv4, x);
+
+  x = runLayer(stream, manager, kRes1Conv1, res);
+  x = runLayer(stream, manager, kRes1Conv2, x);
+  x = runLayer(stream, manager, kRes1Conv3, x);
+  // As released: no ReLU after either addition, so the output features can be negative.
+  res = addFeatures(stream, res, x, "encoder.res1");
+
+  x = runLayer(stream, manager, kRes2Conv1, res);
+  x = runLayer(stream, manager, kRes2Conv2, x);
+  x = runLayer(stream, manager, kRes2Conv3, x);
+  const ops::sparse::SparseTensor skip = runLayer(stream, manager, kRes2Skip, res);
+  return addFeatures(stream, skip, x, "encoder.out");
+}
+
+ops::sparse::SparseTensor Encoder::runLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
+                                            const ops::sparse::SparseTensor& in) {
+  static_assert(kLayerCount == 11, "the released encoder has 11 convolutions");
+  const EncoderLayer& layer = layers_.at(index);
+  const LayerWeights& w = weights_.at(index);
+  ops::sparse::SparseTensor out =
+      ops::sparse::sparseConvForward(stream, manager, in, layer.conv, w.kernel.value, &w.bias.value, layer.relu);
+  // Building a new kernel map submits the stream, which releases what it kept alive, before the
+  // convolution binding `in` is recorded; forward() then drops `in`, so the stream must hold it.
+  stream.keepAlive(std::make_shared<ops::Tensor>(in.features));
+  return out;
+}
+
+ops::sparse::SparseTensor Encoder::addFeatures(rt::Stream& stream, const ops::sparse::SparseTensor& a,
+                                               const ops::sparse::SparseTensor& b, const std::string& name) {
+  if (a.map != b.map) throw Error(name + ": the summed features live on different coordinate maps");
+  ops::sparse::SparseTensor sum{a.map, ops::Tensor(context_, name, a.features.rows(), a.features.cols())};
+  ops::add(stream, a.features, b.features, sum.features);
+  stream.keepAlive(std::make_shared<ops::Tensor>(sum.features));  // res1's sum is dropped before the submit
+  return sum;
+}
+
+const ops::Tensor& Encoder::forward(rt::Stream&, const ops::Tensor&, const ops::ForwardContext&) {
+  throw Error("encoder: a sparse network needs coordinates; call forward(stream, manager, sparse tensor)");
+}
+
+const ops::Tensor* Encoder::backward(rt::Stream&, const ops::Tensor&, const ops::BackwardOptions&) {
+  throw Error("encoder: frozen in LightLoc, it has no backward");
+}
+
+void Encoder::collectParameters(std::vector<ops::Parameter*>& out) {
+  for (LayerWeights& w : weights_) {
+    out.push_back(&w.kernel);
+    out.push_back(&w.bias);
+  }
+}
+
+}  // namespace lightloc::model
