@@ -304,12 +304,16 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
   if (isPlainGemm(spec)) {
     Tensor out(ctx, "sparse conv 1x1 output", in.rows(), spec.out_channels);
     gemm(stream, Transpose::NN, in.features, weights, out, epilogue);
-    stream.keepAlive(std::make_shared<Tensor>(out));  // safe even if the caller drops it before the submit
+    stream.keepAlive(std::make_shared<Tensor>(in.features));  // safe even if the caller drops them
+    stream.keepAlive(std::make_shared<Tensor>(out));          // before the submit
     return {in.map, std::move(out)};
   }
   const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
   Tensor out(ctx, "sparse conv output", km.out->rows(), spec.out_channels);
   convolveWith(stream, km.nbr, km.tiled, false, in.features, weights, out, epilogue, options);
+  // Building the kernel map may have submitted (and released what the stream held); the recorded
+  // convolution reads `in`, which a caller chaining x = conv(x) drops before the next submit.
+  stream.keepAlive(std::make_shared<Tensor>(in.features));
   stream.keepAlive(std::make_shared<Tensor>(out));
   return {km.out, std::move(out)};
 }
