@@ -1,5 +1,6 @@
 // Launchers for shaders/activation.comp (row-chunked to respect binding limits) and references.
 #include "ops/activation.h"
+#include "ops/launch_limits.h"
 
 #include "ops/elementwise.h"
 #include "ops/shape_check.h"
@@ -27,9 +28,7 @@ void run(rt::Stream& stream, Op op, const Tensor& x, const Tensor& y, Tensor& ou
   using K = rt::BindingKind;
   const rt::Pipeline& pipe = ctx.pipelines().get(
       {"activation", {K::TexelVec4, K::TexelVec4, K::Storage}, sizeof(ActivationParams), {kWorkgroup}});
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  const uint64_t step = std::max<uint64_t>(limit / (out.stride() * 4), 1);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     ActivationParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),

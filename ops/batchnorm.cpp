@@ -2,6 +2,7 @@
 // then ops/reduce.h's tree), shaders/batchnorm_finalize.comp for the per-feature numbers,
 // shaders/batchnorm_apply.comp for the elementwise passes, shaders/batchnorm_fold.comp; references.
 #include "ops/batchnorm.h"
+#include "ops/launch_limits.h"
 
 #include "ops/elementwise.h"
 #include "ops/reduce.h"
@@ -50,12 +51,6 @@ constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kRowsPerChunk = 256;  // as ops/reduce.cpp
 using K = rt::BindingKind;
 
-// Rows per dispatch so that no row-chunked binding of `t` exceeds the device's limits.
-uint64_t chunkRows(const rt::Context& ctx, const Tensor& t) {
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  return std::max<uint64_t>(limit / std::max<uint64_t>(t.stride() * 4, 16), 1);
-}
 
 void requireVector(const char* op, const Tensor& t, uint64_t cols, const char* what) {
   requireDefined(op, t, what);
@@ -89,7 +84,7 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
   const uint64_t chunks = (x.rows() + kRowsPerChunk - 1) / kRowsPerChunk;
   std::vector<std::shared_ptr<Tensor>> partials;
   for (Tensor* out : outs) partials.push_back(std::make_shared<Tensor>(ctx, out->name() + ".partial", chunks, x.cols()));
-  const uint64_t step = std::max<uint64_t>(chunkRows(ctx, x) / kRowsPerChunk, 1) * kRowsPerChunk;
+  const uint64_t step = std::max<uint64_t>(rowsPerDispatch(ctx, x.stride()) / kRowsPerChunk, 1) * kRowsPerChunk;
   const uint64_t groups_x = (x.stride() / 4 + kWorkgroup - 1) / kWorkgroup;
   for (uint64_t r0 = 0; r0 < x.rows(); r0 += step) {
     const uint64_t n = std::min(step, x.rows() - r0);
@@ -137,7 +132,7 @@ void apply(rt::Stream& stream, const Tensor& x, const Tensor& stats, const Tenso
                                    : std::vector<K>{K::TexelVec4, K::TexelVec4, K::Storage};
   const char* shader = backward ? "batchnorm_backward" : "batchnorm_forward";
   const rt::Pipeline& pipe = ctx.pipelines().get({shader, kinds, sizeof(ApplyParams), {kWorkgroup}});
-  const uint64_t step = chunkRows(ctx, out);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     ApplyParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),

@@ -1,5 +1,6 @@
 // Launchers for shaders/concat.comp (row-chunked to respect binding limits) and the reference.
 #include "ops/concat.h"
+#include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
@@ -20,13 +21,6 @@ static_assert(sizeof(ConcatParams) == 24, "must match shaders/concat.comp");
 
 constexpr uint32_t kWorkgroup = 64;
 
-// Rows per dispatch so that no binding of the widest tensor exceeds the device's limits (inputs
-// are R32F texels, the output a storage buffer).
-uint64_t chunkRows(const rt::Context& ctx, uint64_t widest_stride) {
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 4);
-  return std::max<uint64_t>(limit / (widest_stride * 4), 1);
-}
 
 }  // namespace
 
@@ -42,7 +36,7 @@ void concatColumns(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor&
   using K = rt::BindingKind;
   const rt::Pipeline& pipe = ctx.pipelines().get(
       {"concat_join", {K::TexelFloat, K::TexelFloat, K::Storage}, sizeof(ConcatParams), {kWorkgroup}});
-  const uint64_t step = chunkRows(ctx, out.stride());
+  const uint64_t step = rowsPerDispatch(ctx, out.stride(), 4);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
@@ -68,7 +62,7 @@ void sliceColumns(rt::Stream& stream, const Tensor& in, uint64_t first_col, Tens
   using K = rt::BindingKind;
   const rt::Pipeline& pipe =
       ctx.pipelines().get({"concat_slice", {K::TexelFloat, K::Storage}, sizeof(ConcatParams), {kWorkgroup}});
-  const uint64_t step = chunkRows(ctx, in.stride());
+  const uint64_t step = rowsPerDispatch(ctx, in.stride(), 4);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),

@@ -1,5 +1,6 @@
 // Launcher for shaders/dropout.comp (row-chunked to respect binding limits) and its CPU reference.
 #include "ops/dropout.h"
+#include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
@@ -38,9 +39,7 @@ void run(rt::Stream& stream, const Tensor& in, Tensor& out, const DropoutOptions
   using K = rt::BindingKind;
   const rt::Pipeline& pipe =
       ctx.pipelines().get({"dropout", {K::TexelVec4, K::Uniform, K::Storage}, sizeof(DropoutParams), {kWorkgroup}});
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  const uint64_t step = std::max<uint64_t>(limit / (out.stride() * 4), 1);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     DropoutParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),

@@ -1,6 +1,7 @@
 // Launchers for shaders/elementwise.comp; large tensors are processed in row chunks that respect
 // the device's binding limits.
 #include "ops/elementwise.h"
+#include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
@@ -28,18 +29,11 @@ const rt::Pipeline& pipeline(rt::Context& ctx) {
                               {kWorkgroup}});
 }
 
-// Rows per dispatch so that no binding exceeds the device limits.
-uint64_t chunkRows(rt::Context& ctx, const Tensor& t) {
-  const uint64_t row_bytes = std::max<uint64_t>(t.stride() * 4, 16);
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  return std::max<uint64_t>(limit / row_bytes, 1);
-}
 
 void run(rt::Stream& stream, Op op, const Tensor* a, const Tensor* b, Tensor& out, float s, const char* label) {
   rt::Context& ctx = out.context();
   const rt::Pipeline& p = pipeline(ctx);
-  const uint64_t step = chunkRows(ctx, out);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     ElementwiseParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),

@@ -1,5 +1,6 @@
 // Launchers for shaders/l2norm.comp (row-chunked to respect binding limits) and the references.
 #include "ops/l2norm.h"
+#include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
@@ -34,9 +35,7 @@ void run(rt::Stream& stream, bool backward, const Tensor& x, const Tensor* dy, T
                                   : std::vector<K>{K::TexelVec4, K::Storage};
   const rt::Pipeline& pipe = ctx.pipelines().get(
       {backward ? "l2norm_backward" : "l2norm_forward", kinds, sizeof(L2NormParams), {kWorkgroup}});
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  const uint64_t step = std::max<uint64_t>(limit / (out.stride() * 4), 1);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     L2NormParams params{static_cast<uint32_t>(n), static_cast<uint32_t>(out.stride() / 4), eps};

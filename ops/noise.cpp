@@ -1,5 +1,6 @@
 // Launcher for shaders/noise.comp (row-chunked to respect binding limits) and its CPU reference.
 #include "ops/noise.h"
+#include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
@@ -41,9 +42,7 @@ void addGaussianNoise(rt::Stream& stream, const Tensor& in, Tensor& out, const N
   using K = rt::BindingKind;
   const rt::Pipeline& pipe =
       ctx.pipelines().get({"noise", {K::TexelVec4, K::Uniform, K::Storage}, sizeof(NoiseParams), {kWorkgroup}});
-  const uint64_t limit = std::min<uint64_t>(ctx.limits().max_storage_buffer_range,
-                                            ctx.limits().max_texel_buffer_elements * 16);
-  const uint64_t step = std::max<uint64_t>(limit / (out.stride() * 4), 1);
+  const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
     NoiseParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
