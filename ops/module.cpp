@@ -92,39 +92,49 @@ std::string shapeText(const std::vector<uint64_t>& shape) {
 
 }  // namespace
 
-void saveModule(const std::filesystem::path& path, Module& module, const nlohmann::json& metadata) {
-  TensorFile file;
-  file.metadata = metadata.is_null() ? nlohmann::json::object() : metadata;
+void appendModuleTensors(TensorFile& file, Module& module, const std::string& prefix) {
   for (const SavedTensor& s : savedTensors(module)) {
-    NamedTensor host = toHost(*s.tensor, s.name);
+    NamedTensor host = toHost(*s.tensor, prefix + s.name);
     if (s.vector) host.shape = {s.tensor->cols()};
     file.tensors.push_back(std::move(host));
   }
-  writeTensorFile(path, file);
 }
 
-nlohmann::json loadModule(const std::filesystem::path& path, Module& module) {
-  TensorFile file = readTensorFile(path);
-  const std::string source = path.string();
+void loadModuleTensors(const TensorFile& file, Module& module, const std::string& prefix, const std::string& source) {
   const std::vector<SavedTensor> wanted = savedTensors(module);
   std::set<std::string> known;
   // Check every shape before uploading anything, so that a refused file leaves the module intact.
   std::vector<const NamedTensor*> found;
   for (const SavedTensor& s : wanted) {
-    known.insert(s.name);
-    const NamedTensor& host = file.get(s.name, source);
+    const std::string name = prefix + s.name;
+    known.insert(name);
+    const NamedTensor& host = file.get(name, source);
     const std::vector<uint64_t> expected =
         s.vector ? std::vector<uint64_t>{s.tensor->cols()} : std::vector<uint64_t>{s.tensor->rows(), s.tensor->cols()};
     if (host.shape != expected || host.dtype != s.tensor->dtype()) {
-      throw InputError(source + ": tensor '" + s.name + "' has shape " + shapeText(host.shape) + ", expected " +
+      throw InputError(source + ": tensor '" + name + "' has shape " + shapeText(host.shape) + ", expected " +
                        shapeText(expected) + (host.dtype != s.tensor->dtype() ? " (and another dtype)" : ""));
     }
     found.push_back(&host);
   }
   for (const NamedTensor& t : file.tensors) {
-    if (!known.count(t.name)) throw InputError(source + ": unexpected tensor '" + t.name + "' for this module");
+    if (t.name.rfind(prefix, 0) == 0 && !known.count(t.name)) {
+      throw InputError(source + ": unexpected tensor '" + t.name + "' for this module");
+    }
   }
   for (size_t i = 0; i < wanted.size(); ++i) toDevice(*found[i], *wanted[i].tensor, source);
+}
+
+void saveModule(const std::filesystem::path& path, Module& module, const nlohmann::json& metadata) {
+  TensorFile file;
+  file.metadata = metadata.is_null() ? nlohmann::json::object() : metadata;
+  appendModuleTensors(file, module, "");
+  writeTensorFile(path, file);
+}
+
+nlohmann::json loadModule(const std::filesystem::path& path, Module& module) {
+  TensorFile file = readTensorFile(path);
+  loadModuleTensors(file, module, "", path.string());
   return file.metadata;
 }
 

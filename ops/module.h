@@ -6,6 +6,7 @@
 #pragma once
 
 #include "ops/tensor.h"
+#include "ops/tensor_file.h"
 #include "runtime/stream.h"
 
 #include <nlohmann/json.hpp>
@@ -98,6 +99,12 @@ Parameter makeParameter(rt::Context& context, const std::string& name, uint64_t 
 // (Re)allocates `t` as rows x cols called `name` unless it already has that shape (workspaces).
 void ensureShape(rt::Context& context, Tensor& t, const std::string& name, uint64_t rows, uint64_t cols);
 
+// Appends every parameter and buffer of `module` to `file`, names prefixed with `prefix`
+// (e.g. "encoder."), shapes as in saveModule.
+void appendModuleTensors(TensorFile& file, Module& module, const std::string& prefix);
+// Uploads the tensors `prefix` + name of `file` into `module`; InputError naming `source` and the
+// tensor when one is missing, has another shape, or an unknown tensor carries the prefix.
+void loadModuleTensors(const TensorFile& file, Module& module, const std::string& prefix, const std::string& source);
 // Writes every parameter and buffer of `module` (names as in the state dict, shapes as PyTorch
 // stores them: 1-D vectors have shape {n}) and `metadata` to `path` atomically.
 void saveModule(const std::filesystem::path& path, Module& module, const nlohmann::json& metadata = {});

@@ -1,0 +1,143 @@
+// Frame preprocessing and ground truth: host-side point transforms, device voxelization, encoder,
+// and the 8^3 average pooling of the representative points.
+#include "lightloc/model/frame_input.h"
+
+#include "ops/sparse/sparse_pooling.h"
+#include "runtime/error.h"
+
+#include <array>
+#include <cmath>
+#include <memory>
+#include <map>
+#include <tuple>
+
+namespace lightloc::model {
+
+Eigen::Isometry3d Augmentation::transform() const {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(dx, dy, 0.0);
+  return t;
+}
+
+Augmentation drawAugmentation(const AugmentConfig& config, std::mt19937_64& rng) {
+  Augmentation a;
+  if (!config.enabled) return a;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  // Always draw every number so that one frame's draw never shifts the next frame's.
+  const double yaw_gate = unit(rng), yaw = unit(rng);
+  const double x_gate = unit(rng), x = unit(rng);
+  const double y_gate = unit(rng), y = unit(rng);
+  constexpr double kPi = 3.14159265358979323846;
+  if (yaw_gate < config.yaw_probability) a.yaw_rad = (2.0 * yaw - 1.0) * config.yaw_deg * kPi / 180.0;
+  if (x_gate < config.shift_probability) a.dx = (2.0 * x - 1.0) * config.shift_m;
+  if (y_gate < config.shift_probability) a.dy = (2.0 * y - 1.0) * config.shift_m;
+  return a;
+}
+
+void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* sensor_to_world,
+                     const Eigen::Vector3d& mean, const Augmentation& augmentation, const VoxelConfig& voxels,
+                     const std::string& what) {
+  if (points.empty()) throw InputError(what + ": the scan has no point");
+  const bool with_world = sensor_to_world != nullptr;
+  if (!frame_sizes_.empty() && with_world != hasWorld()) {
+    throw InputError(what + ": a batch cannot mix frames with and without a pose");
+  }
+  const Eigen::Isometry3d aug = augmentation.transform();
+  lidar_.reserve(lidar_.size() + 3 * points.size());
+  if (with_world) world_.reserve(world_.size() + 3 * points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector3d p = points[i].head<3>().cast<double>();
+    if (!p.allFinite()) throw InputError(what + ": point " + std::to_string(i) + " is not finite");
+    // World coordinates of the point as stored (before the flip: the released code pairs flipped
+    // points with unflipped poses, reference 3.4, so the flip only changes the encoder's input).
+    if (with_world) {
+      const Eigen::Vector3d w = (*sensor_to_world) * p - mean;
+      for (int k = 0; k < 3; ++k) world_.push_back(static_cast<float>(w[k]));
+    }
+    if (voxels.flip_z) p.z() = -p.z();
+    const Eigen::Vector3d q = aug * p;
+    for (int k = 0; k < 3; ++k) lidar_.push_back(static_cast<float>(q[k]));
+  }
+  frame_sizes_.push_back(points.size());
+}
+
+EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
+                         const FrameBatch& batch, const VoxelConfig& voxels) {
+  if (batch.frames() == 0) throw Error("encodeBatch: the batch has no frame");
+  rt::Context& context = manager.context();
+  const ops::Tensor points = ops::Tensor::fromHost(context, "frame.points", batch.points(), 3, batch.lidar());
+  ops::sparse::Voxelization vox = manager.voxelize(stream, points, batch.frameSizes(), voxels.voxel_size);
+  const std::vector<int32_t> rows = vox.point_rows.downloadInts();
+
+  const uint64_t n = vox.map->rows();
+  std::vector<float> lidar(3 * n), world(batch.hasWorld() ? 3 * n : 0);
+  for (uint64_t r = 0; r < n; ++r) {
+    const uint64_t p = static_cast<uint64_t>(rows[r]);
+    for (int k = 0; k < 3; ++k) {
+      lidar[3 * r + k] = batch.lidar()[3 * p + k];
+      if (batch.hasWorld()) world[3 * r + k] = batch.world()[3 * p + k];
+    }
+  }
+  EncodedBatch out;
+  const std::vector<uint64_t>& in_offsets = vox.map->batchOffsets();
+  for (size_t f = 0; f + 1 < in_offsets.size(); ++f) out.input_voxels.push_back(in_offsets[f + 1] - in_offsets[f]);
+
+  ops::sparse::SparseTensor input{vox.map, ops::Tensor::fromHost(context, "frame.voxel_points", n, 3, lidar)};
+  out.descriptors = encoder.forward(stream, manager, input);
+  const ops::sparse::CoordinateMap& query = *out.descriptors.map;
+  // The pooled map holds the same cells as the encoder's (three stride-2 floors compose to one
+  // stride-8 floor) but may order them differently, hence the lookup by coordinates.
+  const ops::sparse::SparseTensor pooled_lidar = ops::sparse::averagePool(stream, manager, input, 8);
+  out.lidar_points = ops::sparse::featuresAtCoordinates(stream, pooled_lidar, query);
+  if (batch.hasWorld()) {
+    ops::sparse::SparseTensor world_in{vox.map, ops::Tensor::fromHost(context, "frame.voxel_world", n, 3, world)};
+    const ops::sparse::SparseTensor pooled_world = ops::sparse::averagePool(stream, manager, world_in, 8);
+    out.world_points = ops::sparse::featuresAtCoordinates(stream, pooled_world, query);
+    stream.keepAlive(std::make_shared<ops::Tensor>(world_in.features));
+  }
+  stream.keepAlive(std::make_shared<ops::Tensor>(input.features));
+  out.frame_offsets = query.batchOffsets();
+  if (out.frame_offsets.size() != batch.frames() + 1) {
+    // A frame can lose every voxel only if it had no point, which add() refuses; guard anyway.
+    throw Error("encodeBatch: " + std::to_string(batch.frames()) + " frames gave " +
+                std::to_string(out.frame_offsets.empty() ? 0 : out.frame_offsets.size() - 1) + " encoded frames");
+  }
+  return out;
+}
+
+GroundTruthReference groundTruthReference(std::span<const float> lidar, std::span<const float> world,
+                                          float voxel_size) {
+  using Key = std::tuple<int32_t, int32_t, int32_t>;
+  std::map<Key, bool> seen_voxel;
+  std::map<Key, size_t> cell_row;
+  std::vector<std::array<double, 6>> sums;
+  std::vector<double> counts;
+  GroundTruthReference ref;
+  const size_t n = lidar.size() / 3;
+  for (size_t i = 0; i < n; ++i) {
+    int32_t v[3];
+    for (int k = 0; k < 3; ++k) v[k] = static_cast<int32_t>(std::floor(lidar[3 * i + k] / voxel_size));
+    const Key voxel{v[0], v[1], v[2]};
+    if (!seen_voxel.emplace(voxel, true).second) continue;  // not the voxel's first point
+    int32_t c[3];
+    for (int k = 0; k < 3; ++k) c[k] = static_cast<int32_t>(std::floor(v[k] / 8.0)) * 8;
+    const Key cell{c[0], c[1], c[2]};
+    auto [it, inserted] = cell_row.emplace(cell, sums.size());
+    if (inserted) {
+      sums.push_back({});
+      counts.push_back(0.0);
+      ref.cells.insert(ref.cells.end(), {c[0], c[1], c[2]});
+    }
+    for (int k = 0; k < 3; ++k) {
+      sums[it->second][k] += lidar[3 * i + k];
+      sums[it->second][3 + k] += world.empty() ? 0.0 : world[3 * i + k];
+    }
+    counts[it->second] += 1.0;
+  }
+  for (size_t r = 0; r < sums.size(); ++r)
+    for (int k = 0; k < 6; ++k) ref.values.push_back(sums[r][k] / counts[r]);
+  return ref;
+}
+
+}  // namespace lightloc::model

@@ -1,0 +1,260 @@
+// The LightLoc model container: configuration, one-file save/load, and the inference heads.
+#include "lightloc/model/lightloc_model.h"
+
+#include "ops/concat.h"
+#include "ops/gather.h"
+#include "ops/l2norm.h"
+#include "ops/tensor_file.h"
+#include "runtime/error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+namespace lightloc::model {
+
+namespace {
+
+constexpr int kFormatVersion = 1;
+
+template <class T>
+T field(const nlohmann::json& j, const char* key, const std::string& source) {
+  if (!j.is_object() || !j.contains(key)) throw InputError(source + ": missing field '" + key + "'");
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(source + ": field '" + key + "' has the wrong type");
+  }
+}
+
+const char* poolingName(ops::sparse::GlobalPoolMode mode) {
+  return mode == ops::sparse::GlobalPoolMode::Max ? "max" : "average";
+}
+
+}  // namespace
+
+nlohmann::json encoderConfigToJson(const EncoderConfig& config) {
+  return {{"conv_planes", config.conv_planes}, {"in_channels", config.in_channels}};
+}
+
+EncoderConfig encoderConfigFromJson(const nlohmann::json& j, const std::string& source) {
+  EncoderConfig config;
+  const auto planes = field<std::vector<uint32_t>>(j, "conv_planes", source + " encoder");
+  if (planes.size() != config.conv_planes.size()) {
+    throw InputError(source + ": encoder.conv_planes must have " + std::to_string(config.conv_planes.size()) +
+                     " widths, has " + std::to_string(planes.size()));
+  }
+  std::copy(planes.begin(), planes.end(), config.conv_planes.begin());
+  config.in_channels = field<uint32_t>(j, "in_channels", source + " encoder");
+  encoderLayers(config);  // validates the widths
+  return config;
+}
+
+ModelConfig ModelConfig::released(const EncoderConfig& encoder, uint64_t classes) {
+  ModelConfig config;
+  config.encoder = encoder;
+  config.classifier.in_features = encoder.conv_planes[8];
+  config.classifier.classes = classes;
+  config.regressor = RegressorHeadConfig::fromClasses(classes, encoder.conv_planes[8]);
+  return config;
+}
+
+void ModelConfig::validate(const std::string& what) const {
+  const uint64_t c = encoder.conv_planes[8];
+  if (classifier.in_features != c) {
+    throw InputError(what + ": classifier input " + std::to_string(classifier.in_features) +
+                     " != encoder output " + std::to_string(c));
+  }
+  if (regressor.channels != c + classifier.classes) {
+    throw InputError(what + ": regressor channels " + std::to_string(regressor.channels) + " != classes + encoder " +
+                     std::to_string(c + classifier.classes));
+  }
+  if (!(voxels.voxel_size > 0.0f) || !std::isfinite(voxels.voxel_size)) {
+    throw InputError(what + ": voxel_size must be a positive number");
+  }
+}
+
+nlohmann::json ModelConfig::toJson() const {
+  return {{"encoder", encoderConfigToJson(encoder)},
+          {"classifier",
+           {{"in_features", classifier.in_features},
+            {"hidden1", classifier.hidden1},
+            {"hidden2", classifier.hidden2},
+            {"classes", classifier.classes},
+            {"dropout", classifier.dropout}}},
+          {"regressor",
+           {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
+          {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}},
+          {"pooling", poolingName(pooling)}};
+}
+
+ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
+  ModelConfig c;
+  c.encoder = encoderConfigFromJson(field<nlohmann::json>(j, "encoder", source), source);
+  const auto cls = field<nlohmann::json>(j, "classifier", source);
+  const std::string cs = source + " classifier";
+  c.classifier.in_features = field<uint64_t>(cls, "in_features", cs);
+  c.classifier.hidden1 = field<uint64_t>(cls, "hidden1", cs);
+  c.classifier.hidden2 = field<uint64_t>(cls, "hidden2", cs);
+  c.classifier.classes = field<uint64_t>(cls, "classes", cs);
+  c.classifier.dropout = field<float>(cls, "dropout", cs);
+  const auto reg = field<nlohmann::json>(j, "regressor", source);
+  const std::string rs = source + " regressor";
+  c.regressor.channels = field<uint64_t>(reg, "channels", rs);
+  c.regressor.hidden = field<uint64_t>(reg, "hidden", rs);
+  c.regressor.head_blocks = field<uint64_t>(reg, "head_blocks", rs);
+  const auto vox = field<nlohmann::json>(j, "voxels", source);
+  c.voxels.voxel_size = field<float>(vox, "voxel_size", source + " voxels");
+  c.voxels.flip_z = field<bool>(vox, "flip_z", source + " voxels");
+  const auto pooling = field<std::string>(j, "pooling", source);
+  if (pooling == "average") {
+    c.pooling = ops::sparse::GlobalPoolMode::Average;
+  } else if (pooling == "max") {
+    c.pooling = ops::sparse::GlobalPoolMode::Max;
+  } else {
+    throw InputError(source + ": pooling must be 'average' or 'max', not '" + pooling + "'");
+  }
+  c.validate(source);
+  return c;
+}
+
+LightLocModel::LightLocModel(rt::Context& context, const ModelConfig& config) : context_(context), config_(config) {
+  config_.validate("model config");
+  encoder_ = std::make_unique<Encoder>(context, config_.encoder);
+  classifier_ = std::make_unique<ClassifierHead>(context, config_.classifier);
+  regressor_ = std::make_unique<RegressorHead>(context, config_.regressor);
+  centres.assign(config_.classifier.classes, Eigen::Vector3d::Zero());
+}
+
+void LightLocModel::save(const std::filesystem::path& path, const nlohmann::json& extra) {
+  ops::TensorFile file;
+  nlohmann::json centres_json = nlohmann::json::array();
+  for (const Eigen::Vector3d& c : centres) centres_json.push_back({c.x(), c.y(), c.z()});
+  file.metadata = {{"kind", "lightloc-model"},
+                   {"version", kFormatVersion},
+                   {"config", config_.toJson()},
+                   {"mean", {mean.x(), mean.y(), mean.z()}},
+                   {"centres", centres_json}};
+  if (extra.is_object()) file.metadata["training"] = extra;
+  ops::appendModuleTensors(file, *encoder_, "encoder.");
+  ops::appendModuleTensors(file, *classifier_, "cls_heads.");
+  ops::appendModuleTensors(file, *regressor_, "reg_heads.");
+  ops::writeTensorFile(path, file);
+}
+
+std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const std::filesystem::path& path) {
+  const ops::TensorFile file = ops::readTensorFile(path);
+  const std::string source = path.string();
+  const nlohmann::json& meta = file.metadata;
+  const auto kind = field<std::string>(meta, "kind", source);
+  if (kind != "lightloc-model") {
+    throw InputError(source + ": is a '" + kind + "' file, not a model (train one with `lightloc train`)");
+  }
+  const int version = field<int>(meta, "version", source);
+  if (version != kFormatVersion) {
+    throw InputError(source + ": model format version " + std::to_string(version) + " is not supported (expected " +
+                     std::to_string(kFormatVersion) + ")");
+  }
+  auto model = std::make_unique<LightLocModel>(context, ModelConfig::fromJson(field<nlohmann::json>(meta, "config", source), source));
+  const auto mean = field<std::vector<double>>(meta, "mean", source);
+  if (mean.size() != 3 || !std::all_of(mean.begin(), mean.end(), [](double v) { return std::isfinite(v); })) {
+    throw InputError(source + ": field 'mean' must hold 3 finite numbers");
+  }
+  model->mean = Eigen::Vector3d(mean[0], mean[1], mean[2]);
+  const auto centres = field<std::vector<std::vector<double>>>(meta, "centres", source);
+  if (centres.size() != model->classes()) {
+    throw InputError(source + ": field 'centres' has " + std::to_string(centres.size()) + " entries for " +
+                     std::to_string(model->classes()) + " classes");
+  }
+  for (size_t i = 0; i < centres.size(); ++i) {
+    if (centres[i].size() != 3) throw InputError(source + ": centres[" + std::to_string(i) + "] must hold 3 numbers");
+    model->centres[i] = Eigen::Vector3d(centres[i][0], centres[i][1], centres[i][2]);
+  }
+  ops::loadModuleTensors(file, *model->encoder_, "encoder.", source);
+  ops::loadModuleTensors(file, *model->classifier_, "cls_heads.", source);
+  ops::loadModuleTensors(file, *model->regressor_, "reg_heads.", source);
+  return model;
+}
+
+void saveEncoder(const std::filesystem::path& path, Encoder& encoder, const VoxelConfig& voxels,
+                 const nlohmann::json& extra) {
+  ops::TensorFile file;
+  file.metadata = {{"kind", "lightloc-encoder"},
+                   {"version", kFormatVersion},
+                   {"encoder", encoderConfigToJson(encoder.config())},
+                   {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}}};
+  if (extra.is_object()) file.metadata["training"] = extra;
+  ops::appendModuleTensors(file, encoder, "encoder.");
+  ops::writeTensorFile(path, file);
+}
+
+EncoderFileInfo readEncoderInfo(const std::filesystem::path& path) {
+  const ops::TensorFile file = ops::readTensorFile(path);
+  const std::string source = path.string();
+  EncoderFileInfo info;
+  info.metadata = file.metadata;
+  const auto kind = field<std::string>(file.metadata, "kind", source);
+  if (kind == "lightloc-encoder") {
+    info.config = encoderConfigFromJson(field<nlohmann::json>(file.metadata, "encoder", source), source);
+    const auto vox = field<nlohmann::json>(file.metadata, "voxels", source);
+    info.voxels.voxel_size = field<float>(vox, "voxel_size", source + " voxels");
+    info.voxels.flip_z = field<bool>(vox, "flip_z", source + " voxels");
+  } else if (kind == "lightloc-model") {
+    const ModelConfig c = ModelConfig::fromJson(field<nlohmann::json>(file.metadata, "config", source), source);
+    info.config = c.encoder;
+    info.voxels = c.voxels;
+  } else {
+    throw InputError(source + ": is a '" + kind + "' file, not an encoder or a model");
+  }
+  return info;
+}
+
+void loadEncoderWeights(const std::filesystem::path& path, Encoder& encoder) {
+  const ops::TensorFile file = ops::readTensorFile(path);
+  ops::loadModuleTensors(file, encoder, "encoder.", path.string());
+}
+
+void regressorInput(rt::Stream& stream, const ops::Tensor& class_feature, const ops::GatherIndex& row_frames,
+                    const ops::Tensor& descriptors, ops::Tensor& gathered_class, ops::Tensor& out) {
+  ops::gatherRows(stream, class_feature, row_frames, gathered_class);
+  ops::concatColumns(stream, gathered_class, descriptors, out);
+}
+
+Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch& batch) {
+  rt::Context& context = model.encoder().kernelOf(0).value.context();
+  Prediction p;
+  p.pooled = ops::sparse::globalPool(stream, batch.descriptors, model.config().pooling);
+  p.logits = model.classifier().forward(stream, p.pooled, {false, nullptr});
+  const uint64_t frames = batch.frame_offsets.size() - 1;
+  p.class_feature = ops::Tensor(context, "predict.class_feature", frames, model.classes());
+  ops::l2NormalizeForward(stream, p.logits, p.class_feature);
+  std::vector<int32_t> row_frame(batch.descriptors.rows());
+  for (uint64_t f = 0; f < frames; ++f)
+    for (uint64_t r = batch.frame_offsets[f]; r < batch.frame_offsets[f + 1]; ++r) row_frame[r] = static_cast<int32_t>(f);
+  const ops::GatherIndex index = ops::GatherIndex::build(context, "predict.row_frames", row_frame, frames);
+  ops::Tensor gathered(context, "predict.row_class", row_frame.size(), model.classes());
+  ops::Tensor input(context, "predict.regressor_input", row_frame.size(), model.config().regressor.channels);
+  regressorInput(stream, p.class_feature, index, batch.descriptors.features, gathered, input);
+  p.coordinates = model.regressor().forward(stream, input, {false, nullptr});
+  stream.keepAlive(std::make_shared<ops::Tensor>(index.index));
+  stream.keepAlive(std::make_shared<ops::Tensor>(index.offsets));
+  stream.keepAlive(std::make_shared<ops::Tensor>(index.sources));
+  stream.keepAlive(std::make_shared<ops::Tensor>(gathered));
+  stream.keepAlive(std::make_shared<ops::Tensor>(input));
+  return p;
+}
+
+std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,
+                                                         uint64_t classes) {
+  std::vector<std::pair<uint32_t, double>> out;
+  for (uint64_t f = 0; f < frames; ++f) {
+    const float* row = logits.data() + f * classes;
+    const uint64_t best = static_cast<uint64_t>(std::max_element(row, row + classes) - row);
+    double sum = 0.0;
+    for (uint64_t c = 0; c < classes; ++c) sum += std::exp(static_cast<double>(row[c]) - row[best]);
+    out.emplace_back(static_cast<uint32_t>(best), 1.0 / sum);
+  }
+  return out;
+}
+
+}  // namespace lightloc::model

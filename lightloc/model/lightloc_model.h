@@ -1,0 +1,112 @@
+// A whole LightLoc model for one scene: the frozen encoder, the classification head (SCG), the
+// regression head (SCR), the voxelization, the training mean that centres world coordinates and
+// the K-means centres of the training positions. Saved as one tensor file (docs/checkpoint.md):
+// tensors "encoder.*", "cls_heads.*", "reg_heads.*" (the names test.py merges the released files
+// into) and metadata {"kind": "lightloc-model", "config", "mean", "centres", ...}.
+#pragma once
+
+#include "lightloc/model/classifier_head.h"
+#include "lightloc/model/encoder.h"
+#include "lightloc/model/frame_input.h"
+#include "lightloc/model/regressor_head.h"
+#include "ops/gather.h"
+#include "ops/sparse/sparse_pooling.h"
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace lightloc::model {
+
+// Everything that fixes the model's shapes and its input.
+struct ModelConfig {
+  EncoderConfig encoder;
+  ClassifierHeadConfig classifier;  // in_features = encoder out channels
+  RegressorHeadConfig regressor;    // channels = classes + encoder out channels
+  VoxelConfig voxels;
+  // Global pooling of the descriptors before the classifier: average as released (matches the
+  // released weights), max as the paper's figure.
+  ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
+
+  // The released widths around `encoder` for k classes (regressor C = k + encoder out, H = 2C).
+  static ModelConfig released(const EncoderConfig& encoder, uint64_t classes);
+  // InputError naming `what` when widths do not chain (classifier input, regressor channels).
+  void validate(const std::string& what) const;
+  nlohmann::json toJson() const;
+  // InputError naming `source` and the field for a missing or bad value.
+  static ModelConfig fromJson(const nlohmann::json& j, const std::string& source);
+};
+
+// EncoderConfig <-> JSON ({"conv_planes": [...], "in_channels": 3}); shared with encoder files.
+nlohmann::json encoderConfigToJson(const EncoderConfig& config);
+EncoderConfig encoderConfigFromJson(const nlohmann::json& j, const std::string& source);
+
+class LightLocModel {
+ public:
+  // Allocates all three networks with fresh weights (seeds from the configs).
+  LightLocModel(rt::Context& context, const ModelConfig& config);
+
+  const ModelConfig& config() const { return config_; }
+  Encoder& encoder() { return *encoder_; }
+  ClassifierHead& classifier() { return *classifier_; }
+  RegressorHead& regressor() { return *regressor_; }
+  uint64_t classes() const { return config_.classifier.classes; }
+
+  // World coordinates inside the model are relative to this point (the training mean).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  // K-means centres of the mean-centred training positions, one per class.
+  std::vector<Eigen::Vector3d> centres;
+
+  // Writes the model atomically; `extra` is merged into the metadata (training summary).
+  void save(const std::filesystem::path& path, const nlohmann::json& extra = {});
+  // Reads a model file; InputError naming the file for another kind, a bad config, a wrong shape.
+  static std::unique_ptr<LightLocModel> load(rt::Context& context, const std::filesystem::path& path);
+
+ private:
+  rt::Context& context_;
+  ModelConfig config_;
+  std::unique_ptr<Encoder> encoder_;
+  std::unique_ptr<ClassifierHead> classifier_;
+  std::unique_ptr<RegressorHead> regressor_;
+};
+
+// Writes a scene-agnostic encoder file (metadata kind "lightloc-encoder", tensors "encoder.*").
+void saveEncoder(const std::filesystem::path& path, Encoder& encoder, const VoxelConfig& voxels,
+                 const nlohmann::json& extra = {});
+// What an encoder file says about itself.
+struct EncoderFileInfo {
+  EncoderConfig config;
+  VoxelConfig voxels;
+  nlohmann::json metadata;
+};
+// Reads the header of an encoder file (or of a model file: its encoder part).
+EncoderFileInfo readEncoderInfo(const std::filesystem::path& path);
+// Loads the weights of an encoder or model file into `encoder` (same widths).
+void loadEncoderWeights(const std::filesystem::path& path, Encoder& encoder);
+
+// The per-frame and per-voxel outputs of the heads on an encoded batch (inference).
+struct Prediction {
+  ops::Tensor pooled;        // frames x encoder channels: the global feature
+  ops::Tensor logits;        // frames x k
+  ops::Tensor class_feature; // frames x k: L2-normalised logits (the regressor's class input)
+  ops::Tensor coordinates;   // rows x 3: predicted world coordinates, mean-centred
+};
+
+// Records the classifier and the regressor in inference mode on `batch`; valid after submit.
+Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch& batch);
+
+// Records the regressor input [class_feature of the row's frame | descriptor] for `rows` rows
+// (rows x (k + C)), where `row_frames` (GatherIndex over class_feature rows) names each row's
+// frame and `descriptors` holds the rows' descriptors.
+void regressorInput(rt::Stream& stream, const ops::Tensor& class_feature, const ops::GatherIndex& row_frames,
+                    const ops::Tensor& descriptors, ops::Tensor& gathered_class, ops::Tensor& out);
+
+// Softmax confidence per frame of the predicted class (host, from downloaded logits).
+std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,
+                                                         uint64_t classes);
+
+}  // namespace lightloc::model
