@@ -1,3 +1,6 @@
+# The released-checkpoint converter (tools/convert_checkpoint.py); needs no CLI.
+add_subdirectory(converter)
+
 # End-to-end checks of the `lightloc` CLI: exit codes and messages a user sees.
 if(NOT TARGET lightloc_cli)
   return()
