@@ -8,6 +8,8 @@
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
+#include <sys/wait.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
