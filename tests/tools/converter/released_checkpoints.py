@@ -105,6 +105,7 @@ def widened(module, saved):
 
 def classifier(in_features, hidden1, hidden2, classes, generator):
     """A released-shape classifier with randomized BatchNorm: (saved fp16 state dict, eval module)."""
+    # nn.Linear initialises from the global generator: seed it from ours so runs repeat.
     torch.manual_seed(int(torch.randint(0, 2**31, (1,), generator=generator)))
     head = ClsHead(in_features, hidden1, hidden2, classes)
     randomize_batchnorm(head.norm1_l1, generator)
@@ -115,7 +116,7 @@ def classifier(in_features, hidden1, hidden2, classes, generator):
 
 def regressor(channels, hidden, blocks, generator):
     """A released-shape regressor: (saved fp16 state dict, eval module)."""
-    torch.manual_seed(int(torch.randint(0, 2**31, (1,), generator=generator)))
+    torch.manual_seed(int(torch.randint(0, 2**31, (1,), generator=generator)))  # as in classifier()
     head = RegHead(channels, hidden, blocks)
     saved = as_saved(head)
     return saved, widened(head, saved)
