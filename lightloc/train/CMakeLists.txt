@@ -3,6 +3,7 @@ set(LIGHTLOC_TRAIN_SOURCES
   kmeans.cpp
   kmeans_hierarchical.cpp
   scr_step.cpp
+  rsd.cpp
 )
 add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
 target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model)
