@@ -1,5 +1,7 @@
 # lightloc_localize: pose solvers on 3-D correspondences (SC2-PCR, RANSAC), localization metrics
-# and evaluation plots. CPU only (Eigen); independent of the model so that it can be tested alone.
+# and evaluation plots (CPU only, Eigen), plus the Localizer that runs a LightLoc model on scans
+# and the sequence-level localization and evaluation the CLI uses (these need lightloc_model and
+# lightloc_data).
 add_library(lightloc_localize STATIC
   atomic_file.cpp
   rigid_fit.cpp
@@ -10,6 +12,10 @@ add_library(lightloc_localize STATIC
   metrics.cpp
   metrics_accumulator.cpp
   svg_plot.cpp
-  eval_plots.cpp)
-target_link_libraries(lightloc_localize PUBLIC lightloc_headers)
+  eval_plots.cpp
+  localizer.cpp
+  trajectory_output.cpp
+  sequence_localization.cpp
+  evaluation_report.cpp)
+target_link_libraries(lightloc_localize PUBLIC lightloc_model lightloc_data lightloc_headers)
 target_link_libraries(lightloc INTERFACE lightloc_localize)

@@ -62,9 +62,9 @@ void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isome
   frame_sizes_.push_back(points.size());
 }
 
-EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
-                         const FrameBatch& batch, const VoxelConfig& voxels) {
-  if (batch.frames() == 0) throw Error("encodeBatch: the batch has no frame");
+VoxelizedBatch voxelizeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const FrameBatch& batch,
+                             const VoxelConfig& voxels) {
+  if (batch.frames() == 0) throw Error("voxelizeBatch: the batch has no frame");
   rt::Context& context = manager.context();
   const ops::Tensor points = ops::Tensor::fromHost(context, "frame.points", batch.points(), 3, batch.lidar());
   ops::sparse::Voxelization vox = manager.voxelize(stream, points, batch.frameSizes(), voxels.voxel_size);
@@ -79,31 +79,49 @@ EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& man
       if (batch.hasWorld()) world[3 * r + k] = batch.world()[3 * p + k];
     }
   }
-  EncodedBatch out;
+  VoxelizedBatch out;
   const std::vector<uint64_t>& in_offsets = vox.map->batchOffsets();
   for (size_t f = 0; f + 1 < in_offsets.size(); ++f) out.input_voxels.push_back(in_offsets[f + 1] - in_offsets[f]);
+  out.lidar = {vox.map, ops::Tensor::fromHost(context, "frame.voxel_points", n, 3, lidar)};
+  if (batch.hasWorld()) out.world = ops::Tensor::fromHost(context, "frame.voxel_world", n, 3, world);
+  return out;
+}
 
-  ops::sparse::SparseTensor input{vox.map, ops::Tensor::fromHost(context, "frame.voxel_points", n, 3, lidar)};
+EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
+                          const VoxelizedBatch& voxelized) {
+  const ops::sparse::SparseTensor& input = voxelized.lidar;
+  const size_t frames = voxelized.input_voxels.size();
+  EncodedBatch out;
+  out.input_voxels = voxelized.input_voxels;
   out.descriptors = encoder.forward(stream, manager, input);
   const ops::sparse::CoordinateMap& query = *out.descriptors.map;
   // The pooled map holds the same cells as the encoder's (three stride-2 floors compose to one
   // stride-8 floor) but may order them differently, hence the lookup by coordinates.
   const ops::sparse::SparseTensor pooled_lidar = ops::sparse::averagePool(stream, manager, input, 8);
   out.lidar_points = ops::sparse::featuresAtCoordinates(stream, pooled_lidar, query);
-  if (batch.hasWorld()) {
-    ops::sparse::SparseTensor world_in{vox.map, ops::Tensor::fromHost(context, "frame.voxel_world", n, 3, world)};
+  // The gather binding the pooled features is recorded but not run: the stream must hold them
+  // (after the call, because building the lookup table may submit and release earlier holds).
+  stream.keepAlive(std::make_shared<ops::Tensor>(pooled_lidar.features));
+  if (voxelized.world.rows() > 0) {
+    const ops::sparse::SparseTensor world_in{input.map, voxelized.world};
     const ops::sparse::SparseTensor pooled_world = ops::sparse::averagePool(stream, manager, world_in, 8);
     out.world_points = ops::sparse::featuresAtCoordinates(stream, pooled_world, query);
+    stream.keepAlive(std::make_shared<ops::Tensor>(pooled_world.features));
     stream.keepAlive(std::make_shared<ops::Tensor>(world_in.features));
   }
   stream.keepAlive(std::make_shared<ops::Tensor>(input.features));
   out.frame_offsets = query.batchOffsets();
-  if (out.frame_offsets.size() != batch.frames() + 1) {
+  if (out.frame_offsets.size() != frames + 1) {
     // A frame can lose every voxel only if it had no point, which add() refuses; guard anyway.
-    throw Error("encodeBatch: " + std::to_string(batch.frames()) + " frames gave " +
+    throw Error("encodeBatch: " + std::to_string(frames) + " frames gave " +
                 std::to_string(out.frame_offsets.empty() ? 0 : out.frame_offsets.size() - 1) + " encoded frames");
   }
   return out;
+}
+
+EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
+                         const FrameBatch& batch, const VoxelConfig& voxels) {
+  return encodeVoxels(stream, manager, encoder, voxelizeBatch(stream, manager, batch, voxels));
 }
 
 GroundTruthReference groundTruthReference(std::span<const float> lidar, std::span<const float> world,

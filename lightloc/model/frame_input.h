@@ -83,9 +83,27 @@ struct EncodedBatch {
   std::vector<uint64_t> input_voxels;     // stride-1 voxels per frame (for logs and timings)
 };
 
-// Records voxelization, the encoder and the ground-truth pooling for `batch` and returns the
-// result; `manager` (fresh per batch: its caches grow) owns the maps and submits the stream while
-// building them. The features are valid after the caller submits `stream`.
+// A batch after voxelization: the stride-1 voxels, each carrying its representative (first)
+// point. Split from the encoder so that callers can time the two stages apart.
+struct VoxelizedBatch {
+  ops::sparse::SparseTensor lidar;     // stride 1, features = representative LiDAR xyz
+  ops::Tensor world;                   // voxels x 3: their centred world xyz (training; empty otherwise)
+  std::vector<uint64_t> input_voxels;  // stride-1 voxels per frame
+};
+
+// Uploads and voxelizes `batch` through `manager` (fresh per batch: its caches grow); submits the
+// stream, so the voxels are known on return.
+VoxelizedBatch voxelizeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const FrameBatch& batch,
+                             const VoxelConfig& voxels);
+
+// Records the encoder and the ground-truth pooling on voxelized frames (`manager` as for
+// voxelizeBatch); the features are valid after the caller submits `stream`.
+EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
+                          const VoxelizedBatch& voxelized);
+
+// voxelizeBatch then encodeVoxels: records voxelization, the encoder and the ground-truth pooling
+// for `batch` and returns the result; `manager` (fresh per batch: its caches grow) owns the maps
+// and submits the stream while building them. The features are valid after the caller submits `stream`.
 EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
                          const FrameBatch& batch, const VoxelConfig& voxels);
 

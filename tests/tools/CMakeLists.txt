@@ -29,3 +29,33 @@ lightloc_cli_error_test(cli.missing_scene_exits_2 "no_scene.json" ${cli} simulat
 
 add_test(NAME cli.balm_manifest_summary COMMAND ${cli} dataset ${PROJECT_SOURCE_DIR}/data/balm.json)
 set_tests_properties(cli.balm_manifest_summary PROPERTIES PASS_REGULAR_EXPRESSION "frames +120")
+
+# localize / eval. A tiny generic-format sequence (3 PCD scans, TUM ground truth at x = 0, 1, 2)
+# and a KITTI trajectory 0.3 m off in x, so the scored table must show 0.300 m.
+set(evalset ${tmp}/evalset)
+file(MAKE_DIRECTORY ${evalset})
+foreach(i 0 1 2)
+  file(WRITE ${evalset}/00000${i}.pcd "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n7 8 9\n")
+endforeach()
+file(WRITE ${evalset}/poses.tum "1.0 0 0 0 0 0 0 1\n1.1 1 0 0 0 0 0 1\n1.2 2 0 0 0 0 0 1\n")
+file(WRITE ${tmp}/eval_manifest.json "{\"name\": \"tiny\", \"sensor\": \"test\", \"voxel_size\": 0.25, \"train\": [], \"test\": [{\"name\": \"tiny-test\", \"path\": \"evalset\", \"format\": \"generic\", \"options\": {\"poses\": \"poses.tum\", \"pose_format\": \"tum\"}}]}")
+file(WRITE ${tmp}/pred.kitti.txt "1 0 0 0.3 0 1 0 0 0 0 1 0\n1 0 0 1.3 0 1 0 0 0 0 1 0\n1 0 0 2.3 0 1 0 0 0 0 1 0\n")
+file(WRITE ${tmp}/short.kitti.txt "1 0 0 0.3 0 1 0 0 0 0 1 0\n1 0 0 1.3 0 1 0 0 0 0 1 0\n")
+
+add_test(NAME cli.help_lists_localize_and_eval COMMAND ${cli} --help)
+set_tests_properties(cli.help_lists_localize_and_eval PROPERTIES PASS_REGULAR_EXPRESSION "eval.*localize")
+
+# Exit 0, the error table with the 0.3 m offset, and the metrics file and a plot on disk.
+add_test(NAME cli.eval_trajectory_prints_table COMMAND sh -c
+  "out=$(\"$@\" 2>&1); rc=$?; printf '%s\\n' \"$out\"; test $rc -eq 0 && printf '%s' \"$out\" | grep -qE -- 'tiny-test +3 +0 +0\\.300 +0\\.300 +0\\.000 +0\\.000 +100\\.0% +100\\.0%' && grep -q '\"median\": 0.3' ${tmp}/eval_out/metrics.json && test -s ${tmp}/eval_out/tiny-test.trajectory.svg && test -s ${tmp}/eval_out/tiny-test.gt.kitti.txt"
+  lightloc-cli ${cli} eval --manifest ${tmp}/eval_manifest.json --trajectory ${tmp}/pred.kitti.txt --out ${tmp}/eval_out)
+lightloc_cli_error_test(cli.localize_missing_model_exits_2 "no_model.llt"
+  ${cli} localize --model ${tmp}/no_model.llt --manifest ${tmp}/eval_manifest.json --out ${tmp}/loc_out)
+lightloc_cli_error_test(cli.eval_missing_model_exits_2 "no_model.llt"
+  ${cli} eval --model ${tmp}/no_model.llt --manifest ${tmp}/eval_manifest.json --out ${tmp}/eval_out)
+lightloc_cli_error_test(cli.eval_needs_model_or_trajectory_exits_2 "exactly one of --model"
+  ${cli} eval --manifest ${tmp}/eval_manifest.json --out ${tmp}/eval_out2)
+lightloc_cli_error_test(cli.eval_short_trajectory_exits_2 "2 KITTI poses for the 3 frames"
+  ${cli} eval --manifest ${tmp}/eval_manifest.json --trajectory ${tmp}/short.kitti.txt --out ${tmp}/eval_out3)
+lightloc_cli_error_test(cli.eval_unknown_sequence_exits_2 "no test sequence is named 'nope'"
+  ${cli} eval --manifest ${tmp}/eval_manifest.json --sequence nope --trajectory ${tmp}/pred.kitti.txt --out ${tmp}/eval_out4)

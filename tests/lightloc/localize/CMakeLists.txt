@@ -11,3 +11,8 @@ lightloc_add_test(lightloc_localize_test
     svg_plot_test.cpp
     eval_plots_test.cpp
   LIBS lightloc_localize)
+# The Localizer and the sequence runner on a small random-weight model (lavapipe).
+lightloc_add_test(lightloc_localizer_tests
+  SOURCES localizer_test.cpp
+  LIBS lightloc_localize
+  GPU)

@@ -1,0 +1,157 @@
+// One scan -> one pose: voxelize, encode, predict world coordinates, solve the rigid transform.
+#include "lightloc/localize/localizer.h"
+
+#include "lightloc/model/frame_input.h"
+#include "lightloc/model/lightloc_model.h"
+#include "ops/sparse/coordinate_manager.h"
+#include "runtime/error.h"
+#include "runtime/stream.h"
+
+#include <chrono>
+#include <vector>
+
+namespace lightloc::localize {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double millisecondsBetween(Clock::time_point from, Clock::time_point to) {
+  return std::chrono::duration<double, std::milli>(to - from).count();
+}
+
+void validateOptions(const LocalizerOptions& options, const std::filesystem::path& model_file) {
+  const std::string where = "localizer for " + model_file.string() + ": ";
+  try {
+    if (options.solver.kind == SolverKind::kRansac) {
+      validateConfig(options.solver.ransac);
+    } else {
+      validateConfig(options.solver.sc2pcr);
+    }
+  } catch (const InputError& e) {
+    throw InputError(where + e.what());
+  }
+  // The solvers need three points for a rotation; fewer would let a degenerate fit through.
+  if (options.min_correspondences < 3) {
+    throw InputError(where + "min_correspondences must be at least 3, got " +
+                     std::to_string(options.min_correspondences));
+  }
+}
+
+}  // namespace
+
+LocalizerOptions makeLocalizerOptions(std::string_view solver_name, uint64_t seed, std::string_view field) {
+  LocalizerOptions options;
+  options.solver.kind = parseSolverKind(solver_name, field);
+  options.solver.ransac.seed = seed;
+  options.solver.sc2pcr.seed = seed;
+  return options;
+}
+
+std::string statusName(LocalizationStatus status) {
+  switch (status) {
+    case LocalizationStatus::kOk:
+      return "ok";
+    case LocalizationStatus::kTooFewCorrespondences:
+      return "too_few_correspondences";
+    case LocalizationStatus::kSolverFailed:
+      return "solver_failed";
+  }
+  return "unknown";
+}
+
+Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_file, const LocalizerOptions& options)
+    : context_(context), model_file_(model_file), options_(options) {
+  validateOptions(options_, model_file_);
+  model_ = model::LightLocModel::load(context_, model_file_);
+  stream_ = std::make_unique<rt::Stream>(context_);
+}
+
+Localizer::Localizer(const rt::ContextOptions& context_options, const std::filesystem::path& model_file,
+                     const LocalizerOptions& options)
+    : owned_context_(rt::Context::create(context_options)),
+      context_(*owned_context_),
+      model_file_(model_file),
+      options_(options) {
+  validateOptions(options_, model_file_);
+  model_ = model::LightLocModel::load(context_, model_file_);
+  stream_ = std::make_unique<rt::Stream>(context_);
+}
+
+Localizer::~Localizer() = default;
+
+LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) {
+  // One caller at a time: the stream and the model's scratch tensors are shared state.
+  const std::lock_guard<std::mutex> lock(mutex_);
+  LocalizationResult result;
+  model::LightLocModel& model = *model_;
+  const model::ModelConfig& config = model.config();
+
+  const Clock::time_point start = Clock::now();
+  model::FrameBatch batch;
+  batch.add(points, nullptr, model.mean, model::Augmentation{}, config.voxels, "localize: points");
+  // The coordinate manager caches maps per input, so a fresh one per scan keeps memory flat.
+  ops::sparse::CoordinateManager manager(context_);
+  const model::VoxelizedBatch voxelized = model::voxelizeBatch(*stream_, manager, batch, config.voxels);
+  result.input_voxels = voxelized.input_voxels.at(0);
+  const Clock::time_point voxelized_at = Clock::now();
+
+  const model::EncodedBatch encoded = model::encodeVoxels(*stream_, manager, model.encoder(), voxelized);
+  stream_->submitAndWait();
+  const Clock::time_point encoded_at = Clock::now();
+
+  const model::Prediction prediction = model::predict(*stream_, model, encoded);
+  stream_->submitAndWait();
+  const std::vector<float> logits = prediction.logits.download();
+  const std::vector<float> coordinates = prediction.coordinates.download();
+  const std::vector<float> lidar = encoded.lidar_points.download();
+  const Clock::time_point predicted_at = Clock::now();
+
+  const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
+  result.predicted_class = predicted_class;
+  result.confidence = confidence;
+  result.class_centre = model.centres.at(predicted_class) + model.mean;
+
+  const std::size_t n = coordinates.size() / 3;
+  result.correspondences = n;
+  // The solver works in the model's mean-centred frame (well-conditioned even for UTM-sized
+  // worlds); the mean is added to the translation afterwards. Source points are the LiDAR side as
+  // the encoder saw it (z-flipped when the model flips): the released code pairs those with the
+  // unflipped poses, so the solved transform is the dataset's own sensor-to-world pose.
+  Eigen::Matrix3Xd source(3, n), target(3, n);
+  for (std::size_t r = 0; r < n; ++r) {
+    for (int k = 0; k < 3; ++k) {
+      source(k, r) = lidar[3 * r + k];
+      target(k, r) = coordinates[3 * r + k];
+    }
+  }
+  if (n < options_.min_correspondences) {
+    result.status = LocalizationStatus::kTooFewCorrespondences;
+    result.failure = std::to_string(n) + " correspondences (stride-8 voxels), fewer than the " +
+                     std::to_string(options_.min_correspondences) + " required";
+  } else if (!target.allFinite()) {
+    result.status = LocalizationStatus::kSolverFailed;
+    result.failure = "the model predicted non-finite world coordinates";
+  } else {
+    const PoseEstimate estimate = solvePose(source, target, options_.solver);
+    result.inliers = estimate.inliers;
+    result.inlier_ratio = estimate.inlier_ratio;
+    if (estimate.ok) {
+      result.status = LocalizationStatus::kOk;
+      result.sensor_to_world = estimate.pose;
+      result.sensor_to_world.translation() += model.mean;
+    } else {
+      result.status = LocalizationStatus::kSolverFailed;
+      result.failure = estimate.failure;
+    }
+  }
+  const Clock::time_point solved_at = Clock::now();
+
+  result.times.voxelize_ms = millisecondsBetween(start, voxelized_at);
+  result.times.encoder_ms = millisecondsBetween(voxelized_at, encoded_at);
+  result.times.heads_ms = millisecondsBetween(encoded_at, predicted_at);
+  result.times.solver_ms = millisecondsBetween(predicted_at, solved_at);
+  return result;
+}
+
+}  // namespace lightloc::localize

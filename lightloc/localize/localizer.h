@@ -1,0 +1,112 @@
+// The embeddable LightLoc localizer: load a model file once, then turn LiDAR scans into poses in
+// the dataset's world frame. This is the API a robot program links (docs/localization.md).
+#pragma once
+
+#include "lightloc/localize/pose_solver.h"
+#include "runtime/context.h"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace lightloc::rt {
+class Stream;
+}
+namespace lightloc::model {
+class LightLocModel;
+}
+
+namespace lightloc::localize {
+
+// How a localizer turns correspondences into a pose.
+struct LocalizerOptions {
+  SolverConfig solver;  // solver kind and settings (the seeds live there)
+  // Frames with fewer stride-8 correspondences than this fail before the solver runs: a handful of
+  // 2 m cells cannot outvote wrong predictions.
+  std::size_t min_correspondences = 10;
+};
+
+// Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
+// otherwise) with `seed` in both solvers' settings, the rest at their defaults.
+LocalizerOptions makeLocalizerOptions(std::string_view solver_name, uint64_t seed,
+                                      std::string_view field = "--solver");
+
+// Why a frame has no usable pose.
+enum class LocalizationStatus {
+  kOk,
+  kTooFewCorrespondences,  // the scan covers too few voxels
+  kSolverFailed,           // the solver found no supported pose
+};
+
+// Wall-clock milliseconds of each stage of one localize() call (each stage ends with a submit).
+struct StageTimes {
+  double voxelize_ms = 0.0;  // host transforms, upload, voxelization
+  double encoder_ms = 0.0;   // sparse encoder and the 8^3 pooling of the source points
+  double heads_ms = 0.0;     // classifier and regressor, and the downloads
+  double solver_ms = 0.0;    // pose solver on the host
+  double total() const { return voxelize_ms + encoder_ms + heads_ms + solver_ms; }
+};
+
+// The outcome of localizing one scan. `sensor_to_world` is meaningful only when ok().
+struct LocalizationResult {
+  LocalizationStatus status = LocalizationStatus::kSolverFailed;
+  std::string failure;  // why, when not ok
+  Eigen::Isometry3d sensor_to_world = Eigen::Isometry3d::Identity();  // world frame of the dataset
+  double inlier_ratio = 0.0;
+  std::size_t inliers = 0;
+  std::size_t correspondences = 0;  // stride-8 voxels: (LiDAR point, predicted world point) pairs
+  std::size_t input_voxels = 0;     // stride-1 voxels of the scan
+  uint32_t predicted_class = 0;     // the classifier's region
+  double confidence = 0.0;          // softmax probability of predicted_class
+  Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
+  StageTimes times;
+  bool ok() const { return status == LocalizationStatus::kOk; }
+};
+
+// The name of `status` as written to CSV files ("ok", "too_few_correspondences", "solver_failed").
+std::string statusName(LocalizationStatus status);
+
+// Owns one loaded model and the GPU objects it reuses from call to call. localize() serialises
+// its callers with a mutex, so other threads may load data or call it concurrently.
+class Localizer {
+ public:
+  // Loads `model_file` on `context` (which the caller keeps alive for the localizer's life).
+  // InputError naming the file for a missing or bad model, or invalid solver options.
+  Localizer(rt::Context& context, const std::filesystem::path& model_file, const LocalizerOptions& options = {});
+  // Creates its own Vulkan context from `context_options`, then loads as above.
+  Localizer(const rt::ContextOptions& context_options, const std::filesystem::path& model_file,
+            const LocalizerOptions& options = {});
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  // Localizes one scan (x, y, z, intensity in the sensor frame; intensity ignored). InputError
+  // naming the field for an empty scan or a non-finite point; a scan that cannot be localized
+  // returns a result whose status says why, never a pose flagged ok.
+  LocalizationResult localize(std::span<const Eigen::Vector4f> points);
+
+  // The loaded model (its mean, centres and config); owned by the localizer.
+  const model::LightLocModel& model() const { return *model_; }
+  const LocalizerOptions& options() const { return options_; }
+  const std::filesystem::path& modelFile() const { return model_file_; }
+  rt::Context& context() { return context_; }
+
+ private:
+  std::unique_ptr<rt::Context> owned_context_;  // set only by the ContextOptions constructor
+  rt::Context& context_;
+  std::filesystem::path model_file_;
+  LocalizerOptions options_;
+  std::unique_ptr<model::LightLocModel> model_;
+  std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
+  std::mutex mutex_;
+};
+
+}  // namespace lightloc::localize

@@ -1,0 +1,126 @@
+// `lightloc eval`: localizes a manifest's sequences with a model (or reads an existing
+// trajectory) and scores the poses against the manifest's ground truth: error table, JSON
+// metrics, per-frame CSV, trajectories and SVG plots (see docs/localization.md).
+#include "lightloc/data/manifest.h"
+#include "lightloc/data/sequence.h"
+#include "lightloc/localize/atomic_file.h"
+#include "lightloc/localize/evaluation_report.h"
+#include "lightloc/localize/localizer.h"
+#include "lightloc/localize/pose_solver.h"
+#include "lightloc/localize/sequence_localization.h"
+#include "lightloc/localize/trajectory_output.h"
+#include "runtime/error.h"
+#include "tools/lightloc/command.h"
+#include "tools/lightloc/progress_bar.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace lightloc::cli {
+
+namespace {
+
+struct EvalArgs {
+  std::string model;
+  std::string trajectory;
+  std::string manifest;
+  std::string split = "test";
+  std::optional<std::string> sequence;
+  std::optional<std::string> frames;
+  std::string out;
+  std::string solver = "sc2pcr";
+  uint64_t seed = 0;
+};
+
+// The predicted frames of one sequence: from the model, or from the --trajectory file.
+std::vector<localize::TrajectoryFrame> predictedFrames(const EvalArgs& args, localize::Localizer* localizer,
+                                                       const localize::SelectedFrames& selected) {
+  if (!localizer) return localize::readTrajectoryForSequence(args.trajectory, selected);
+  ProgressBar bar(selected.sequence.name(), selected.sequence.size(), "frames");
+  const auto start = std::chrono::steady_clock::now();
+  return localize::localizeSequence(*localizer, selected, [&](size_t done, size_t) {
+    bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  });
+}
+
+int runEval(const EvalArgs& args) {
+  if (args.model.empty() == args.trajectory.empty()) {
+    throw InputError("eval: give exactly one of --model (localize, then score) and --trajectory (score a file)");
+  }
+  const data::Manifest manifest = data::readManifest(args.manifest);
+  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.split, args.sequence);
+  if (!args.trajectory.empty() && specs.size() != 1) {
+    throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.split + " split of " +
+                     args.manifest + " has " + std::to_string(specs.size()) + "; name one with --sequence");
+  }
+  const localize::FrameRange range =
+      args.frames ? localize::parseFrameRange(*args.frames, "--frames") : localize::FrameRange{};
+  std::unique_ptr<localize::Localizer> localizer;
+  if (!args.model.empty()) {
+    localizer = std::make_unique<localize::Localizer>(rt::ContextOptions::fromEnvironment(), args.model,
+                                                      localize::makeLocalizerOptions(args.solver, args.seed));
+    std::fprintf(stderr, "eval: model %s on %s, solver %s\n", args.model.c_str(),
+                 localizer->context().description().name.c_str(), args.solver.c_str());
+  }
+  std::filesystem::create_directories(args.out);
+
+  localize::EvaluationReport report;
+  for (const data::SequenceSpec& spec : specs) {
+    const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(spec), range);
+    std::vector<localize::TrajectoryFrame> frames = predictedFrames(args, localizer.get(), selected);
+    std::vector<Eigen::Isometry3d> ground_truth;
+    for (const data::FrameInfo& info : selected.sequence.frames()) ground_truth.push_back(info.sensor_to_world);
+    report.addSequence(spec.name, frames, ground_truth);
+    localize::writeTrajectories(args.out, spec.name, frames);
+    localize::writeGroundTruthTrajectories(args.out, spec.name, frames, ground_truth);
+    localize::writeFrameCsv(localize::sequenceOutputPath(args.out, spec.name, ".frames.csv"), frames);
+  }
+
+  nlohmann::json json = report.toJson();
+  json["manifest"] = args.manifest;
+  json["split"] = args.split;
+  if (localizer) {
+    json["model"] = args.model;
+    json["solver"] = args.solver;
+  } else {
+    json["trajectory"] = args.trajectory;
+  }
+  const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
+  localize::writeFileAtomically(metrics, json.dump(2) + "\n");
+  const std::vector<std::filesystem::path> plots = report.writePlots(args.out);
+
+  std::printf("%s", report.table().c_str());
+  std::printf("metrics: %s\n", metrics.string().c_str());
+  std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (prediction), .gt.kitti.txt/.gt.tum.txt (ground "
+              "truth of the same frames), .frames.csv\n", args.out.c_str());
+  for (const std::filesystem::path& plot : plots) std::printf("plot: %s\n", plot.string().c_str());
+  return 0;
+}
+
+std::function<int()> setupEval(CLI::App& app) {
+  app.description("Score localization against a manifest's ground truth: error table, JSON, CSV, plots");
+  auto args = std::make_shared<EvalArgs>();
+  CLI::Option* model =
+      app.add_option("--model", args->model, "Model file: localize, then score")->check(CLI::ExistingFile);
+  app.add_option("--trajectory", args->trajectory, "Score this KITTI or TUM trajectory instead of running a model")
+      ->check(CLI::ExistingFile)->excludes(model);
+  app.add_option("--manifest", args->manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
+  app.add_option("--split", args->split, "Which sequences of the manifest")
+      ->capture_default_str()->check(CLI::IsMember({"test", "train"}));
+  app.add_option("--sequence", args->sequence, "Only this sequence of the split");
+  app.add_option("--frames", args->frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
+  app.add_option("--out", args->out, "Output folder")->required();
+  app.add_option("--solver", args->solver, "Pose solver")->capture_default_str()->check(CLI::IsMember({"sc2pcr", "ransac"}));
+  app.add_option("--seed", args->seed, "Solver seed (RANSAC sampling)")->capture_default_str();
+  return [args] { return runEval(*args); };
+}
+
+}  // namespace
+
+LIGHTLOC_COMMAND("eval", setupEval);
+
+}  // namespace lightloc::cli
