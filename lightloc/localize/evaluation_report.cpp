@@ -33,7 +33,9 @@ std::string format(const char* pattern, Args... args) {
 // A number, or "-" for the NaN of an empty statistic.
 std::string cell(double value, const char* pattern) { return std::isnan(value) ? "-" : format(pattern, value); }
 
-std::string tableRow(const std::string& name, const FrameCounts& counts, const ErrorStatistics* s) {
+// One table line; `s` is null for a sequence without a posed frame (every cell "-").
+std::string tableRow(const std::string& name, const FrameCounts& counts, const ErrorStatistics* s,
+                     const MetricThresholds& thresholds) {
   std::string row = format("%-20s %7zu %7zu", name.c_str(), counts.frames, counts.unposed);
   const double nan = std::nan("");
   for (auto [value, pattern] : {std::pair{s ? s->mean_position_m : nan, "%9.3f"},
@@ -46,6 +48,8 @@ std::string tableRow(const std::string& name, const FrameCounts& counts, const E
     for (const auto* shares : {&s->position_within, &s->orientation_within}) {
       for (const ShareWithin& share : *shares) row += format(" %7s", cell(100.0 * share.fraction, "%6.1f%%").c_str());
     }
+  } else {
+    for (size_t i = 0; i < thresholds.position_m.size() + thresholds.orientation_deg.size(); ++i) row += "       -";
   }
   return row + '\n';
 }
@@ -127,12 +131,12 @@ std::string EvaluationReport::table() const {
   std::vector<TrajectoryFrame> all_timed;
   for (const auto& [name, counts] : counts_) {
     const auto it = summary.sequences.find(name);
-    text += tableRow(name, counts, it == summary.sequences.end() ? nullptr : &it->second);
+    text += tableRow(name, counts, it == summary.sequences.end() ? nullptr : &it->second, summary.thresholds);
     all.frames += counts.frames;
     all.unposed += counts.unposed;
     all_timed.insert(all_timed.end(), timed_.at(name).begin(), timed_.at(name).end());
   }
-  if (counts_.size() > 1 || counts_.empty()) text += tableRow("overall", all, &summary.overall);
+  if (counts_.size() > 1 || counts_.empty()) text += tableRow("overall", all, all.frames > all.unposed ? &summary.overall : nullptr, summary.thresholds);
   text += "errors over the frames with a pose; 'no pose' = failed or missing frames\n";
   if (!all_timed.empty()) {
     const RuntimeStatistics r = summarizeRuntime(all_timed);

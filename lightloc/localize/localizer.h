@@ -95,6 +95,7 @@ class Localizer {
 
   // The loaded model (its mean, centres and config); owned by the localizer.
   const model::LightLocModel& model() const { return *model_; }
+  // The options it was built with, the file it loaded, and the context it runs on (its own or the caller's).
   const LocalizerOptions& options() const { return options_; }
   const std::filesystem::path& modelFile() const { return model_file_; }
   rt::Context& context() { return context_; }

@@ -3,11 +3,13 @@
 
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/text_lines.h"
+#include "lightloc/model/lightloc_model.h"
 #include "runtime/error.h"
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <future>
 
 namespace lightloc::localize {
@@ -76,6 +78,15 @@ std::vector<data::SequenceSpec> selectSequences(const data::Manifest& manifest, 
   }
   throw InputError(manifest.file.string() + ": no " + split + " sequence is named '" + *sequence + "' (" +
                    (names.empty() ? "there is none" : "known: " + names) + ")");
+}
+
+void warnOnVoxelMismatch(const data::Manifest& manifest, const Localizer& localizer) {
+  const double model_voxel = localizer.model().config().voxels.voxel_size;
+  if (std::abs(model_voxel - manifest.voxel_size) > 1e-6) {
+    std::fprintf(stderr, "warning: %s: voxel_size %.3g m, but %s was trained with %.3g m voxels (used)\n",
+                 manifest.file.string().c_str(), manifest.voxel_size, localizer.modelFile().string().c_str(),
+                 model_voxel);
+  }
 }
 
 FrameRange parseFrameRange(const std::string& text, const std::string& field) {

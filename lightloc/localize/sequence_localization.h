@@ -21,6 +21,10 @@ namespace lightloc::localize {
 std::vector<data::SequenceSpec> selectSequences(const data::Manifest& manifest, const std::string& split,
                                                 const std::optional<std::string>& sequence);
 
+// Warns on stderr when the manifest's voxel size differs from the one the model was trained with
+// (the model's is used: its weights only fit that one).
+void warnOnVoxelMismatch(const data::Manifest& manifest, const Localizer& localizer);
+
 // An inclusive range of frame indices within a sequence ("a:b", "a:", ":b"); absent ends are the
 // sequence's first or last frame.
 struct FrameRange {

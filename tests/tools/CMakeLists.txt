@@ -57,5 +57,5 @@ lightloc_cli_error_test(cli.eval_needs_model_or_trajectory_exits_2 "exactly one 
   ${cli} eval --manifest ${tmp}/eval_manifest.json --out ${tmp}/eval_out2)
 lightloc_cli_error_test(cli.eval_short_trajectory_exits_2 "2 KITTI poses for the 3 frames"
   ${cli} eval --manifest ${tmp}/eval_manifest.json --trajectory ${tmp}/short.kitti.txt --out ${tmp}/eval_out3)
-lightloc_cli_error_test(cli.eval_unknown_sequence_exits_2 "no test sequence is named 'nope'"
+lightloc_cli_error_test(cli.eval_unknown_sequence_exits_2 "no test sequence is named .nope."
   ${cli} eval --manifest ${tmp}/eval_manifest.json --sequence nope --trajectory ${tmp}/pred.kitti.txt --out ${tmp}/eval_out4)

@@ -65,6 +65,7 @@ int runEval(const EvalArgs& args) {
                                                       localize::makeLocalizerOptions(args.solver, args.seed));
     std::fprintf(stderr, "eval: model %s on %s, solver %s\n", args.model.c_str(),
                  localizer->context().description().name.c_str(), args.solver.c_str());
+    localize::warnOnVoxelMismatch(manifest, *localizer);
   }
   std::filesystem::create_directories(args.out);
 

@@ -42,6 +42,7 @@ int runLocalize(const LocalizeArgs& args) {
                static_cast<unsigned long long>(localizer.model().classes()),
                localizer.model().config().voxels.voxel_size, localizer.context().description().name.c_str(),
                args.solver.c_str());
+  localize::warnOnVoxelMismatch(manifest, localizer);
   std::filesystem::create_directories(args.out);
 
   for (const data::SequenceSpec& spec : specs) {
