@@ -85,7 +85,8 @@ nlohmann::json ModelConfig::toJson() const {
           {"regressor",
            {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
           {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}},
-          {"pooling", poolingName(pooling)}};
+          {"pooling", poolingName(pooling)},
+          {"class_guidance", class_guidance}};
 }
 
 ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
@@ -114,6 +115,7 @@ ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& so
   } else {
     throw InputError(source + ": pooling must be 'average' or 'max', not '" + pooling + "'");
   }
+  c.class_guidance = j.contains("class_guidance") ? field<bool>(j, "class_guidance", source) : true;
   c.validate(source);
   return c;
 }
@@ -227,7 +229,9 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   p.logits = model.classifier().forward(stream, p.pooled, {false, nullptr});
   const uint64_t frames = batch.frame_offsets.size() - 1;
   p.class_feature = ops::Tensor(context, "predict.class_feature", frames, model.classes());
-  ops::l2NormalizeForward(stream, p.logits, p.class_feature);
+  if (model.config().class_guidance) {
+    ops::l2NormalizeForward(stream, p.logits, p.class_feature);
+  }  // else: zero class channels (tensors start zeroed)
   std::vector<int32_t> row_frame(batch.descriptors.rows());
   for (uint64_t f = 0; f < frames; ++f)
     for (uint64_t r = batch.frame_offsets[f]; r < batch.frame_offsets[f + 1]; ++r) row_frame[r] = static_cast<int32_t>(f);

@@ -31,6 +31,9 @@ struct ModelConfig {
   // Global pooling of the descriptors before the classifier: average as released (matches the
   // released weights), max as the paper's figure.
   ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
+  // Sample classification guidance on: the regressor's class channels carry the classifier's
+  // normalised logits; off (the paper's "w/o SCG" ablation): they are zero.
+  bool class_guidance = true;
 
   // The released widths around `encoder` for k classes (regressor C = k + encoder out, H = 2C).
   static ModelConfig released(const EncoderConfig& encoder, uint64_t classes);

@@ -4,7 +4,14 @@ set(LIGHTLOC_TRAIN_SOURCES
   kmeans_hierarchical.cpp
   scr_step.cpp
   rsd.cpp
+  row_store.cpp
+  training_set.cpp
+  training_features.cpp
+  scg_trainer.cpp
+  scr_trainer.cpp
+  training_checkpoint.cpp
+  scene_training.cpp
 )
 add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
-target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model)
+target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model lightloc_data)
 target_link_libraries(lightloc INTERFACE lightloc_train)

@@ -5,6 +5,7 @@
 #include "ops/module.h"
 #include "runtime/error.h"
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -39,16 +40,28 @@ void ScrTrainStep::record(rt::Stream& stream, const ops::Tensor& x, const ops::T
   optimizer_->record(stream, &clipper_->state());  // the clip factor is fused into the update
 }
 
-ScrStepResult ScrTrainStep::run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target) {
+double ScrTrainStep::setLearningRate(uint64_t schedule_step) {
+  const double lr = ops::oneCycleLr(config_.schedule, std::min(schedule_step, config_.schedule.total_steps - 1));
+  optimizer_->setStep(steps_ + 1, static_cast<float>(lr));
+  return lr;
+}
+
+ScrStepResult ScrTrainStep::collect(double lr) {
   ScrStepResult result;
-  result.lr = ops::oneCycleLr(config_.schedule, steps_);
-  optimizer_->setStep(steps_ + 1, static_cast<float>(result.lr));
-  record(stream, x, target);
-  result.dispatches = stream.pendingDispatches();
-  stream.submitAndWait();
+  result.lr = lr;
   ++steps_;
   result.loss = mean_loss_.download()[0];
   result.grad_norm = clipper_->state().download()[0];
+  return result;
+}
+
+ScrStepResult ScrTrainStep::run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target) {
+  const double lr = setLearningRate(steps_);
+  record(stream, x, target);
+  const size_t dispatches = stream.pendingDispatches();
+  stream.submitAndWait();
+  ScrStepResult result = collect(lr);
+  result.dispatches = dispatches;
   return result;
 }
 

@@ -44,8 +44,18 @@ class ScrTrainStep {
   // Records one whole step for inputs x (N x C) and targets (N x 3) into `stream`; no submit.
   // The hyper-parameters of the step must have been set (run() does both).
   void record(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
+  // Sets the learning rate of the next step to the schedule's value at `schedule_step` (the step
+  // count by default; RSD epochs map their shorter epochs onto the nominal schedule) and returns it.
+  double setLearningRate(uint64_t schedule_step);
+  // After the submit of a recorded step: counts it and reads back its loss and gradient norm.
+  ScrStepResult collect(double lr);
   // Sets the learning rate of the next schedule step, records the step and submits it once.
   ScrStepResult run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
+  // Per-row L1 losses of the last recorded step (1 x rows; RSD takes per-frame medians of it).
+  const ops::Tensor& rowLoss() const { return row_loss_; }
+  ops::AdamW& optimizer() { return *optimizer_; }
+  // Restores the step count after a resume (the optimizer moments are restored by the caller).
+  void setStepsDone(uint64_t steps) { steps_ = steps; }
 
   // Optimizer steps taken so far.
   uint64_t stepsDone() const { return steps_; }

@@ -9,6 +9,11 @@ namespace lightloc::cli {
 ProgressBar::ProgressBar(std::string label, size_t total, std::string unit)
     : label_(std::move(label)), unit_(std::move(unit)), total_(total), tty_(::isatty(STDERR_FILENO) == 1) {}
 
+void ProgressBar::update(size_t done, double elapsed_s, const std::string& detail) {
+  detail_ = detail;
+  update(done, elapsed_s);
+}
+
 void ProgressBar::update(size_t done, double elapsed_s) {
   const bool finished = done >= total_;
   if (tty_) {
@@ -29,10 +34,10 @@ void ProgressBar::print(size_t done, double elapsed_s, bool newline) {
   const double fraction = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const int filled = static_cast<int>(fraction * kWidth);
   const double rate = elapsed_s > 0.0 ? static_cast<double>(done) / elapsed_s : 0.0;
-  const double eta = rate > 0.0 ? static_cast<double>(total_ - done) / rate : 0.0;
-  std::fprintf(stderr, "%s%-8s [%s%s] %zu/%zu  %.1f %s/s  ETA %4.0f s %s", tty_ ? "\r" : "", label_.c_str(),
+  const double eta = rate > 0.0 && done < total_ ? static_cast<double>(total_ - done) / rate : 0.0;
+  std::fprintf(stderr, "%s%-8s [%s%s] %zu/%zu  %.1f %s/s  ETA %4.0f s  %s%s", tty_ ? "\r" : "", label_.c_str(),
                std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(), done, total_, rate,
-               unit_.c_str(), eta, newline ? "\n" : "");
+               unit_.c_str(), eta, detail_.c_str(), newline ? "\n" : "");
   std::fflush(stderr);
 }
 

@@ -14,8 +14,11 @@ class ProgressBar {
   ProgressBar(std::string label, size_t total, std::string unit);
   // Reports that `done` of the total are finished after `elapsed_s` seconds of work.
   void update(size_t done, double elapsed_s);
+  // Same, with `detail` (e.g. "loss 0.83") appended to the line.
+  void update(size_t done, double elapsed_s, const std::string& detail);
 
  private:
+  std::string detail_;
   void print(size_t done, double elapsed_s, bool newline);
 
   std::string label_, unit_;

@@ -1,0 +1,208 @@
+// One scene's training pipeline: data, labels, encoder passes, SCG, SCR, checkpoints, log, model.
+#include "lightloc/train/scene_training.h"
+
+#include "lightloc/data/atomic_write.h"
+#include "lightloc/train/kmeans.h"
+#include "lightloc/train/training_checkpoint.h"
+#include "runtime/error.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace lightloc::train {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::filesystem::path withSuffix(const std::filesystem::path& p, const std::string& suffix) {
+  return std::filesystem::path(p.string() + suffix);
+}
+
+nlohmann::json rsdJson(const RsdConfig& c) {
+  return {{"enabled", c.enabled},          {"prune_ratio", c.prune_ratio}, {"start_ratio", c.start_ratio},
+          {"window_ratio", c.window_ratio}, {"stop_ratio", c.stop_ratio},   {"reweight", c.reweight},
+          {"second_stage", c.second_stage == RsdSecondStage::kReleased ? "released" : "intended"}};
+}
+
+}  // namespace
+
+nlohmann::json SceneTrainingConfig::fingerprint() const {
+  return {{"encoder_file", encoder_file.string()},
+          {"encoder", model::encoderConfigToJson(encoder_config)},
+          {"classes", classes},
+          {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
+          {"flip_z", flip_z},
+          {"class_guidance", class_guidance},
+          {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
+          {"features",
+           {{"passes", features.passes},
+            {"scr_passes", features.scr_passes},
+            {"frames_per_batch", features.frames_per_batch},
+            {"max_voxels_per_frame", features.max_voxels_per_frame},
+            {"augment", features.augment.enabled},
+            {"seed", features.seed}}},
+          {"scg", {{"epochs", scg.epochs}, {"batch", scg.batch}, {"max_lr", scg.max_lr}, {"seed", scg.seed}}},
+          {"scr",
+           {{"epochs", scr.epochs},
+            {"frames_per_step", scr.frames_per_step},
+            {"voxels_per_frame", scr.voxels_per_frame},
+            {"noise_sigma", scr.noise_sigma},
+            {"max_lr", scr.max_lr},
+            {"max_grad_norm", scr.max_grad_norm},
+            {"rsd", rsdJson(scr.rsd)},
+            {"seed", scr.seed}}}};
+}
+
+SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& manifest, SceneTrainingConfig config,
+                                const TrainingEvents& events) {
+  const auto start = Clock::now();
+  auto say = [&](const std::string& line) {
+    if (events.message) events.message(line);
+  };
+  if (config.output.empty()) throw InputError("train: no output model file given");
+  if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
+  if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
+
+  // Data and labels.
+  TrainingSet set = TrainingSet::fromManifest(manifest);
+  if (set.frames.size() < config.classes) {
+    throw InputError(manifest.file.string() + ": " + std::to_string(set.frames.size()) + " training frames for " +
+                     std::to_string(config.classes) + " classes; use fewer classes (--classes)");
+  }
+  KMeansOptions km;
+  km.seed = 0;
+  km.what = manifest.file.string() + " training positions";
+  const Clustering clusters = kmeans(set.positions(), static_cast<int>(config.classes), km);
+  say("K-means: " + std::to_string(config.classes) + " clusters of " + std::to_string(set.frames.size()) +
+      " training frames");
+
+  // The model around the frozen encoder.
+  model::VoxelConfig voxels;
+  voxels.voxel_size = config.voxel_size.value_or(static_cast<float>(manifest.voxel_size));
+  voxels.flip_z = config.flip_z;
+  model::EncoderConfig encoder_config = config.encoder_config;
+  if (!config.encoder_file.empty()) encoder_config = model::readEncoderInfo(config.encoder_file).config;
+  config.encoder_config = encoder_config;
+  model::ModelConfig mc = model::ModelConfig::released(encoder_config, config.classes);
+  mc.voxels = voxels;
+  mc.pooling = config.pooling;
+  mc.class_guidance = config.class_guidance;
+  model::LightLocModel model(context, mc);
+  if (!config.encoder_file.empty()) model::loadEncoderWeights(config.encoder_file, model.encoder());
+  model.mean = set.mean;
+  for (uint32_t c = 0; c < config.classes; ++c) model.centres[c] = clusters.centres.row(c).transpose();
+
+  // Encoder passes.
+  config.features.pooling = config.pooling;
+  say("Encoding " + std::to_string(set.frames.size()) + " frames x " + std::to_string(config.features.passes) +
+      " augmented passes");
+  TrainingFeatures features = encodeTrainingFeatures(
+      context, model.encoder(), set, voxels, config.features, [&](uint64_t done, uint64_t total) {
+        if (events.progress) events.progress("encode", done, total, std::nan(""));
+      });
+  std::vector<int32_t> buffer_labels(features.pooled_frame.size());
+  for (size_t i = 0; i < buffer_labels.size(); ++i) buffer_labels[i] = clusters.labels[features.pooled_frame[i]];
+  const std::vector<int32_t> frame_labels(clusters.labels.begin(), clusters.labels.end());
+
+  ScgTrainer scg(context, model.classifier(), *features.pooled, buffer_labels, config.scg);
+  ScrTrainer scr(context, model, features, frame_labels, config.scr);
+
+  // Resume.
+  const nlohmann::json fingerprint = config.fingerprint();
+  TrainingProgress progress;
+  if (config.resume) {
+    if (auto loaded = loadTrainingCheckpoint(config.checkpoint, fingerprint, model, scg.optimizer(),
+                                             &scr.step().optimizer())) {
+      progress = std::move(*loaded);
+      scg.setStepsDone(progress.scg_steps);
+      scr.step().setStepsDone(progress.scr_steps);
+      if (!progress.rsd_state.is_null()) scr.rsd().restore(progress.rsd_state, config.checkpoint.string());
+      say("Resuming from " + config.checkpoint.string() + ": SCG epoch " + std::to_string(progress.scg_next_epoch) +
+          ", SCR epoch " + std::to_string(progress.scr_next_epoch));
+    }
+  }
+  nlohmann::json& log = progress.log;
+  if (!log.contains("scene")) {
+    log["scene"] = manifest.name;
+    log["manifest"] = manifest.file.string();
+    log["frames"] = set.frames.size();
+    log["settings"] = fingerprint;
+    log["scg"] = nlohmann::json::array();
+    log["scr"] = nlohmann::json::array();
+  }
+  log["encode"] = {{"frames", features.encoded_frames},
+                   {"seconds", features.seconds},
+                   {"frames_per_second", features.encoded_frames / std::max(1e-9, features.seconds)},
+                   {"cached_voxels", features.descriptors->rows()}};
+  auto checkpoint = [&]() {
+    saveTrainingCheckpoint(config.checkpoint, fingerprint, model, scg.optimizer(), &scr.step().optimizer(), progress);
+    data::writeFileAtomically(config.log, log.dump(2) + "\n");
+  };
+  SceneTrainingSummary summary;
+
+  // SCG.
+  if (config.class_guidance) {
+    for (uint32_t e = progress.scg_next_epoch; e < config.scg.epochs; ++e) {
+      const ScgEpoch r = scg.runEpoch(e, [&](uint64_t done, uint64_t total, double loss) {
+        if (events.progress) events.progress("scg", e * total + done, config.scg.epochs * total, loss);
+      });
+      const nlohmann::json line = {{"epoch", e},          {"loss", r.loss}, {"accuracy", r.accuracy},
+                                   {"steps", r.steps},    {"lr", r.lr_end}, {"seconds", r.seconds}};
+      log["scg"].push_back(line);
+      progress.scg_next_epoch = e + 1;
+      progress.scg_steps = scg.stepsDone();
+      checkpoint();
+      if (events.epoch_done && !events.epoch_done("scg", line)) {
+        summary.seconds = secondsSince(start);
+        summary.log = log;
+        return summary;
+      }
+    }
+  }
+
+  // SCR.
+  scr.computeClassFeatures();
+  const uint64_t scr_total = scr.estimatedSteps(progress.scr_next_epoch);
+  uint64_t scr_done = 0;
+  for (uint32_t e = progress.scr_next_epoch; e < config.scr.epochs; ++e) {
+    const ScrEpoch r = scr.runEpoch(e, [&](uint64_t, uint64_t, double loss) {
+      ++scr_done;
+      if (events.progress) events.progress("scr", std::min(scr_done, scr_total), scr_total, loss);
+    });
+    if (!r.rsd_message.empty()) say(r.rsd_message);
+    const nlohmann::json line = {{"epoch", e},
+                                 {"loss", r.loss},
+                                 {"frames", r.frames},
+                                 {"steps", r.steps},
+                                 {"rows", r.rows},
+                                 {"lr", r.lr_end},
+                                 {"seconds", r.seconds},
+                                 {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
+                                 {"rsd", r.rsd_message}};
+    log["scr"].push_back(line);
+    progress.scr_next_epoch = e + 1;
+    progress.scr_steps = scr.step().stepsDone();
+    progress.rsd_state = scr.rsd().state();
+    checkpoint();
+    if (events.epoch_done && !events.epoch_done("scr", line)) {
+      summary.seconds = secondsSince(start);
+      summary.log = log;
+      return summary;
+    }
+  }
+
+  const double seconds = secondsSince(start);
+  log["seconds_last_run"] = seconds;
+  model.save(config.output, log);
+  data::writeFileAtomically(config.log, log.dump(2) + "\n");
+  std::filesystem::remove(config.checkpoint);  // training is complete: the model file holds it all
+  summary.finished = true;
+  summary.seconds = seconds;
+  summary.log = log;
+  return summary;
+}
+
+}  // namespace lightloc::train

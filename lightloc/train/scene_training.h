@@ -1,0 +1,64 @@
+// Training LightLoc for one scene, end to end: training frames from a manifest, K-means labels,
+// the frozen encoder's passes (SCG buffer + SCR descriptor cache), SCG (classifier) then SCR
+// (regressor with RSD), a training checkpoint after every epoch (resume after a kill loses at
+// most one epoch), a JSON log of the losses, and the model file written atomically at the end.
+#pragma once
+
+#include "lightloc/data/manifest.h"
+#include "lightloc/model/lightloc_model.h"
+#include "lightloc/train/scg_trainer.h"
+#include "lightloc/train/scr_trainer.h"
+#include "lightloc/train/training_features.h"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace lightloc::train {
+
+struct SceneTrainingConfig {
+  // The frozen encoder: an encoder file (`lightloc train-backbone`) or a model file; empty = a
+  // freshly initialised encoder of `encoder_config` (tests, ablations).
+  std::filesystem::path encoder_file;
+  model::EncoderConfig encoder_config;
+  uint32_t classes = 25;                 // k1 K-means clusters
+  std::optional<float> voxel_size;       // default: the manifest's
+  bool flip_z = false;
+  bool class_guidance = true;            // false: the "w/o SCG" ablation
+  ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
+  FeatureConfig features;
+  ScgConfig scg;
+  ScrConfig scr;
+  std::filesystem::path output;          // the model file
+  std::filesystem::path checkpoint;      // default: output + ".ckpt"
+  std::filesystem::path log;             // default: output + ".log.json"
+  bool resume = true;                    // continue from the checkpoint when one exists
+
+  // The settings a checkpoint must agree with to be resumed (everything but paths and resume).
+  nlohmann::json fingerprint() const;
+};
+
+// What training reports while it runs. Returning false from `epoch_done` stops training after
+// that epoch's checkpoint (tests use it to simulate a kill).
+struct TrainingEvents {
+  std::function<void(const std::string& line)> message;
+  // phase "encode" | "scg" | "scr"; done/total in that phase's unit; loss may be NaN.
+  std::function<void(const std::string& phase, uint64_t done, uint64_t total, double loss)> progress;
+  std::function<bool(const std::string& phase, const nlohmann::json& epoch)> epoch_done;
+};
+
+// How training went; also the "training" block of the model file's metadata.
+struct SceneTrainingSummary {
+  bool finished = false;     // false when epoch_done stopped it
+  double seconds = 0.0;      // this run's wall time
+  nlohmann::json log;        // the JSON log (also written to config.log)
+};
+
+// Trains a scene. InputError for bad input (manifest, encoder file, a checkpoint made with other
+// settings or a corrupt one: each names the file).
+SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& manifest, SceneTrainingConfig config,
+                                const TrainingEvents& events = {});
+
+}  // namespace lightloc::train

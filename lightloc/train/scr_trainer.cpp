@@ -1,0 +1,173 @@
+// The regression head's training loop over the descriptor cache, with RSD.
+#include "lightloc/train/scr_trainer.h"
+
+#include "ops/concat.h"
+#include "ops/gather.h"
+#include "ops/l2norm.h"
+#include "ops/module.h"
+#include "ops/noise.h"
+#include "ops/philox.h"
+#include "ops/segment_median.h"
+#include "runtime/error.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+namespace lightloc::train {
+
+namespace {
+
+// The noise draws of the class channels get their own Philox stream.
+constexpr uint32_t kNoiseStream = 7;
+
+}  // namespace
+
+ScrTrainer::ScrTrainer(rt::Context& context, model::LightLocModel& model, const TrainingFeatures& features,
+                       std::vector<int32_t> frame_labels, const ScrConfig& config)
+    : context_(context), model_(model), features_(features), config_(config) {
+  if (config.epochs == 0 || config.frames_per_step == 0 || config.voxels_per_frame == 0) {
+    throw InputError("SCR: epochs, frames_per_step and voxels_per_frame must be positive");
+  }
+  if (features.cached.empty()) throw InputError("SCR: the descriptor cache is empty (no training voxel)");
+  const uint64_t frames = features.frame_cached.size();
+  nominal_steps_ = (frames + config.frames_per_step - 1) / config.frames_per_step;
+  RsdConfig rsd = config.rsd;
+  rsd.epochs = config.epochs;
+  rsd_ = std::make_unique<RsdSampler>(rsd, std::vector<int>(frame_labels.begin(), frame_labels.end()),
+                                      config.seed + 8191);
+  ScrStepConfig step;
+  step.max_grad_norm = config.max_grad_norm;
+  step.adamw = config.adamw;
+  step.schedule.max_lr = config.max_lr;
+  step.schedule.total_steps = nominal_steps_ * config.epochs;
+  step_ = std::make_unique<ScrTrainStep>(context, model.regressor(), step);
+  noise_key_ = ops::makePhiloxKey(context, "scr.noise_key", static_cast<uint32_t>(config.seed + 24601), 0);
+}
+
+uint64_t ScrTrainer::estimatedSteps(uint32_t first_epoch) const {
+  const double frames = static_cast<double>(features_.frame_cached.size());
+  const double keep = rsd_->schedule().keep_ratio;
+  uint64_t steps = 0;
+  for (uint32_t e = first_epoch; e < config_.epochs; ++e) {
+    const int stage = static_cast<int>(rsd_->stageOf(e));
+    const double n = std::floor(frames * std::pow(keep, stage));
+    steps += static_cast<uint64_t>(std::ceil(n / config_.frames_per_step));
+  }
+  return steps;
+}
+
+void ScrTrainer::computeClassFeatures() {
+  const RowStore& pooled = *features_.pooled;
+  const uint64_t k = model_.classes();
+  class_features_ = ops::Tensor(context_, "scr.class_features", pooled.rows(), k);
+  if (!model_.config().class_guidance) return;  // zero class channels: tensors start zeroed
+  rt::Stream stream(context_);
+  for (size_t c = 0; c < pooled.chunks(); ++c) {
+    const uint64_t first = c * pooled.rowsPerChunk();
+    const uint64_t used = std::min(pooled.rowsPerChunk(), pooled.rows() - first);
+    const ops::Tensor rows = pooled.chunk(c).rowSlice(0, used);
+    const ops::Tensor& logits = model_.classifier().forward(stream, rows, {false, nullptr});
+    ops::Tensor normalized = class_features_.rowSlice(first, used);
+    ops::l2NormalizeForward(stream, logits, normalized);
+    stream.submitAndWait();  // the classifier's output is reused by the next chunk
+  }
+}
+
+ScrEpoch ScrTrainer::runEpoch(uint32_t epoch, const std::function<void(uint64_t, uint64_t, double)>& step_done) {
+  if (!class_features_.defined()) throw Error("SCR: computeClassFeatures() must run before the first epoch");
+  const auto start = std::chrono::steady_clock::now();
+  ScrEpoch result;
+  result.epoch = epoch;
+  std::vector<uint32_t> frames = rsd_->beginEpoch(epoch);
+  result.rsd_message = rsd_->lastMessage();
+  const bool recording = rsd_->recording(epoch);
+  std::mt19937_64 rng(config_.seed * 1000003ULL + epoch);
+  const uint64_t steps = (frames.size() + config_.frames_per_step - 1) / config_.frames_per_step;
+  const uint64_t k = model_.classes(), c = features_.descriptors->cols();
+  rt::Stream stream(context_);
+  double loss_sum = 0.0;
+  for (uint64_t s = 0; s < steps; ++s) {
+    // This step's frames, one cached pass each, ordered by descriptor chunk for the gathers.
+    std::vector<const CachedFrame*> entries;
+    for (uint64_t i = s * config_.frames_per_step; i < std::min<uint64_t>(frames.size(), (s + 1) * config_.frames_per_step); ++i) {
+      const std::vector<uint32_t>& options = features_.frame_cached.at(frames[i]);
+      if (options.empty()) continue;
+      entries.push_back(&features_.cached[options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)]]);
+    }
+    if (entries.empty()) continue;
+    std::stable_sort(entries.begin(), entries.end(), [&](const CachedFrame* a, const CachedFrame* b) {
+      return features_.descriptors->chunkOf(a->first_row) < features_.descriptors->chunkOf(b->first_row);
+    });
+    std::vector<uint64_t> rows;
+    std::vector<int32_t> row_class, offsets{0};
+    const uint32_t v = config_.voxels_per_frame;
+    for (const CachedFrame* e : entries) {
+      std::vector<uint32_t> local(e->rows);
+      std::iota(local.begin(), local.end(), 0u);
+      if (e->rows >= v) {
+        // Without replacement: a partial shuffle of the frame's cached voxels.
+        for (uint32_t i = 0; i < v; ++i) std::swap(local[i], local[std::uniform_int_distribution<uint32_t>(i, e->rows - 1)(rng)]);
+        local.resize(v);
+      } else {
+        // Fewer cached voxels than samples: draw with replacement so every frame weighs the same.
+        std::vector<uint32_t> drawn(v);
+        for (uint32_t& d : drawn) d = std::uniform_int_distribution<uint32_t>(0, e->rows - 1)(rng);
+        local = std::move(drawn);
+      }
+      for (uint32_t l : local) {
+        rows.push_back(e->first_row + l);
+        row_class.push_back(static_cast<int32_t>(e->pooled_row));
+      }
+      offsets.push_back(static_cast<int32_t>(rows.size()));
+    }
+    const uint64_t n = rows.size();
+    ops::ensureShape(context_, desc_, "scr.batch_descriptors", n, c);
+    ops::ensureShape(context_, target_, "scr.batch_targets", n, 3);
+    ops::ensureShape(context_, row_class_, "scr.batch_class", n, k);
+    ops::ensureShape(context_, input_, "scr.batch_input", n, k + c);
+    const RowGather plan = features_.descriptors->plan(rows);
+    features_.descriptors->gather(stream, plan, desc_);
+    features_.targets->gather(stream, plan, target_);
+    const auto class_index = std::make_shared<ops::GatherIndex>(
+        ops::GatherIndex::build(context_, "scr.row_class", row_class, class_features_.rows()));
+    model::regressorInput(stream, class_features_, *class_index, desc_, row_class_, input_);
+    ops::setPhiloxKey(noise_key_, static_cast<uint32_t>(config_.seed + 24601),
+                      static_cast<uint32_t>(step_->stepsDone()));
+    ops::NoiseOptions noise;
+    noise.sigma = config_.noise_sigma;
+    noise.noisy_cols = k;
+    noise.random = {&noise_key_, kNoiseStream};
+    ops::addGaussianNoise(stream, input_, input_, noise);
+    // RSD's epochs are shorter than the nominal one: map them onto the nominal schedule.
+    const uint64_t position = epoch * nominal_steps_ + s * nominal_steps_ / std::max<uint64_t>(1, steps);
+    const double lr = step_->setLearningRate(position);
+    step_->record(stream, input_, target_);
+    if (recording) {
+      offsets_ = ops::Tensor(context_, "scr.frame_offsets", 1, offsets.size(), ops::DType::I32);
+      offsets_.uploadInts(offsets);
+      ops::ensureShape(context_, medians_, "scr.frame_medians", 1, entries.size());
+      ops::segmentMedian(stream, step_->rowLoss(), offsets_, medians_);
+    }
+    stream.keepAlive(class_index);
+    stream.submitAndWait();
+    const ScrStepResult r = step_->collect(lr);
+    if (recording) {
+      const std::vector<float> medians = medians_.download();
+      for (size_t i = 0; i < entries.size(); ++i) rsd_->record(epoch, entries[i]->frame, medians[i]);
+    }
+    loss_sum += r.loss * static_cast<double>(n);
+    result.rows += n;
+    result.frames += entries.size();
+    result.lr_end = lr;
+    ++result.steps;
+    if (step_done) step_done(s + 1, steps, r.loss);
+  }
+  result.loss = result.rows ? loss_sum / static_cast<double>(result.rows) : 0.0;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace lightloc::train

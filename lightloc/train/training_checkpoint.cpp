@@ -1,0 +1,85 @@
+// Training checkpoints on the tensor file format.
+#include "lightloc/train/training_checkpoint.h"
+
+#include "ops/module.h"
+#include "ops/tensor_file.h"
+#include "runtime/error.h"
+
+namespace lightloc::train {
+
+namespace {
+
+constexpr int kVersion = 1;
+
+void appendMoments(ops::TensorFile& file, const ops::AdamW& optimizer, const std::string& prefix) {
+  for (size_t i = 0; i < optimizer.firstMoments().size(); ++i) {
+    file.tensors.push_back(ops::toHost(optimizer.firstMoments()[i], prefix + ".m." + std::to_string(i)));
+    file.tensors.push_back(ops::toHost(optimizer.secondMoments()[i], prefix + ".v." + std::to_string(i)));
+  }
+}
+
+void loadMoments(const ops::TensorFile& file, ops::AdamW& optimizer, const std::string& prefix,
+                 const std::string& source) {
+  for (size_t i = 0; i < optimizer.firstMoments().size(); ++i) {
+    ops::Tensor m = optimizer.firstMoments()[i];  // shares the optimizer's buffer
+    ops::Tensor v = optimizer.secondMoments()[i];
+    ops::toDevice(file.get(prefix + ".m." + std::to_string(i), source), m, source);
+    ops::toDevice(file.get(prefix + ".v." + std::to_string(i), source), v, source);
+  }
+}
+
+}  // namespace
+
+void saveTrainingCheckpoint(const std::filesystem::path& path, const nlohmann::json& fingerprint,
+                            model::LightLocModel& model, const ops::AdamW& scg_optimizer,
+                            const ops::AdamW* scr_optimizer, const TrainingProgress& progress) {
+  ops::TensorFile file;
+  file.metadata = {{"kind", "lightloc-training-checkpoint"},
+                   {"version", kVersion},
+                   {"fingerprint", fingerprint},
+                   {"scg_next_epoch", progress.scg_next_epoch},
+                   {"scr_next_epoch", progress.scr_next_epoch},
+                   {"scg_steps", progress.scg_steps},
+                   {"scr_steps", progress.scr_steps},
+                   {"rsd_state", progress.rsd_state},
+                   {"log", progress.log}};
+  ops::appendModuleTensors(file, model.classifier(), "cls_heads.");
+  ops::appendModuleTensors(file, model.regressor(), "reg_heads.");
+  appendMoments(file, scg_optimizer, "scg.adamw");
+  if (scr_optimizer) appendMoments(file, *scr_optimizer, "scr.adamw");
+  ops::writeTensorFile(path, file);
+}
+
+std::optional<TrainingProgress> loadTrainingCheckpoint(const std::filesystem::path& path,
+                                                       const nlohmann::json& fingerprint, model::LightLocModel& model,
+                                                       ops::AdamW& scg_optimizer, ops::AdamW* scr_optimizer) {
+  if (!std::filesystem::exists(path)) return std::nullopt;
+  const ops::TensorFile file = ops::readTensorFile(path);
+  const std::string source = path.string();
+  const nlohmann::json& meta = file.metadata;
+  if (meta.value("kind", "") != "lightloc-training-checkpoint" || meta.value("version", 0) != kVersion) {
+    throw InputError(source + ": not a LightLoc training checkpoint of version " + std::to_string(kVersion));
+  }
+  if (meta.value("fingerprint", nlohmann::json()) != fingerprint) {
+    throw InputError(source + ": the checkpoint was made with other training settings; remove it or train with "
+                              "--restart to start over");
+  }
+  TrainingProgress p;
+  try {
+    p.scg_next_epoch = meta.at("scg_next_epoch").get<uint32_t>();
+    p.scr_next_epoch = meta.at("scr_next_epoch").get<uint32_t>();
+    p.scg_steps = meta.at("scg_steps").get<uint64_t>();
+    p.scr_steps = meta.at("scr_steps").get<uint64_t>();
+    p.rsd_state = meta.at("rsd_state");
+    p.log = meta.at("log");
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(source + ": bad training progress in the checkpoint metadata (" + std::string(e.what()) + ")");
+  }
+  ops::loadModuleTensors(file, model.classifier(), "cls_heads.", source);
+  ops::loadModuleTensors(file, model.regressor(), "reg_heads.", source);
+  loadMoments(file, scg_optimizer, "scg.adamw", source);
+  if (scr_optimizer) loadMoments(file, *scr_optimizer, "scr.adamw", source);
+  return p;
+}
+
+}  // namespace lightloc::train

@@ -1,0 +1,48 @@
+// Training frames from a manifest.
+#include "lightloc/train/training_set.h"
+
+#include "runtime/error.h"
+
+namespace lightloc::train {
+
+TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
+  if (manifest.train.empty()) {
+    throw InputError(manifest.file.string() + ": field 'train' lists no sequence to train on");
+  }
+  TrainingSet set;
+  set.sequences = data::openSequences(manifest.train);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (size_t s = 0; s < set.sequences.size(); ++s) {
+    const data::Sequence& seq = set.sequences[s];
+    for (size_t i = 0; i < seq.size(); ++i) {
+      TrainingFrame f;
+      f.sequence = static_cast<uint32_t>(s);
+      f.index = static_cast<uint32_t>(i);
+      f.sensor_to_world = seq.frame(i).sensor_to_world;
+      sum += f.sensor_to_world.translation();
+      set.frames.push_back(f);
+    }
+  }
+  if (set.frames.empty()) throw InputError(manifest.file.string() + ": the training sequences hold no frame");
+  set.mean = sum / static_cast<double>(set.frames.size());
+  return set;
+}
+
+std::vector<Eigen::Vector3d> TrainingSet::positions() const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(frames.size());
+  for (const TrainingFrame& f : frames) out.push_back(f.sensor_to_world.translation() - mean);
+  return out;
+}
+
+data::PointCloud TrainingSet::loadPoints(size_t i) const {
+  const TrainingFrame& f = frames.at(i);
+  return sequences.at(f.sequence).loadPoints(f.index);
+}
+
+std::string TrainingSet::describe(size_t i) const {
+  const TrainingFrame& f = frames.at(i);
+  return sequences.at(f.sequence).name() + " frame " + std::to_string(f.index);
+}
+
+}  // namespace lightloc::train

@@ -1,0 +1,164 @@
+// `lightloc train`: trains LightLoc's heads for one scene (SCG then SCR with RSD) on a frozen,
+// scene-agnostic encoder and writes the model file (see docs/training.md).
+#include "lightloc/data/manifest.h"
+#include "lightloc/train/scene_training.h"
+#include "runtime/context.h"
+#include "runtime/error.h"
+#include "tools/lightloc/command.h"
+#include "tools/lightloc/progress_bar.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace lightloc::cli {
+
+namespace {
+
+struct TrainArgs {
+  std::string manifest;
+  std::string out;
+  std::string encoder;
+  bool random_encoder = false;
+  std::vector<uint32_t> widths;
+  train::SceneTrainingConfig config;
+  std::optional<float> voxel_size;
+  std::string pooling = "average";
+  bool no_scg = false;
+  bool no_rsd = false;
+  std::string second_stage = "intended";
+  bool restart = false;
+};
+
+// The encoder shipped with the repository (docs/pretraining.md).
+std::filesystem::path shippedEncoder() { return std::filesystem::path(LIGHTLOC_DATA_DIR) / "encoders" / "demo-encoder.llt"; }
+
+std::string lossText(double loss) {
+  if (std::isnan(loss)) return "";
+  char text[48];
+  std::snprintf(text, sizeof text, "loss %.4f", loss);
+  return text;
+}
+
+int runTrain(TrainArgs& args) {
+  const data::Manifest manifest = data::readManifest(args.manifest);
+  train::SceneTrainingConfig& config = args.config;
+  config.output = args.out;
+  config.voxel_size = args.voxel_size;
+  config.resume = !args.restart;
+  config.class_guidance = !args.no_scg;
+  config.scr.rsd.enabled = !args.no_rsd;
+  config.scr.rsd.second_stage =
+      args.second_stage == "released" ? train::RsdSecondStage::kReleased : train::RsdSecondStage::kIntended;
+  config.pooling = args.pooling == "max" ? ops::sparse::GlobalPoolMode::Max : ops::sparse::GlobalPoolMode::Average;
+  if (args.random_encoder) {
+    if (!args.widths.empty()) {
+      if (args.widths.size() != config.encoder_config.conv_planes.size()) {
+        throw InputError("--widths needs " + std::to_string(config.encoder_config.conv_planes.size()) + " numbers");
+      }
+      std::copy(args.widths.begin(), args.widths.end(), config.encoder_config.conv_planes.begin());
+    }
+  } else {
+    config.encoder_file = args.encoder.empty() ? shippedEncoder() : std::filesystem::path(args.encoder);
+    if (!std::filesystem::exists(config.encoder_file)) {
+      throw InputError(config.encoder_file.string() +
+                       ": encoder file not found (train one with `lightloc train-backbone`, or pass --random-encoder)");
+    }
+  }
+  auto context = rt::Context::create();
+  std::fprintf(stderr, "train: scene %s on %s, %u classes, SCG %s, RSD %s\n", manifest.name.c_str(),
+               context->description().name.c_str(), config.classes, config.class_guidance ? "on" : "off",
+               config.scr.rsd.enabled ? "on" : "off");
+
+  const auto start = std::chrono::steady_clock::now();
+  std::unique_ptr<ProgressBar> bar;
+  std::string bar_phase;
+  std::chrono::steady_clock::time_point phase_start;
+  train::TrainingEvents events;
+  events.message = [&](const std::string& line) {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  };
+  events.progress = [&](const std::string& phase, uint64_t done, uint64_t total, double loss) {
+    if (!bar || phase != bar_phase) {
+      const char* unit = phase == "encode" ? "frames" : "steps";
+      bar = std::make_unique<ProgressBar>(phase, total, unit);
+      bar_phase = phase;
+      phase_start = std::chrono::steady_clock::now();
+    }
+    bar->update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - phase_start).count(),
+                lossText(loss));
+  };
+  events.epoch_done = [&](const std::string& phase, const nlohmann::json& e) {
+    (void)phase;
+    (void)e;
+    return true;
+  };
+  const train::SceneTrainingSummary summary = train::trainScene(*context, manifest, config, events);
+  if (bar) bar.reset();
+  const nlohmann::json& log = summary.log;
+  double scg_s = 0, scr_s = 0;
+  for (const auto& e : log["scg"]) scg_s += e.value("seconds", 0.0);
+  for (const auto& e : log["scr"]) scr_s += e.value("seconds", 0.0);
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("trained %s in %.1f s: encoder passes %.1f s (%.1f frames/s), SCG %.1f s, SCR %.1f s\n",
+              manifest.name.c_str(), total, log["encode"].value("seconds", 0.0),
+              log["encode"].value("frames_per_second", 0.0), scg_s, scr_s);
+  if (!log["scg"].empty()) {
+    std::printf("SCG: final loss %.4f, accuracy %.1f %%\n", log["scg"].back().value("loss", 0.0),
+                100.0 * log["scg"].back().value("accuracy", 0.0));
+  }
+  if (!log["scr"].empty()) std::printf("SCR: final L1 %.3f m\n", log["scr"].back().value("loss", 0.0));
+  std::printf("model: %s\nlog:   %s\n", config.output.string().c_str(),
+              (config.log.empty() ? config.output.string() + ".log.json" : config.log.string()).c_str());
+  return 0;
+}
+
+std::function<int()> setupTrain(CLI::App& app) {
+  app.description("Train LightLoc's heads for one scene (SCG, then SCR with RSD) on a frozen encoder");
+  auto args = std::make_shared<TrainArgs>();
+  train::SceneTrainingConfig& c = args->config;
+  app.add_option("--manifest", args->manifest, "Dataset manifest (its train sequences are used)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--out", args->out, "Model file to write")->required();
+  app.add_option("--encoder", args->encoder, "Encoder or model file (default: the shipped demo encoder)");
+  app.add_flag("--random-encoder", args->random_encoder, "Use a freshly initialised encoder (ablations, tests)");
+  app.add_option("--widths", args->widths, "With --random-encoder: the 9 encoder widths")->delimiter(',');
+  app.add_option("--classes", c.classes, "K-means clusters k1 (25 for Oxford-like, 100 for NCLT-like)")
+      ->capture_default_str()->check(CLI::Range(2, 100000));
+  app.add_option("--voxel-size", args->voxel_size, "Voxel size in metres (default: the manifest's)")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--flip-z", c.flip_z, "Negate z before voxelising (released Oxford/NCLT models)");
+  app.add_option("--pooling", args->pooling, "Global pooling before the classifier")
+      ->capture_default_str()->check(CLI::IsMember({"average", "max"}));
+  app.add_flag("--no-scg", args->no_scg, "Ablation: no sample classification guidance");
+  app.add_flag("--no-rsd", args->no_rsd, "Ablation: no redundant sample downsampling");
+  app.add_option("--prune-ratio", c.scr.rsd.prune_ratio, "RSD r_d")->capture_default_str()->check(CLI::Range(0.0, 0.9));
+  app.add_option("--rsd-second-stage", args->second_stage, "RSD second stage as intended or as released (bug)")
+      ->capture_default_str()->check(CLI::IsMember({"intended", "released"}));
+  app.add_option("--passes", c.features.passes, "Augmented encoder passes over the training frames")
+      ->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--scr-passes", c.features.scr_passes, "Passes that also fill the SCR descriptor cache")
+      ->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--cache-voxels", c.features.max_voxels_per_frame, "Cached stride-8 voxels per frame and pass")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  app.add_option("--scg-epochs", c.scg.epochs, "Classifier epochs")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--scg-batch", c.scg.batch, "Classifier batch")->capture_default_str()->check(CLI::Range(2, 1 << 20));
+  app.add_option("--scr-epochs", c.scr.epochs, "Regressor epochs")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--frames-per-step", c.scr.frames_per_step, "Regressor frames per step")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  app.add_option("--voxels-per-frame", c.scr.voxels_per_frame, "Regressor voxel samples per frame")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  app.add_option("--max-lr", c.scr.max_lr, "Regressor one-cycle peak learning rate")->capture_default_str();
+  app.add_option("--seed", c.features.seed, "Seed of the augmentation draws")->capture_default_str();
+  app.add_flag("--restart", args->restart, "Ignore an existing training checkpoint and start over");
+  return [args] { return runTrain(*args); };
+}
+
+}  // namespace
+
+LIGHTLOC_COMMAND("train", setupTrain);
+
+}  // namespace lightloc::cli
