@@ -37,7 +37,7 @@ Augmentation drawAugmentation(const AugmentConfig& config, std::mt19937_64& rng)
 
 void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* sensor_to_world,
                      const Eigen::Vector3d& mean, const Augmentation& augmentation, const VoxelConfig& voxels,
-                     const std::string& what) {
+                     const std::string& what, double world_scale) {
   if (points.empty()) throw InputError(what + ": the scan has no point");
   const bool with_world = sensor_to_world != nullptr;
   if (!frame_sizes_.empty() && with_world != hasWorld()) {
@@ -52,7 +52,7 @@ void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isome
     // World coordinates of the point as stored (before the flip: the released code pairs flipped
     // points with unflipped poses, reference 3.4, so the flip only changes the encoder's input).
     if (with_world) {
-      const Eigen::Vector3d w = (*sensor_to_world) * p - mean;
+      const Eigen::Vector3d w = ((*sensor_to_world) * p - mean) / world_scale;
       for (int k = 0; k < 3; ++k) world_.push_back(static_cast<float>(w[k]));
     }
     if (voxels.flip_z) p.z() = -p.z();

@@ -56,11 +56,12 @@ Augmentation drawAugmentation(const AugmentConfig& config, std::mt19937_64& rng)
 class FrameBatch {
  public:
   // Appends a frame's points (x, y, z, intensity; intensity ignored). `sensor_to_world` is null at
-  // test time; otherwise world = pose * p - mean for the un-augmented point. InputError naming
+  // test time; otherwise world = (pose * p - mean) / world_scale for the un-augmented point (the
+  // model's coordinate scale, 1 = metres as released). InputError naming
   // `what` for an empty frame, a non-finite point, or a batch mixing frames with and without poses.
   void add(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* sensor_to_world,
            const Eigen::Vector3d& mean, const Augmentation& augmentation, const VoxelConfig& voxels,
-           const std::string& what);
+           const std::string& what, double world_scale = 1.0);
   size_t frames() const { return frame_sizes_.size(); }
   uint64_t points() const { return lidar_.size() / 3; }
   bool hasWorld() const { return !world_.empty(); }

@@ -2,6 +2,7 @@
 #include "lightloc/model/lightloc_model.h"
 
 #include "ops/concat.h"
+#include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l2norm.h"
 #include "ops/tensor_file.h"
@@ -69,6 +70,9 @@ void ModelConfig::validate(const std::string& what) const {
     throw InputError(what + ": regressor channels " + std::to_string(regressor.channels) + " != classes + encoder " +
                      std::to_string(c + classifier.classes));
   }
+  if (!(coordinate_scale > 0.0f) || !std::isfinite(coordinate_scale)) {
+    throw InputError(what + ": coordinate_scale must be a positive number");
+  }
   if (!(voxels.voxel_size > 0.0f) || !std::isfinite(voxels.voxel_size)) {
     throw InputError(what + ": voxel_size must be a positive number");
   }
@@ -86,7 +90,8 @@ nlohmann::json ModelConfig::toJson() const {
            {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
           {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}},
           {"pooling", poolingName(pooling)},
-          {"class_guidance", class_guidance}};
+          {"class_guidance", class_guidance},
+          {"coordinate_scale", coordinate_scale}};
 }
 
 ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
@@ -116,6 +121,7 @@ ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& so
     throw InputError(source + ": pooling must be 'average' or 'max', not '" + pooling + "'");
   }
   c.class_guidance = j.contains("class_guidance") ? field<bool>(j, "class_guidance", source) : true;
+  c.coordinate_scale = j.contains("coordinate_scale") ? field<float>(j, "coordinate_scale", source) : 1.0f;
   c.validate(source);
   return c;
 }
@@ -239,7 +245,9 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   ops::Tensor gathered(context, "predict.row_class", row_frame.size(), model.classes());
   ops::Tensor input(context, "predict.regressor_input", row_frame.size(), model.config().regressor.channels);
   regressorInput(stream, p.class_feature, index, batch.descriptors.features, gathered, input);
-  p.coordinates = model.regressor().forward(stream, input, {false, nullptr});
+  const ops::Tensor& scaled = model.regressor().forward(stream, input, {false, nullptr});
+  p.coordinates = ops::Tensor(context, "predict.coordinates", scaled.rows(), 3);
+  ops::scale(stream, scaled, model.config().coordinate_scale, p.coordinates);
   stream.keepAlive(std::make_shared<ops::Tensor>(index.index));
   stream.keepAlive(std::make_shared<ops::Tensor>(index.offsets));
   stream.keepAlive(std::make_shared<ops::Tensor>(index.sources));

@@ -34,6 +34,9 @@ struct ModelConfig {
   // Sample classification guidance on: the regressor's class channels carry the classifier's
   // normalised logits; off (the paper's "w/o SCG" ablation): they are zero.
   bool class_guidance = true;
+  // The regressor predicts (world - mean) / coordinate_scale. 1 is the released code (metres);
+  // a scale near the scene's extent puts targets near unit size, which trains much faster.
+  float coordinate_scale = 1.0f;
 
   // The released widths around `encoder` for k classes (regressor C = k + encoder out, H = 2C).
   static ModelConfig released(const EncoderConfig& encoder, uint64_t classes);

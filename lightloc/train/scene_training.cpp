@@ -36,6 +36,7 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
           {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
           {"flip_z", flip_z},
           {"class_guidance", class_guidance},
+          {"coordinate_scale", coordinate_scale ? nlohmann::json(*coordinate_scale) : nlohmann::json()},
           {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
           {"features",
            {{"passes", features.passes},
@@ -90,6 +91,15 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   mc.voxels = voxels;
   mc.pooling = config.pooling;
   mc.class_guidance = config.class_guidance;
+  if (config.coordinate_scale) {
+    mc.coordinate_scale = *config.coordinate_scale;
+  } else {
+    double sq = 0.0;
+    for (const Eigen::Vector3d& p : set.positions()) sq += p.squaredNorm();
+    mc.coordinate_scale = static_cast<float>(std::max(1.0, std::ceil(std::sqrt(sq / set.frames.size()))));
+  }
+  config.features.coordinate_scale = mc.coordinate_scale;
+  say("Regressor coordinate unit: " + std::to_string(mc.coordinate_scale) + " m");
   model::LightLocModel model(context, mc);
   if (!config.encoder_file.empty()) model::loadEncoderWeights(config.encoder_file, model.encoder());
   model.mean = set.mean;

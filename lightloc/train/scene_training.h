@@ -27,6 +27,9 @@ struct SceneTrainingConfig {
   std::optional<float> voxel_size;       // default: the manifest's
   bool flip_z = false;
   bool class_guidance = true;            // false: the "w/o SCG" ablation
+  // Regressor output unit (ModelConfig::coordinate_scale); default: the RMS distance of the
+  // training positions from their mean, rounded up to whole metres. 1 = metres as released.
+  std::optional<float> coordinate_scale;
   ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
   FeatureConfig features;
   ScgConfig scg;

@@ -163,9 +163,10 @@ ScrEpoch ScrTrainer::runEpoch(uint32_t epoch, const std::function<void(uint64_t,
     result.frames += entries.size();
     result.lr_end = lr;
     ++result.steps;
-    if (step_done) step_done(s + 1, steps, r.loss);
+    if (step_done) step_done(s + 1, steps, r.loss * model_.config().coordinate_scale);
   }
-  result.loss = result.rows ? loss_sum / static_cast<double>(result.rows) : 0.0;
+  // The head trains on targets divided by the coordinate scale; report metres.
+  result.loss = result.rows ? loss_sum / static_cast<double>(result.rows) * model_.config().coordinate_scale : 0.0;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -36,7 +36,7 @@ struct ScrEpoch {
   uint64_t steps = 0;
   uint64_t frames = 0;        // frames trained on (RSD may prune)
   uint64_t rows = 0;          // voxel samples
-  double loss = 0.0;          // mean L1 (m) over the epoch's samples
+  double loss = 0.0;          // mean L1 in metres over the epoch's samples
   double lr_end = 0.0;
   double seconds = 0.0;
   std::string rsd_message;    // non-empty when RSD changed the frame set at this epoch

@@ -62,7 +62,7 @@ TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& en
       for (size_t i = 0; i < frames.size(); ++i) {
         const model::Augmentation aug = model::drawAugmentation(config.augment, rng);
         batch.add(clouds[i].points, &set.frames[frames[i]].sensor_to_world, set.mean, aug, voxels,
-                  set.describe(frames[i]));
+                  set.describe(frames[i]), config.coordinate_scale);
       }
       ops::sparse::CoordinateManager manager(context);
       model::EncodedBatch encoded = model::encodeBatch(stream, manager, encoder, batch, voxels);

@@ -28,6 +28,7 @@ struct FeatureConfig {
   ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
   uint64_t seed = 2089;
   uint64_t rows_per_chunk = 0;      // 0 = one storage binding; tests force small chunks
+  double coordinate_scale = 1.0;    // targets are (world - mean) / coordinate_scale (the model's)
 };
 
 // One cached (frame, pass): where its voxels are in the descriptor and target stores.

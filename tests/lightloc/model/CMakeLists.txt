@@ -2,3 +2,8 @@ lightloc_add_test(lightloc_model_tests
   SOURCES heads_test.cpp encoder_test.cpp
   LIBS lightloc_model
   GPU)
+# Frame preprocessing, ground truth and the one-file model.
+lightloc_add_test(lightloc_model_io_tests
+  SOURCES frame_input_test.cpp lightloc_model_test.cpp
+  LIBS lightloc_model
+  GPU)

@@ -133,6 +133,9 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_flag("--flip-z", c.flip_z, "Negate z before voxelising (released Oxford/NCLT models)");
   app.add_option("--pooling", args->pooling, "Global pooling before the classifier")
       ->capture_default_str()->check(CLI::IsMember({"average", "max"}));
+  app.add_option("--coordinate-scale", c.coordinate_scale,
+                 "Regressor output unit in metres (default: the RMS spread of the training positions; 1 = released)")
+      ->check(CLI::PositiveNumber);
   app.add_flag("--no-scg", args->no_scg, "Ablation: no sample classification guidance");
   app.add_flag("--no-rsd", args->no_rsd, "Ablation: no redundant sample downsampling");
   app.add_option("--prune-ratio", c.scr.rsd.prune_ratio, "RSD r_d")->capture_default_str()->check(CLI::Range(0.0, 0.9));

@@ -1,0 +1,145 @@
+// Frame preprocessing: ground-truth 8^3 pooling against a CPU reference (per frame, in a batch),
+// mean centring and the coordinate scale, z flip, augmentation draws, and refused input.
+#include "lightloc/model/frame_input.h"
+
+#include "runtime/error.h"
+#include "tests/support/gpu_test.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+#include <tuple>
+
+namespace lightloc::model {
+namespace {
+
+using test::GpuTest;
+
+// A scan of `n` points in a 30 x 30 x 6 m box (many points share voxels and cells).
+std::vector<Eigen::Vector4f> randomScan(size_t n, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> xy(-15.0f, 15.0f), z(-3.0f, 3.0f);
+  std::vector<Eigen::Vector4f> points(n);
+  for (auto& p : points) p = Eigen::Vector4f(xy(rng), xy(rng), z(rng), 0.5f);
+  return points;
+}
+
+Eigen::Isometry3d pose(double yaw, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  p.translation() = t;
+  return p;
+}
+
+EncoderConfig tinyEncoder() {
+  EncoderConfig c;
+  c.conv_planes = {4, 5, 6, 7, 5, 6, 7, 8, 9};
+  return c;
+}
+
+class FrameInputTest : public GpuTest {};
+
+TEST_F(FrameInputTest, GroundTruthMatchesTheCpuPoolingPerFrame) {
+  Encoder encoder(context(), tinyEncoder());
+  VoxelConfig voxels;
+  const Eigen::Vector3d mean(1000.0, -2000.0, 30.0);
+  FrameBatch batch;
+  std::vector<std::vector<Eigen::Vector4f>> scans = {randomScan(3001, 1), randomScan(1, 2), randomScan(777, 3)};
+  std::vector<Eigen::Isometry3d> poses = {pose(0.3, {1010, -1990, 31}), pose(-1.0, {990, -2005, 29}),
+                                          pose(2.0, {1000, -2000, 30})};
+  for (size_t f = 0; f < scans.size(); ++f) batch.add(scans[f], &poses[f], mean, {}, voxels, "scan");
+  rt::Stream s = stream();
+  ops::sparse::CoordinateManager manager(context());
+  const EncodedBatch out = encodeBatch(s, manager, encoder, batch, voxels);
+  s.submitAndWait();
+  ASSERT_EQ(out.frame_offsets.size(), 4u);
+  const std::vector<float> lidar = out.lidar_points.download(), world = out.world_points.download();
+  const std::vector<int32_t> coords = out.descriptors.map->hostCoordinates();
+  uint64_t first_point = 0;
+  for (size_t f = 0; f < scans.size(); ++f) {
+    const auto n = static_cast<std::ptrdiff_t>(3 * scans[f].size());
+    const std::span<const float> l(batch.lidar().data() + 3 * first_point, n);
+    const std::span<const float> w(batch.world().data() + 3 * first_point, n);
+    first_point += scans[f].size();
+    const GroundTruthReference ref = groundTruthReference(l, w, voxels.voxel_size);
+    const uint64_t lo = out.frame_offsets[f], hi = out.frame_offsets[f + 1];
+    ASSERT_EQ(hi - lo, ref.cells.size() / 3) << "frame " << f;
+    std::map<std::tuple<int, int, int>, size_t> ref_row;
+    for (size_t r = 0; r < ref.cells.size() / 3; ++r) ref_row[{ref.cells[3 * r], ref.cells[3 * r + 1], ref.cells[3 * r + 2]}] = r;
+    for (uint64_t row = lo; row < hi; ++row) {
+      ASSERT_EQ(coords[4 * row], static_cast<int32_t>(f));
+      const auto it = ref_row.find({coords[4 * row + 1], coords[4 * row + 2], coords[4 * row + 3]});
+      ASSERT_NE(it, ref_row.end()) << "encoder cell missing from the reference";
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(lidar[3 * row + k], ref.values[6 * it->second + k], 1e-4);
+        EXPECT_NEAR(world[3 * row + k], ref.values[6 * it->second + 3 + k], 1e-3);
+      }
+    }
+  }
+}
+
+TEST_F(FrameInputTest, WorldPointsAreCentredScaledAndIgnoreAugmentationAndFlip) {
+  const std::vector<Eigen::Vector4f> scan = {{1, 2, 3, 0}, {-4, 5, -6, 0}};
+  const Eigen::Isometry3d p = pose(0.5, {100, 200, 10});
+  const Eigen::Vector3d mean(90, 190, 5);
+  Augmentation aug;
+  aug.yaw_rad = 0.1;
+  aug.dx = 0.7;
+  VoxelConfig flipped;
+  flipped.flip_z = true;
+  FrameBatch batch;
+  batch.add(scan, &p, mean, aug, flipped, "scan", 4.0);
+  for (size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector3d w = (p * scan[i].head<3>().cast<double>() - mean) / 4.0;
+    Eigen::Vector3d q = scan[i].head<3>().cast<double>();
+    q.z() = -q.z();
+    q = aug.transform() * q;
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(batch.world()[3 * i + k], w[k], 1e-5);
+      EXPECT_NEAR(batch.lidar()[3 * i + k], q[k], 1e-5);
+    }
+  }
+}
+
+TEST_F(FrameInputTest, AugmentationFollowsTheReleasedDistribution) {
+  AugmentConfig config;
+  std::mt19937_64 rng(5);
+  int rotated = 0, shifted_x = 0;
+  constexpr int kDraws = 4000;
+  for (int i = 0; i < kDraws; ++i) {
+    const Augmentation a = drawAugmentation(config, rng);
+    EXPECT_LE(std::abs(a.yaw_rad), 10.0 * M_PI / 180.0 + 1e-12);
+    EXPECT_LE(std::abs(a.dx), 1.0);
+    EXPECT_LE(std::abs(a.dy), 1.0);
+    rotated += a.yaw_rad != 0.0;
+    shifted_x += a.dx != 0.0;
+  }
+  EXPECT_NEAR(rotated / double(kDraws), 0.5, 0.05);
+  EXPECT_NEAR(shifted_x / double(kDraws), 0.5, 0.05);
+  std::mt19937_64 a(9), b(9);
+  EXPECT_EQ(drawAugmentation(config, a).yaw_rad, drawAugmentation(config, b).yaw_rad);
+  config.enabled = false;
+  const Augmentation none = drawAugmentation(config, rng);
+  EXPECT_EQ(none.yaw_rad, 0.0);
+  EXPECT_EQ(none.dx, 0.0);
+}
+
+TEST_F(FrameInputTest, RefusesEmptyScansNaNPointsAndMixedBatches) {
+  FrameBatch batch;
+  const Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  EXPECT_THROW(batch.add({}, &p, Eigen::Vector3d::Zero(), {}, {}, "empty.bin"), InputError);
+  std::vector<Eigen::Vector4f> bad = {{1, 2, 3, 0}, {NAN, 0, 0, 0}};
+  try {
+    batch.add(bad, &p, Eigen::Vector3d::Zero(), {}, {}, "bad.bin");
+    FAIL() << "a NaN point was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.bin: point 1"), std::string::npos) << e.what();
+  }
+  FrameBatch mixed;
+  mixed.add(randomScan(10, 1), &p, Eigen::Vector3d::Zero(), {}, {}, "a");
+  EXPECT_THROW(mixed.add(randomScan(10, 2), nullptr, Eigen::Vector3d::Zero(), {}, {}, "b"), InputError);
+}
+
+}  // namespace
+}  // namespace lightloc::model

@@ -1,0 +1,163 @@
+// End-to-end training on a tiny simulated street (tiny widths, few frames): the losses fall below
+// stated bounds, the model file holds the training mean and centres, an interrupted run resumes
+// from its checkpoint to bit-identical weights, and a corrupt checkpoint is refused.
+#include "lightloc/train/scene_training.h"
+
+#include "lightloc/data/sim/dataset_writer.h"
+#include "lightloc/data/sim/simulation.h"
+#include "ops/tensor_file.h"
+#include "runtime/error.h"
+#include "tests/lightloc/data/sim/sim_test_scene.h"
+#include "tests/support/gpu_test.h"
+#include "tests/support/test_paths.h"
+
+#include <filesystem>
+
+namespace lightloc::train {
+namespace {
+
+using test::GpuTest;
+
+class SceneTrainingTest : public GpuTest {
+ protected:
+  // One simulated dataset shared by the tests of this process.
+  static const data::Manifest& manifest() {
+    static const data::Manifest m = [] {
+      const auto dir = test::makeTempDir();
+      // 240 m of street, a frame every 12 m and a 40 m range: frames far apart compared to a scan's
+      // extent, so that the classifier's guidance alone must lower the regression loss clearly.
+      nlohmann::json scene = test::testSceneJson(dir);
+      scene["stretch"] = {{"start_m", 20.0}, {"length_m", 240.0}};
+      scene["drives"][0]["frame_spacing_m"] = 12.0;
+      scene["drives"][1]["frame_spacing_m"] = 20.0;
+      scene["sensor"]["range_max_m"] = 40.0;
+      data::sim::SimulationOptions options;
+      options.max_frames = 20;
+      const data::sim::Simulation sim(test::loadTestScene(dir, scene), options);
+      const data::sim::SurveySummary summary = data::sim::writeKittiDataset(sim, dir / "data", {});
+      return data::readManifest(summary.manifest);
+    }();
+    return m;
+  }
+
+  static SceneTrainingConfig tinyConfig(const std::filesystem::path& out) {
+    SceneTrainingConfig c;
+    c.encoder_config.conv_planes = {4, 6, 8, 12, 12, 12, 12, 16, 16};
+    c.encoder_config.seed = 11;
+    c.classes = 5;
+    c.features.passes = 2;
+    c.features.scr_passes = 1;
+    c.features.frames_per_batch = 4;
+    c.features.max_voxels_per_frame = 256;
+    c.scg.epochs = 15;
+    c.scg.batch = 8;
+    c.scr.epochs = 12;  // the smallest RSD schedule with 2-epoch windows
+    c.scr.frames_per_step = 2;
+    c.scr.voxels_per_frame = 64;
+    c.output = out;
+    return c;
+  }
+};
+
+TEST_F(SceneTrainingTest, LossesFallAndTheModelHoldsMeanAndCentres) {
+  const auto dir = test::makeTempDir();
+  std::vector<std::string> messages;
+  TrainingEvents events;
+  events.message = [&](const std::string& m) { messages.push_back(m); };
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  const SceneTrainingSummary s = trainScene(context(), manifest(), config, events);
+
+  ASSERT_TRUE(s.finished);
+  const auto& scg = s.log.at("scg");
+  const auto& scr = s.log.at("scr");
+  ASSERT_EQ(scg.size(), 15u);
+  ASSERT_EQ(scr.size(), 12u);
+  // Five position clusters of a 240 m street: the classifier must beat chance clearly.
+  EXPECT_LT(scg.back().at("loss").get<double>(), 0.8 * scg.front().at("loss").get<double>());
+  EXPECT_GT(scg.back().at("accuracy").get<double>(), 0.6);
+  // Frames span 240 m, scans 40 m: with a random (not pre-trained) tiny encoder and 120 steps the
+  // regressor learns mostly the classifier's coarse position; the loss must still fall clearly
+  // (measured: about 78 -> 60 m; a broken input, target or update leaves it flat at ~78 m).
+  const double first = scr.front().at("loss").get<double>(), last = scr.back().at("loss").get<double>();
+  EXPECT_LT(last, 0.85 * first) << "SCR L1 " << first << " -> " << last;
+  EXPECT_LT(last, 68.0);
+  // RSD pruned and came back.
+  EXPECT_LT(scr[6].at("frames").get<uint64_t>(), scr[0].at("frames").get<uint64_t>());
+  EXPECT_EQ(scr[11].at("frames").get<uint64_t>(), scr[0].at("frames").get<uint64_t>());
+  bool logged_rsd = false;
+  for (const auto& m : messages) logged_rsd |= m.find("RSD: epoch") != std::string::npos;
+  EXPECT_TRUE(logged_rsd);
+  EXPECT_FALSE(std::filesystem::exists(dir / "m.llt.ckpt")) << "a finished run leaves no checkpoint";
+  EXPECT_TRUE(std::filesystem::exists(dir / "m.llt.log.json"));
+
+  const auto model = model::LightLocModel::load(context(), dir / "m.llt");
+  const TrainingSet set = TrainingSet::fromManifest(manifest());
+  EXPECT_LT((model->mean - set.mean).norm(), 1e-6);
+  EXPECT_GT(model->mean.norm(), 1e5) << "the test route lies at UTM-sized coordinates";
+  ASSERT_EQ(model->centres.size(), 5u);
+  for (const auto& c : model->centres) EXPECT_LT(c.norm(), 150.0) << "centres are mean-centred";
+}
+
+TEST_F(SceneTrainingTest, ResumeAfterAnInterruptionGivesBitIdenticalWeights) {
+  const auto dir = test::makeTempDir();
+  SceneTrainingConfig config = tinyConfig(dir / "resumed.llt");
+  config.scg.epochs = 4;
+  TrainingEvents stop_early;
+  int scr_epochs = 0;
+  stop_early.epoch_done = [&](const std::string& phase, const nlohmann::json&) {
+    return !(phase == "scr" && ++scr_epochs == 5);
+  };
+  EXPECT_FALSE(trainScene(context(), manifest(), config, stop_early).finished);
+  ASSERT_TRUE(std::filesystem::exists(dir / "resumed.llt.ckpt"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "resumed.llt"));
+  const SceneTrainingSummary resumed = trainScene(context(), manifest(), config);
+  ASSERT_TRUE(resumed.finished);
+  EXPECT_EQ(resumed.log.at("scr").size(), 12u);
+
+  SceneTrainingConfig straight = config;
+  straight.output = dir / "straight.llt";
+  ASSERT_TRUE(trainScene(context(), manifest(), straight).finished);
+  const ops::TensorFile a = ops::readTensorFile(dir / "resumed.llt");
+  const ops::TensorFile b = ops::readTensorFile(dir / "straight.llt");
+  ASSERT_EQ(a.tensors.size(), b.tensors.size());
+  for (size_t i = 0; i < a.tensors.size(); ++i) {
+    EXPECT_EQ(a.tensors[i].name, b.tensors[i].name);
+    EXPECT_EQ(a.tensors[i].data, b.tensors[i].data) << a.tensors[i].name << " differs after resume";
+  }
+}
+
+TEST_F(SceneTrainingTest, CorruptOrForeignCheckpointsAreRefused) {
+  const auto dir = test::makeTempDir();
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  config.scg.epochs = 2;
+  TrainingEvents stop;
+  stop.epoch_done = [](const std::string&, const nlohmann::json&) { return false; };
+  EXPECT_FALSE(trainScene(context(), manifest(), config, stop).finished);
+  const auto ckpt = dir / "m.llt.ckpt";
+  ASSERT_TRUE(std::filesystem::exists(ckpt));
+  // Other settings: refused by name, not silently mixed.
+  SceneTrainingConfig other = config;
+  other.scr.max_lr = 1e-3;
+  try {
+    trainScene(context(), manifest(), other);
+    FAIL() << "a checkpoint of other settings was resumed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("m.llt.ckpt"), std::string::npos) << e.what();
+  }
+  std::filesystem::resize_file(ckpt, std::filesystem::file_size(ckpt) - 100);
+  EXPECT_THROW(trainScene(context(), manifest(), config), InputError);
+  config.resume = false;  // --restart ignores it
+  config.scr.epochs = 11;
+  config.scr.rsd.enabled = false;
+  EXPECT_TRUE(trainScene(context(), manifest(), config).finished);
+}
+
+TEST_F(SceneTrainingTest, RefusesMoreClassesThanFrames) {
+  const auto dir = test::makeTempDir();
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  config.classes = 1000;
+  EXPECT_THROW(trainScene(context(), manifest(), config), InputError);
+}
+
+}  // namespace
+}  // namespace lightloc::train
