@@ -1,6 +1,7 @@
 // The encoder as a fixed sequence of sparse convolutions with two feature additions.
 #include "lightloc/model/encoder.h"
 
+#include "ops/activation.h"
 #include "ops/elementwise.h"
 #include "runtime/error.h"
 
@@ -70,6 +71,10 @@ Encoder::Encoder(rt::Context& context, const EncoderConfig& config)
     // Frozen: no gradient tensors, so the parameters cost only their values in device memory.
     LayerWeights w{ops::Parameter{prefix + "kernel", ops::Tensor(context, prefix + "kernel", rows, cout), {}, false},
                    ops::Parameter{prefix + "bias", ops::Tensor(context, prefix + "bias", 1, cout), {}, false}};
+    if (config.trainable) {
+      w.kernel.grad = ops::Tensor(context, prefix + "kernel.grad", rows, cout);
+      w.bias.grad = ops::Tensor(context, prefix + "bias.grad", 1, cout);
+    }
     const float bound = 1.0f / std::sqrt(static_cast<float>(rows));
     std::uniform_real_distribution<float> uniform(-bound, bound);
     std::vector<float> kernel(rows * cout), bias(cout);
@@ -97,6 +102,10 @@ ops::sparse::SparseTensor Encoder::forward(rt::Stream& stream, ops::sparse::Coor
     throw InputError("encoder input: features are " + std::to_string(in.features.rows()) + " x " +
                      std::to_string(in.features.cols()) + ", expected " + std::to_string(in.rows()) + " x " +
                      std::to_string(config_.in_channels));
+  }
+  if (config_.trainable) {
+    layer_inputs_.assign(kLayerCount, {});
+    layer_outputs_.assign(kLayerCount, {});
   }
   ops::sparse::SparseTensor x = runLayer(stream, manager, kConv1, in);
   x = runLayer(stream, manager, kConv2, x);
@@ -126,6 +135,10 @@ ops::sparse::SparseTensor Encoder::runLayer(rt::Stream& stream, ops::sparse::Coo
   // Building a new kernel map submits the stream, which releases what it kept alive, before the
   // convolution binding `in` is recorded; forward() then drops `in`, so the stream must hold it.
   stream.keepAlive(std::make_shared<ops::Tensor>(in.features));
+  if (config_.trainable) {
+    layer_inputs_[index] = in;
+    layer_outputs_[index] = out;
+  }
   return out;
 }
 
@@ -138,12 +151,75 @@ ops::sparse::SparseTensor Encoder::addFeatures(rt::Stream& stream, const ops::sp
   return sum;
 }
 
+ops::Tensor Encoder::backwardSparse(rt::Stream& stream, ops::sparse::CoordinateManager& manager,
+                                    const ops::Tensor& d_output, const ops::BackwardOptions& options) {
+  if (!config_.trainable) throw Error("encoder: frozen (built without `trainable`), it has no backward");
+  if (layer_outputs_.size() != kLayerCount || !layer_outputs_[kRes2Skip].map) {
+    throw Error("encoder backward: no forward to differentiate");
+  }
+  const uint64_t rows = layer_outputs_[kRes2Skip].rows();
+  if (!d_output.defined() || d_output.rows() != rows || d_output.cols() != outChannels()) {
+    throw Error("encoder backward: output gradient '" + (d_output.defined() ? d_output.name() : std::string("?")) +
+                "' must be " + std::to_string(rows) + " x " + std::to_string(outChannels()));
+  }
+  const bool acc = options.accumulate_params;
+  // out = res2_skip(res) + relu-chain(res): the output gradient enters both branches unchanged.
+  ops::Tensor g = backwardLayer(stream, manager, kRes2Conv3, reluBackwardOf(stream, kRes2Conv3, d_output), acc);
+  g = backwardLayer(stream, manager, kRes2Conv2, reluBackwardOf(stream, kRes2Conv2, g), acc);
+  g = backwardLayer(stream, manager, kRes2Conv1, reluBackwardOf(stream, kRes2Conv1, g), acc);
+  const ops::Tensor d_skip = backwardLayer(stream, manager, kRes2Skip, d_output, acc);
+  const ops::Tensor d_res1 = sumOf(stream, g, d_skip, "encoder.grad.res1");
+  // res1 = conv4 output + relu-chain(conv4 output).
+  g = backwardLayer(stream, manager, kRes1Conv3, reluBackwardOf(stream, kRes1Conv3, d_res1), acc);
+  g = backwardLayer(stream, manager, kRes1Conv2, reluBackwardOf(stream, kRes1Conv2, g), acc);
+  g = backwardLayer(stream, manager, kRes1Conv1, reluBackwardOf(stream, kRes1Conv1, g), acc);
+  g = sumOf(stream, g, d_res1, "encoder.grad.conv4");
+  for (size_t index : {kConv4, kConv3, kConv2, kConv1}) {
+    g = backwardLayer(stream, manager, index, reluBackwardOf(stream, index, g), acc);
+  }
+  // sparseConvBackward always produces the input gradient; the caller decides whether it wants it.
+  return options.need_input_grad ? g : ops::Tensor();
+}
+
+ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
+                                   const ops::Tensor& grad_out, bool accumulate) {
+  LayerWeights& w = weights_.at(index);
+  const ops::sparse::SparseConvGradients grads = ops::sparse::sparseConvBackward(
+      stream, manager, layer_inputs_.at(index), layers_.at(index).conv, w.kernel.value, grad_out);
+  // A strided layer's first backward builds its transposed map, which submits the stream and ends
+  // the keep-alives recorded so far; the convolution just recorded still reads grad_out.
+  stream.keepAlive(std::make_shared<ops::Tensor>(grad_out));
+  if (accumulate) {
+    ops::accumulateGradient(stream, grads.weights, w.kernel.grad);
+    ops::accumulateGradient(stream, grads.bias, w.bias.grad);
+  } else {
+    ops::copy(stream, grads.weights, w.kernel.grad);
+    ops::copy(stream, grads.bias, w.bias.grad);
+  }
+  return grads.input;  // kept alive by sparseConvBackward until the submit
+}
+
+ops::Tensor Encoder::reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy) {
+  const ops::Tensor& y = layer_outputs_.at(index).features;
+  auto dx = std::make_shared<ops::Tensor>(context_, layers_.at(index).name + ".grad_pre_relu", y.rows(), y.cols());
+  ops::reluBackward(stream, dy, y, *dx);
+  stream.keepAlive(dx);
+  return *dx;
+}
+
+ops::Tensor Encoder::sumOf(rt::Stream& stream, const ops::Tensor& a, const ops::Tensor& b, const std::string& name) {
+  auto sum = std::make_shared<ops::Tensor>(context_, name, a.rows(), a.cols());
+  ops::add(stream, a, b, *sum);
+  stream.keepAlive(sum);
+  return *sum;
+}
+
 const ops::Tensor& Encoder::forward(rt::Stream&, const ops::Tensor&, const ops::ForwardContext&) {
   throw Error("encoder: a sparse network needs coordinates; call forward(stream, manager, sparse tensor)");
 }
 
 const ops::Tensor* Encoder::backward(rt::Stream&, const ops::Tensor&, const ops::BackwardOptions&) {
-  throw Error("encoder: frozen in LightLoc, it has no backward");
+  throw Error("encoder: a sparse network needs coordinates; call backwardSparse(stream, manager, d_output)");
 }
 
 void Encoder::collectParameters(std::vector<ops::Parameter*>& out) {

@@ -1,7 +1,9 @@
 // LightLoc's scene-agnostic encoder (released `Encoder`, the ACE encoder as 3-D sparse
 // convolutions): 11 biased sparse convolutions with ReLU, no normalisation, four of them bringing
-// the tensor stride from 1 to 8, then two residual stages. Inference only: LightLoc freezes it, so
-// its parameters carry no gradient tensors. Parameter names and layouts are the released state
+// the tensor stride from 1 to 8, then two residual stages. Frozen by default: LightLoc's scene
+// heads never update it, so its parameters carry no gradient tensors; backbone pre-training
+// (lightloc/train/backbone_trainer.h) builds it with `trainable`, which allocates the gradients and
+// makes forward() keep the layer inputs and outputs that backwardSparse() reads. Parameter names and layouts are the released state
 // dict's: "<layer>.net.0.kernel" holds [27, Cin, Cout] (or [Cin, Cout] for 1x1 kernels) row-major
 // as a (27 Cin) x Cout tensor, "<layer>.net.0.bias" is 1 x Cout.
 #pragma once
@@ -25,6 +27,9 @@ struct EncoderConfig {
   std::array<uint32_t, 9> conv_planes = {32, 64, 128, 256, 256, 256, 256, 512, 512};
   uint32_t in_channels = 3;  // the representative point's xyz
   uint64_t seed = 0;         // seeds MinkowskiEngine-style uniform initialisation
+  // Allocates gradients and keeps the forward's activations for backwardSparse(); off for the
+  // frozen encoder of scene training, whose memory then holds only the weights.
+  bool trainable = false;
 };
 
 // One convolution of the encoder: its state-dict prefix, its shape and whether ReLU follows it.
@@ -60,13 +65,24 @@ class Encoder : public ops::Module {
   // Records the encoder on `in` (tensor stride 1, in_channels features) and returns the output at
   // tensor stride 8 with outChannels() features; the stream keeps the intermediates alive until it
   // is submitted. Builds missing maps through `manager`, which submits the stream when it does.
+  // A trainable encoder also keeps every layer's input and output until the next forward.
   ops::sparse::SparseTensor forward(rt::Stream& stream, ops::sparse::CoordinateManager& manager,
                                     const ops::sparse::SparseTensor& in);
+
+  // Records the backward of the last forward (trainable encoders only) for d_output = dL/d(output)
+  // (output rows x outChannels()): through the 11 convolutions, the two residual additions and the
+  // ReLUs (masked by the stored layer outputs). Writes the parameter gradients, or adds to them when
+  // options.accumulate_params (one encoder shared by several heads). Returns dL/d(input features)
+  // when options.need_input_grad, else an undefined tensor; the stream keeps every temporary alive.
+  // Throws Error for a frozen encoder, a missing forward or a gradient of the wrong shape.
+  ops::Tensor backwardSparse(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const ops::Tensor& d_output,
+                             const ops::BackwardOptions& options = {});
+  bool trainable() const { return config_.trainable; }
 
   // The dense Module forward cannot run a sparse network without coordinates: throws Error
   // pointing to the sparse overload.
   const ops::Tensor& forward(rt::Stream& stream, const ops::Tensor& x, const ops::ForwardContext& context) override;
-  // The encoder is frozen in LightLoc: throws Error.
+  // A sparse network needs its coordinate maps: throws Error pointing to backwardSparse().
   const ops::Tensor* backward(rt::Stream& stream, const ops::Tensor& dy, const ops::BackwardOptions& options) override;
   void collectParameters(std::vector<ops::Parameter*>& out) override;
 
@@ -83,10 +99,21 @@ class Encoder : public ops::Module {
   ops::sparse::SparseTensor addFeatures(rt::Stream& stream, const ops::sparse::SparseTensor& a,
                                         const ops::sparse::SparseTensor& b, const std::string& name);
 
+  // Adds layer `index`'s gradients for output gradient `grad_out` (ReLU already applied) to the
+  // parameter gradients (or overwrites them) and returns the layer's input gradient.
+  ops::Tensor backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
+                            const ops::Tensor& grad_out, bool accumulate);
+  // Records dy * (layer `index`'s stored output > 0) into a new tensor.
+  ops::Tensor reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy);
+  // Records a + b into a new tensor (gradients meeting at a residual fork).
+  ops::Tensor sumOf(rt::Stream& stream, const ops::Tensor& a, const ops::Tensor& b, const std::string& name);
+
   rt::Context& context_;
   EncoderConfig config_;
   std::vector<EncoderLayer> layers_;
   std::vector<LayerWeights> weights_;
+  // Trainable only: each layer's input and output of the last forward (what backward reads).
+  std::vector<ops::sparse::SparseTensor> layer_inputs_, layer_outputs_;
 };
 
 }  // namespace lightloc::model

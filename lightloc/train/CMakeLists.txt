@@ -11,6 +11,8 @@ set(LIGHTLOC_TRAIN_SOURCES
   scr_trainer.cpp
   training_checkpoint.cpp
   scene_training.cpp
+  backbone_trainer.cpp
+  backbone_checkpoint.cpp
 )
 add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
 target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model lightloc_data)

@@ -1,5 +1,5 @@
 lightloc_add_test(lightloc_model_tests
-  SOURCES heads_test.cpp encoder_test.cpp
+  SOURCES heads_test.cpp encoder_test.cpp encoder_backward_test.cpp
   LIBS lightloc_model
   GPU)
 # Frame preprocessing, ground truth and the one-file model.

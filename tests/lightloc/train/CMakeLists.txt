@@ -6,6 +6,11 @@ lightloc_add_test(lightloc_train_gpu_tests
   SOURCES scr_step_test.cpp
   LIBS lightloc_train lightloc_model
   GPU)
+# Backbone pre-training (trainable encoder + one head per scene) on tiny synthetic scenes.
+lightloc_add_test(lightloc_backbone_tests
+  SOURCES backbone_trainer_test.cpp
+  LIBS lightloc_train lightloc_model
+  GPU)
 # Training pipeline: the chunked row store and end-to-end scene training on a tiny simulated street.
 lightloc_add_test(lightloc_scene_training_tests
   SOURCES row_store_test.cpp scene_training_test.cpp ../data/sim/sim_test_scene.cpp

@@ -1,0 +1,105 @@
+// Checkpoints and the output file of backbone pre-training: one tensor file (ops/tensor_file.h,
+// CRC-checked, written to a temporary name and renamed) holding the encoder ("encoder.*"), the
+// heads ("heads.<scene>.*"), the AdamW moments ("adamw.m.<i>", "adamw.v.<i>") and metadata
+// {"kind": "lightloc-backbone-checkpoint", "version", "config", "scenes", "steps_done", "history"}.
+#include "lightloc/model/lightloc_model.h"
+#include "lightloc/train/backbone_trainer.h"
+#include "ops/module.h"
+#include "ops/tensor_file.h"
+#include "runtime/error.h"
+
+#include <string>
+
+namespace lightloc::train {
+
+namespace {
+
+constexpr const char* kCheckpointKind = "lightloc-backbone-checkpoint";
+constexpr int kCheckpointVersion = 1;
+
+std::string headPrefix(size_t scene) { return "heads." + std::to_string(scene) + "."; }
+
+// The metadata value `key` of `file` at `path`, or an InputError naming both.
+const nlohmann::json& required(const nlohmann::json& metadata, const std::string& key, const std::string& path) {
+  if (!metadata.is_object() || !metadata.contains(key)) throw InputError(path + ": metadata: missing '" + key + "'");
+  return metadata.at(key);
+}
+
+}  // namespace
+
+void BackboneTrainer::saveCheckpoint(const std::filesystem::path& path) {
+  ops::TensorFile file;
+  nlohmann::json scenes = nlohmann::json::array(), history = nlohmann::json::array();
+  for (const BackboneScene& s : scenes_) scenes.push_back(s.name);
+  for (const BackboneEpochLog& e : history_) history.push_back(e.toJson());
+  file.metadata = {{"kind", kCheckpointKind}, {"version", kCheckpointVersion}, {"config", config_.toJson()},
+                   {"scenes", scenes},        {"steps_done", steps_done_},     {"history", history}};
+  ops::appendModuleTensors(file, *encoder_, "encoder.");
+  for (size_t s = 0; s < heads_.size(); ++s) ops::appendModuleTensors(file, *heads_[s], headPrefix(s));
+  for (size_t i = 0; i < values_.size(); ++i) {
+    file.tensors.push_back(ops::toHost(optimizer_->firstMoments()[i], "adamw.m." + std::to_string(i)));
+    file.tensors.push_back(ops::toHost(optimizer_->secondMoments()[i], "adamw.v." + std::to_string(i)));
+  }
+  ops::writeTensorFile(path, file);
+}
+
+void BackboneTrainer::loadCheckpoint(const std::filesystem::path& path) {
+  const std::string source = path.string();
+  const ops::TensorFile file = ops::readTensorFile(path);  // refuses truncated or corrupt files
+  const nlohmann::json& meta = file.metadata;
+  if (required(meta, "kind", source) != kCheckpointKind) {
+    throw InputError(source + ": metadata.kind: '" + required(meta, "kind", source).dump() + "' is not a " +
+                     kCheckpointKind);
+  }
+  if (required(meta, "version", source) != kCheckpointVersion) {
+    throw InputError(source + ": metadata.version: " + meta.at("version").dump() + " is not supported");
+  }
+  if (required(meta, "config", source) != config_.toJson()) {
+    throw InputError(source + ": metadata.config: the checkpoint was trained with another configuration: " +
+                     meta.at("config").dump());
+  }
+  nlohmann::json scenes = nlohmann::json::array();
+  for (const BackboneScene& s : scenes_) scenes.push_back(s.name);
+  if (required(meta, "scenes", source) != scenes) {
+    throw InputError(source + ": metadata.scenes: " + meta.at("scenes").dump() + " are not this run's " +
+                     scenes.dump());
+  }
+  const nlohmann::json& steps = required(meta, "steps_done", source);
+  if (!steps.is_number_unsigned() || steps.get<uint64_t>() > totalSteps()) {
+    throw InputError(source + ": metadata.steps_done: " + steps.dump() + " is not in [0, " +
+                     std::to_string(totalSteps()) + "]");
+  }
+  std::vector<BackboneEpochLog> history;
+  for (const nlohmann::json& e : required(meta, "history", source)) {
+    try {
+      history.push_back({e.at("epoch").get<uint32_t>(), e.at("scene_losses").get<std::vector<double>>(),
+                         e.at("seconds").get<double>(), e.at("frames").get<uint64_t>()});
+    } catch (const nlohmann::json::exception& ex) {
+      throw InputError(source + ": metadata.history: " + ex.what());
+    }
+  }
+  ops::loadModuleTensors(file, *encoder_, "encoder.", source);
+  for (size_t s = 0; s < heads_.size(); ++s) ops::loadModuleTensors(file, *heads_[s], headPrefix(s), source);
+  for (size_t i = 0; i < values_.size(); ++i) {
+    ops::Tensor m = optimizer_->firstMoments()[i], v = optimizer_->secondMoments()[i];  // share the buffers
+    ops::toDevice(file.get("adamw.m." + std::to_string(i), source), m, source);
+    ops::toDevice(file.get("adamw.v." + std::to_string(i), source), v, source);
+  }
+  steps_done_ = steps.get<uint64_t>();
+  history_ = std::move(history);
+}
+
+void BackboneTrainer::saveEncoderFile(const std::filesystem::path& path, double training_seconds) {
+  nlohmann::json scenes = nlohmann::json::array(), history = nlohmann::json::array();
+  for (const BackboneScene& s : scenes_) scenes.push_back({{"name", s.name}, {"frames", s.frames()}});
+  for (const BackboneEpochLog& e : history_) history.push_back(e.toJson());
+  const nlohmann::json summary = {{"method", "multi-head backbone pre-training (LightLoc supplementary A)"},
+                                  {"scenes", scenes},
+                                  {"config", config_.toJson()},
+                                  {"steps", steps_done_},
+                                  {"training_seconds", training_seconds},
+                                  {"history", history}};
+  model::saveEncoder(path, *encoder_, config_.voxels, summary);
+}
+
+}  // namespace lightloc::train

@@ -1,0 +1,154 @@
+// Backbone pre-training (paper, supplementary A; ACE's recipe): one shared trainable encoder and
+// one regression head per scene. Each step draws an augmented batch of frames per scene, runs it
+// through the encoder, samples up to `voxels_per_frame` stride-8 voxels per frame and regresses
+// their mean-centred world coordinates with that scene's head (L1). The encoder's gradients are
+// ACCUMULATED over the heads (each head's batch is forward/backward on its own, so memory holds
+// one scene at a time), then one AdamW update with global gradient clipping and a one-cycle
+// learning rate moves the encoder and every head. What comes out is the scene-agnostic encoder.
+//
+// Every random draw of a step (frames, augmentation, voxels) is a function of (seed, step, scene),
+// so a run resumed from an epoch checkpoint is bit-identical to an uninterrupted one.
+#pragma once
+
+#include "lightloc/data/sequence.h"
+#include "lightloc/model/encoder.h"
+#include "lightloc/model/frame_input.h"
+#include "lightloc/model/regressor_head.h"
+#include "ops/adamw.h"
+#include "ops/grad_clip.h"
+#include "ops/schedule.h"
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace lightloc::train {
+
+// One pre-training scene: its training traversals (frames with poses) and the point its world
+// coordinates are centred on (that scene's head regresses in its own centred frame).
+struct BackboneScene {
+  std::string name;
+  std::vector<data::Sequence> sequences;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  // Frames over all sequences.
+  size_t frames() const;
+};
+
+// The mean sensor position of all frames of `sequences` (the training mean of section 3.6).
+Eigen::Vector3d trainingMean(const std::vector<data::Sequence>& sequences);
+// The training sequences of a manifest as a scene named after the manifest, centred on their
+// trainingMean(); InputError naming the file when it has no training frame.
+BackboneScene sceneFromManifest(const std::filesystem::path& manifest);
+
+// Everything that fixes a pre-training run (stored in its checkpoints; a resume must match it).
+struct BackboneConfig {
+  model::EncoderConfig encoder;  // `trainable` is forced on
+  model::VoxelConfig voxels;
+  model::AugmentConfig augment;
+  uint64_t head_blocks = 2;        // residual blocks of each head after res3 (released: 2)
+  uint32_t frames_per_step = 4;    // frames per scene and step (the paper: 32)
+  uint32_t voxels_per_frame = 256; // sampled stride-8 voxels per frame
+  uint32_t epochs = 10;
+  // Steps per epoch; 0: the largest scene's frames / frames_per_step (every frame once per epoch).
+  uint32_t steps_per_epoch = 0;
+  float max_grad_norm = 1.0f;
+  ops::AdamWConfig adamw;
+  double max_lr = 1e-3;  // one-cycle peak (the encoder has no normalisation: lower than the heads' 5e-3)
+  uint64_t seed = 1;
+
+  // InputError naming the field for a zero count or a bad learning rate.
+  void validate() const;
+  nlohmann::json toJson() const;
+};
+
+// What one step did (passed to the progress callback).
+struct BackboneStepReport {
+  uint32_t epoch = 0;             // 0-based
+  uint64_t step_in_epoch = 0;     // 0-based
+  uint64_t steps_per_epoch = 0;
+  uint64_t global_step = 0;       // 0-based
+  uint64_t total_steps = 0;
+  std::vector<double> scene_losses;  // mean L1 per scene, before the update
+  double lr = 0.0;
+  double grad_norm = 0.0;         // global norm before clipping
+  double seconds = 0.0;           // wall time of the step
+  double frames_per_second = 0.0; // frames of all scenes / seconds
+};
+
+// One finished epoch (kept in checkpoints, written to the JSON log).
+struct BackboneEpochLog {
+  uint32_t epoch = 0;
+  std::vector<double> scene_losses;  // mean over the epoch's steps
+  double seconds = 0.0;              // training time of the epoch
+  uint64_t frames = 0;
+  nlohmann::json toJson() const;
+};
+
+class BackboneTrainer {
+ public:
+  // Builds the trainable encoder (config.encoder, seed config.encoder.seed) and one head per
+  // scene (C = encoder out channels, H = 2C), the optimizer and the clipper. InputError for no
+  // scene, an empty scene or a bad config. Scenes are copied (sequences are light metadata).
+  BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes, const BackboneConfig& config);
+
+  const BackboneConfig& config() const { return config_; }
+  model::Encoder& encoder() { return *encoder_; }
+  model::RegressorHead& head(size_t scene) { return *heads_.at(scene); }
+  size_t scenes() const { return scenes_.size(); }
+  uint64_t stepsPerEpoch() const { return steps_per_epoch_; }
+  uint64_t totalSteps() const { return steps_per_epoch_ * config_.epochs; }
+  uint64_t stepsDone() const { return steps_done_; }
+  uint32_t epochsDone() const { return static_cast<uint32_t>(steps_done_ / steps_per_epoch_); }
+  const std::vector<BackboneEpochLog>& history() const { return history_; }
+
+  // Forward and backward of scene `scene`'s batch of step `global_step` (submitted and waited):
+  // the head's gradients are overwritten, the encoder's overwritten or, with `accumulate`, added
+  // to. Returns the batch's mean L1 loss. No parameter changes.
+  double accumulateScene(size_t scene, uint64_t global_step, bool accumulate);
+  // One AdamW update of the encoder and every head from the gradients now held, clipped to
+  // max_grad_norm, at the one-cycle learning rate of `global_step`; returns the norm before clipping.
+  double applyUpdate(uint64_t global_step);
+  // The next step: accumulateScene over all scenes, then applyUpdate.
+  BackboneStepReport step();
+
+  using StepCallback = std::function<void(const BackboneStepReport&)>;
+  using EpochCallback = std::function<void(const BackboneEpochLog&)>;
+  // Runs the remaining epochs; after each, writes `checkpoint` atomically (unless empty) and then
+  // calls on_epoch. `stop_after_epochs` (tests) returns early once that many epochs are done.
+  void train(const std::filesystem::path& checkpoint, const StepCallback& on_step = {},
+             const EpochCallback& on_epoch = {}, uint32_t stop_after_epochs = 0);
+
+  // Writes encoder, heads, optimizer moments, steps done, history and config (atomic, CRC).
+  void saveCheckpoint(const std::filesystem::path& path);
+  // Restores a checkpoint of this configuration and these scenes; InputError naming the file for a
+  // corrupt or truncated file, another kind, another config or other scenes.
+  void loadCheckpoint(const std::filesystem::path& path);
+  // Writes the scene-agnostic encoder (model::saveEncoder) with a training summary in its metadata.
+  void saveEncoderFile(const std::filesystem::path& path, double training_seconds);
+
+ private:
+  // The frames of scene `scene` in step `global_step` (indices into the scene's flattened frames).
+  std::vector<size_t> drawFrames(size_t scene, uint64_t global_step) const;
+
+  rt::Context& context_;
+  std::vector<BackboneScene> scenes_;
+  std::vector<std::vector<std::pair<size_t, size_t>>> frame_index_;  // per scene: (sequence, frame)
+  BackboneConfig config_;
+  uint64_t steps_per_epoch_ = 0;
+  std::unique_ptr<model::Encoder> encoder_;
+  std::vector<std::unique_ptr<model::RegressorHead>> heads_;
+  std::vector<ops::Tensor> values_, grads_;  // encoder then heads, in parameter order
+  std::unique_ptr<ops::GradientClipper> clipper_;
+  std::unique_ptr<ops::AdamW> optimizer_;
+  std::vector<ops::Tensor> scene_loss_;      // 1 x 1 per scene
+  uint64_t steps_done_ = 0;
+  std::vector<BackboneEpochLog> history_;
+};
+
+}  // namespace lightloc::train

@@ -1,0 +1,212 @@
+// Backbone pre-training on two tiny synthetic scenes (points on a ground plane and a few boxes,
+// seen from known poses): the loss falls, the encoder's gradient is the sum of the per-head
+// gradients, a resumed run is bit-identical to an uninterrupted one, and bad checkpoints are refused.
+#include "lightloc/train/backbone_trainer.h"
+
+#include "lightloc/model/lightloc_model.h"
+#include "runtime/error.h"
+#include "tests/support/gpu_test.h"
+#include "tests/support/test_paths.h"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace lightloc::train {
+namespace {
+
+// World points of a small street: a jittered ground grid and the faces of a few boxes.
+std::shared_ptr<const std::vector<Eigen::Vector3f>> syntheticWorld(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> jitter(-0.1f, 0.1f), unit(0.0f, 1.0f);
+  auto world = std::make_shared<std::vector<Eigen::Vector3f>>();
+  for (float x = -24.0f; x <= 24.0f; x += 0.6f)
+    for (float y = -12.0f; y <= 12.0f; y += 0.6f) world->emplace_back(x + jitter(rng), y + jitter(rng), 0.0f);
+  for (int b = 0; b < 6; ++b) {
+    const Eigen::Vector3f centre(-20.0f + 40.0f * unit(rng), (b % 2 ? 1.0f : -1.0f) * (6.0f + 4.0f * unit(rng)), 0.0f);
+    const Eigen::Vector3f size(2.0f + 4.0f * unit(rng), 2.0f + 3.0f * unit(rng), 2.0f + 6.0f * unit(rng));
+    for (int i = 0; i < 900; ++i) {
+      Eigen::Vector3f p(unit(rng), unit(rng), unit(rng));
+      p[i % 3] = (i / 3) % 2 ? 1.0f : 0.0f;  // on one of the six faces
+      world->push_back(centre + (p - Eigen::Vector3f(0.5f, 0.5f, 0.0f)).cwiseProduct(size));
+    }
+  }
+  return world;
+}
+
+// A scene of `frames` scans driven along x, each the world points within 20 m in the sensor frame.
+BackboneScene syntheticScene(const std::string& name, uint64_t seed, size_t frames) {
+  const auto world = syntheticWorld(seed);
+  std::vector<data::FrameInfo> infos;
+  for (size_t i = 0; i < frames; ++i) {
+    data::FrameInfo f;
+    f.timestamp = double(i);
+    f.sensor_to_world = Eigen::Translation3d(-8.0 + 16.0 * double(i) / double(frames - 1), 0.3 * std::sin(double(i)),
+                                             1.8) *
+                        Eigen::AngleAxisd(0.05 * double(i), Eigen::Vector3d::UnitZ());
+    f.file = name + "/" + std::to_string(i) + ".bin";
+    infos.push_back(f);
+  }
+  auto loader = [world](const data::FrameInfo& frame) {
+    data::PointCloud cloud;
+    const Eigen::Isometry3f to_sensor = frame.sensor_to_world.inverse().cast<float>();
+    for (const Eigen::Vector3f& w : *world) {
+      const Eigen::Vector3f p = to_sensor * w;
+      if (p.norm() < 20.0f) data::addPoint(cloud, p.x(), p.y(), p.z(), 0.5f);
+    }
+    return cloud;
+  };
+  BackboneScene scene;
+  scene.name = name;
+  scene.sequences.emplace_back(name, infos, loader);
+  scene.mean = trainingMean(scene.sequences);
+  return scene;
+}
+
+class BackboneTrainerTest : public test::GpuTest {
+ protected:
+  static std::vector<BackboneScene> scenes() { return {syntheticScene("alpha", 1, 10), syntheticScene("beta", 2, 8)}; }
+
+  static BackboneConfig tinyConfig(uint32_t epochs, uint32_t steps_per_epoch) {
+    BackboneConfig config;
+    config.encoder.conv_planes = {4, 8, 8, 16, 8, 8, 16, 16, 16};
+    config.encoder.seed = 5;
+    config.head_blocks = 1;
+    config.frames_per_step = 2;
+    config.voxels_per_frame = 64;
+    config.epochs = epochs;
+    config.steps_per_epoch = steps_per_epoch;
+    config.max_lr = 3e-2;  // tiny widths learn slowly at the default
+    config.seed = 9;
+    return config;
+  }
+
+  // Every parameter of the encoder and the heads, downloaded.
+  static std::vector<std::vector<float>> allWeights(BackboneTrainer& trainer) {
+    std::vector<std::vector<float>> out;
+    for (ops::Parameter* p : ops::parameters(trainer.encoder())) out.push_back(p->value.download());
+    for (size_t s = 0; s < trainer.scenes(); ++s)
+      for (ops::Parameter* p : ops::parameters(trainer.head(s))) out.push_back(p->value.download());
+    return out;
+  }
+
+  static std::vector<std::vector<float>> encoderGradients(BackboneTrainer& trainer) {
+    std::vector<std::vector<float>> out;
+    for (ops::Parameter* p : ops::parameters(trainer.encoder())) out.push_back(p->grad.download());
+    return out;
+  }
+};
+
+TEST_F(BackboneTrainerTest, LossFallsOnBothScenes) {
+  BackboneTrainer trainer(context(), scenes(), tinyConfig(6, 6));
+  std::vector<std::vector<double>> losses;
+  trainer.train("", [&](const BackboneStepReport& r) {
+    losses.push_back(r.scene_losses);
+    EXPECT_GT(r.frames_per_second, 0.0);
+  });
+  ASSERT_EQ(losses.size(), 36u);
+  ASSERT_EQ(trainer.history().size(), 6u);
+  for (size_t s = 0; s < 2; ++s) {
+    // Initially the heads output ~0, i.e. the loss is the mean |centred world coordinate| (~18 m).
+    // Measured: the last six steps average 13-14 m (a 25 % drop); without a working gradient
+    // through heads and encoder the loss only jitters around its start (+-1.5 m).
+    double first = 0.0, last = 0.0;
+    for (size_t i = 0; i < 6; ++i) first += losses[i][s] / 6.0;
+    for (size_t i = losses.size() - 6; i < losses.size(); ++i) last += losses[i][s] / 6.0;
+    EXPECT_GT(first, 10.0) << "scene " << s;
+    EXPECT_LT(last, 0.85 * first) << "scene " << s << ": first six " << first << ", last six " << last;
+  }
+}
+
+TEST_F(BackboneTrainerTest, EncoderGradientIsTheSumOverHeads) {
+  BackboneTrainer trainer(context(), scenes(), tinyConfig(1, 3));
+  trainer.accumulateScene(0, 1, false);
+  const auto g0 = encoderGradients(trainer);
+  trainer.accumulateScene(1, 1, false);
+  const auto g1 = encoderGradients(trainer);
+  trainer.accumulateScene(0, 1, false);
+  trainer.accumulateScene(1, 1, true);
+  const auto both = encoderGradients(trainer);
+  ASSERT_EQ(both.size(), g0.size());
+  bool any_nonzero = false;
+  for (size_t t = 0; t < both.size(); ++t) {
+    std::vector<float> sum(g0[t].size());
+    for (size_t i = 0; i < sum.size(); ++i) {
+      sum[i] = g0[t][i] + g1[t][i];
+      any_nonzero = any_nonzero || (g0[t][i] != 0.0f && g1[t][i] != 0.0f);
+    }
+    EXPECT_EQ(both[t], sum) << "encoder tensor " << t;
+  }
+  EXPECT_TRUE(any_nonzero) << "both heads must send gradient into the encoder";
+}
+
+TEST_F(BackboneTrainerTest, ResumedRunIsBitIdentical) {
+  const auto dir = test::makeTempDir();
+  const BackboneConfig config = tinyConfig(2, 3);
+  BackboneTrainer straight(context(), scenes(), config);
+  straight.train(dir / "straight.ckpt");
+
+  {  // "killed" after the first epoch: only its checkpoint survives
+    BackboneTrainer first(context(), scenes(), config);
+    first.train(dir / "resumed.ckpt", {}, {}, 1);
+    ASSERT_EQ(first.epochsDone(), 1u);
+  }
+  BackboneTrainer resumed(context(), scenes(), config);
+  resumed.loadCheckpoint(dir / "resumed.ckpt");
+  EXPECT_EQ(resumed.stepsDone(), 3u);
+  ASSERT_EQ(resumed.history().size(), 1u);
+  resumed.train(dir / "resumed.ckpt");
+  EXPECT_EQ(resumed.stepsDone(), 6u);
+  EXPECT_EQ(allWeights(resumed), allWeights(straight));
+  ASSERT_EQ(resumed.history().size(), 2u);
+  EXPECT_EQ(resumed.history()[1].scene_losses, straight.history()[1].scene_losses);
+
+  // The encoder file loads into a frozen encoder with the trained weights.
+  resumed.saveEncoderFile(dir / "encoder.llt", 1.0);
+  const model::EncoderFileInfo info = model::readEncoderInfo(dir / "encoder.llt");
+  EXPECT_EQ(info.config.conv_planes, config.encoder.conv_planes);
+  model::Encoder frozen(context(), info.config);
+  model::loadEncoderWeights(dir / "encoder.llt", frozen);
+  EXPECT_EQ(frozen.kernelOf(9).value.download(), resumed.encoder().kernelOf(9).value.download());
+}
+
+TEST_F(BackboneTrainerTest, RefusesCorruptTruncatedAndForeignCheckpoints) {
+  const auto dir = test::makeTempDir();
+  BackboneTrainer trainer(context(), scenes(), tinyConfig(1, 2));
+  trainer.saveCheckpoint(dir / "good.ckpt");
+  std::ifstream in(dir / "good.ckpt", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 1000u);
+
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] ^= 0x40;
+  std::ofstream(dir / "flipped.ckpt", std::ios::binary) << flipped;
+  std::ofstream(dir / "truncated.ckpt", std::ios::binary) << bytes.substr(0, bytes.size() / 3);
+  EXPECT_THROW(trainer.loadCheckpoint(dir / "flipped.ckpt"), InputError);
+  EXPECT_THROW(trainer.loadCheckpoint(dir / "truncated.ckpt"), InputError);
+  EXPECT_THROW(trainer.loadCheckpoint(dir / "missing.ckpt"), InputError);
+
+  BackboneConfig other = tinyConfig(1, 2);
+  other.max_lr = 1e-3;
+  BackboneTrainer different(context(), scenes(), other);
+  EXPECT_THROW(different.loadCheckpoint(dir / "good.ckpt"), InputError);
+  // An encoder file is not a checkpoint.
+  trainer.saveEncoderFile(dir / "encoder.llt", 0.0);
+  EXPECT_THROW(trainer.loadCheckpoint(dir / "encoder.llt"), InputError);
+  trainer.loadCheckpoint(dir / "good.ckpt");  // the intact file still loads
+}
+
+TEST_F(BackboneTrainerTest, RejectsBadSetups) {
+  EXPECT_THROW(BackboneTrainer(context(), {}, tinyConfig(1, 1)), InputError);
+  BackboneConfig zero = tinyConfig(1, 1);
+  zero.frames_per_step = 0;
+  EXPECT_THROW(BackboneTrainer(context(), scenes(), zero), InputError);
+}
+
+}  // namespace
+}  // namespace lightloc::train
