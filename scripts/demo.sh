@@ -1,18 +1,35 @@
 #!/usr/bin/env bash
-# The main job a new user runs first (`make demo`), on the built-in default scene.
-# Today: devices -> simulate the default scene (two drives along a real Boreas route) ->
-# inspect the dataset -> GEMM figures. Training and localization join as they land (see README).
+# The main job a new user runs first (`make demo`), on the built-in default scene:
+# simulate two drives along a real Boreas route (one to train, one to test), train LightLoc's heads
+# (SCG then SCR with RSD) on the shipped scene-agnostic encoder, localize the test drive and print
+# the error table and where the trajectories and plots are. About 10 minutes on 2 CPU cores.
 set -euo pipefail
 build=${1:-build}
 out=${LIGHTLOC_DEMO_OUT:-out/demo}
+lightloc="$build/bin/lightloc"
+encoder=data/encoders/demo-encoder.llt
+start=$(date +%s)
+
 echo "== 1. Vulkan devices"
-"$build/bin/lightloc" devices
+"$lightloc" devices
 echo
 echo "== 2. Simulating the default scene into $out/scene"
-"$build/bin/lightloc" simulate --out "$out/scene"
+"$lightloc" simulate --out "$out/scene"
 echo
-echo "== 3. The dataset"
-"$build/bin/lightloc" dataset "$out/scene/manifest.json"
+echo "== 3. Training on drive 1 (model: $out/model.llt)"
+# Demo-sized SCR (fewer, smaller steps than the released 25 x 256 frames x 256 voxels) so that the
+# whole demo fits in minutes on a CPU; docs/training.md lists the full recipe.
+if [[ -f "$encoder" ]]; then
+  encoder_args=(--encoder "$encoder")
+else
+  echo "demo: $encoder is missing; using a random encoder (see docs/pretraining.md)" >&2
+  encoder_args=(--random-encoder --widths 16,32,64,128,128,128,128,256,256)
+fi
+"$lightloc" train --manifest "$out/scene/manifest.json" --out "$out/model.llt" "${encoder_args[@]}" \
+  --classes 25 --passes 1 --scr-passes 1 --scg-epochs 50 --scg-batch 64 \
+  --scr-epochs 12 --frames-per-step 16 --voxels-per-frame 128
 echo
-echo "== 4. GEMM on the chosen device next to Eigen on the CPU"
-"$build/bin/lightloc-bench" gemm --quick
+echo "== 4. Localizing drive 2 and scoring it against the ground truth"
+"$lightloc" eval --model "$out/model.llt" --manifest "$out/scene/manifest.json" --split test --out "$out/eval"
+echo
+echo "demo finished in $(( $(date +%s) - start )) s; results in $out/eval"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages LightLoc-VK needs to build, test and run.
 # Idempotent: installs only what is missing, and runs `apt-get update` only when something is.
-# Usage: scripts/install-deps.sh [--bench]   (--bench adds python3-torch for the side-by-side peers)
+# Usage: scripts/install-deps.sh [--bench]   (--bench adds OpenBLAS for the side-by-side PyTorch peers)
 set -euo pipefail
 
 packages=(
@@ -11,11 +11,13 @@ packages=(
   libeigen3-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev
   libembree-dev libhdf5-dev libnanoflann-dev zlib1g-dev
+  # The checkpoint converter (tools/convert_checkpoint.py) and its tests.
+  python3-torch python3-numpy
 )
 if [[ "${1:-}" == "--bench" ]]; then
   # OpenBLAS: without it Debian's torch and numpy fall back to the reference BLAS (3-6 GFLOP/s),
   # and the side-by-side peers would be artificially slow.
-  packages+=(python3-torch python3-numpy libopenblas0-pthread)
+  packages+=(libopenblas0-pthread)
 fi
 
 missing=()

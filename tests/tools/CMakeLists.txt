@@ -59,3 +59,14 @@ lightloc_cli_error_test(cli.eval_short_trajectory_exits_2 "2 KITTI poses for the
   ${cli} eval --manifest ${tmp}/eval_manifest.json --trajectory ${tmp}/short.kitti.txt --out ${tmp}/eval_out3)
 lightloc_cli_error_test(cli.eval_unknown_sequence_exits_2 "no test sequence is named .nope."
   ${cli} eval --manifest ${tmp}/eval_manifest.json --sequence nope --trajectory ${tmp}/pred.kitti.txt --out ${tmp}/eval_out4)
+
+# The whole pipeline through the CLI on a few simulated frames (tiny random encoder).
+add_test(NAME cli.end_to_end_simulate_train_localize_eval
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/end_to_end.sh ${cli} ${tmp}/end_to_end)
+set_tests_properties(cli.end_to_end_simulate_train_localize_eval PROPERTIES ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1")
+lightloc_cli_error_test(cli.train_missing_encoder_exits_2 "no_encoder.llt"
+  ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out ${tmp}/never.llt --encoder ${tmp}/no_encoder.llt)
+lightloc_cli_error_test(cli.train_bad_manifest_exits_2 "bad_manifest.json"
+  ${cli} train --manifest ${tmp}/bad_manifest.json --out ${tmp}/never.llt --random-encoder)
+lightloc_cli_error_test(cli.train_too_many_classes_exits_2 "use fewer classes"
+  ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out ${tmp}/never.llt --random-encoder --classes 500)

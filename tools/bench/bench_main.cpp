@@ -4,6 +4,7 @@
 #include "tools/bench/gemm_bench.h"
 #include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"
+#include "tools/bench/training_bench.h"
 
 #include <CLI/CLI.hpp>
 
@@ -38,12 +39,21 @@ int main(int argc, char** argv) {
   sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
   sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
 
+  lightloc::bench::TrainingBenchOptions training;
+  auto* training_cmd = app.add_subcommand("training", "SCG buffer fill, SCG and SCR steps at full width (frames/s)");
+  training_cmd->add_option("--manifest", training.manifest, "dataset manifest (default: the demo's scene)")->capture_default_str();
+  training_cmd->add_option("--frames", training.frames, "training frames to encode")->capture_default_str();
+  training_cmd->add_option("--scr-steps", training.scr_steps, "timed SCR epochs of frames/frames-per-step steps")->capture_default_str();
+  training_cmd->add_option("--frames-per-step", training.frames_per_step, "SCR frames per step")->capture_default_str();
+  training_cmd->add_flag("--half-width", training.half_width, "the demo encoder's widths");
+
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);
   try {
     if (gemm_cmd->parsed()) return lightloc::bench::runGemmBench(gemm);
     if (sparse_cmd->parsed()) return lightloc::bench::runSparseConvBench(sparse);
     if (heads_cmd->parsed()) return lightloc::bench::runHeadsBench(heads);
+    if (training_cmd->parsed()) return lightloc::bench::runTrainingBench(training);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
     return 1;
