@@ -28,6 +28,24 @@ T field(const nlohmann::json& j, const char* key, const std::string& source) {
   }
 }
 
+// Reads metadata field `key`: `count` centres of 3 finite numbers each.
+std::vector<Eigen::Vector3d> readCentres(const nlohmann::json& meta, const char* key, uint64_t count,
+                                         const std::string& source) {
+  const auto values = field<std::vector<std::vector<double>>>(meta, key, source);
+  if (values.size() != count) {
+    throw InputError(source + ": field '" + key + "' has " + std::to_string(values.size()) + " entries, expected " +
+                     std::to_string(count));
+  }
+  std::vector<Eigen::Vector3d> out(count);
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (values[i].size() != 3 || !std::all_of(values[i].begin(), values[i].end(), [](double v) { return std::isfinite(v); })) {
+      throw InputError(source + ": " + key + "[" + std::to_string(i) + "] must hold 3 finite numbers");
+    }
+    out[i] = Eigen::Vector3d(values[i][0], values[i][1], values[i][2]);
+  }
+  return out;
+}
+
 const char* poolingName(ops::sparse::GlobalPoolMode mode) {
   return mode == ops::sparse::GlobalPoolMode::Max ? "max" : "average";
 }
@@ -73,13 +91,18 @@ void ModelConfig::validate(const std::string& what) const {
   if (!(coordinate_scale > 0.0f) || !std::isfinite(coordinate_scale)) {
     throw InputError(what + ": coordinate_scale must be a positive number");
   }
+  if (hierarchy && (hierarchy->in_features != c || hierarchy->level1_classes != classifier.classes)) {
+    throw InputError(what + ": hierarchy in_features / level1_classes " + std::to_string(hierarchy->in_features) +
+                     " / " + std::to_string(hierarchy->level1_classes) + " != encoder output / classes " +
+                     std::to_string(c) + " / " + std::to_string(classifier.classes));
+  }
   if (!(voxels.voxel_size > 0.0f) || !std::isfinite(voxels.voxel_size)) {
     throw InputError(what + ": voxel_size must be a positive number");
   }
 }
 
 nlohmann::json ModelConfig::toJson() const {
-  return {{"encoder", encoderConfigToJson(encoder)},
+  nlohmann::json j = {{"encoder", encoderConfigToJson(encoder)},
           {"classifier",
            {{"in_features", classifier.in_features},
             {"hidden1", classifier.hidden1},
@@ -92,6 +115,14 @@ nlohmann::json ModelConfig::toJson() const {
           {"pooling", poolingName(pooling)},
           {"class_guidance", class_guidance},
           {"coordinate_scale", coordinate_scale}};
+  if (hierarchy) {
+    j["hierarchy"] = {{"in_features", hierarchy->in_features},
+                      {"level1_classes", hierarchy->level1_classes},
+                      {"classes", hierarchy->classes},
+                      {"hyper_hidden", hierarchy->hyper_hidden},
+                      {"hidden", hierarchy->hidden}};
+  }
+  return j;
 }
 
 ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& source) {
@@ -122,6 +153,18 @@ ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& so
   }
   c.class_guidance = j.contains("class_guidance") ? field<bool>(j, "class_guidance", source) : true;
   c.coordinate_scale = j.contains("coordinate_scale") ? field<float>(j, "coordinate_scale", source) : 1.0f;
+  if (j.contains("hierarchy")) {
+    const auto h = field<nlohmann::json>(j, "hierarchy", source);
+    const std::string hs = source + " hierarchy";
+    HierarchicalHeadConfig hc;
+    hc.in_features = field<uint64_t>(h, "in_features", hs);
+    hc.level1_classes = field<uint64_t>(h, "level1_classes", hs);
+    hc.classes = field<uint64_t>(h, "classes", hs);
+    hc.hyper_hidden = field<uint64_t>(h, "hyper_hidden", hs);
+    hc.hidden = field<uint64_t>(h, "hidden", hs);
+    if (!hc.classes || !hc.hyper_hidden || !hc.hidden) throw InputError(hs + ": classes and widths must be positive");
+    c.hierarchy = hc;
+  }
   c.validate(source);
   return c;
 }
@@ -132,6 +175,15 @@ LightLocModel::LightLocModel(rt::Context& context, const ModelConfig& config) : 
   classifier_ = std::make_unique<ClassifierHead>(context, config_.classifier);
   regressor_ = std::make_unique<RegressorHead>(context, config_.regressor);
   centres.assign(config_.classifier.classes, Eigen::Vector3d::Zero());
+  if (config_.hierarchy) {
+    fine_classifier_ = std::make_unique<HierarchicalHead>(context, *config_.hierarchy);
+    fine_centres.assign(config_.classifier.classes * config_.hierarchy->classes, Eigen::Vector3d::Zero());
+  }
+}
+
+HierarchicalHead& LightLocModel::fineClassifier() {
+  if (!fine_classifier_) throw Error("model: not hierarchical (no level-2 classifier)");
+  return *fine_classifier_;
 }
 
 void LightLocModel::save(const std::filesystem::path& path, const nlohmann::json& extra) {
@@ -147,6 +199,12 @@ void LightLocModel::save(const std::filesystem::path& path, const nlohmann::json
   ops::appendModuleTensors(file, *encoder_, "encoder.");
   ops::appendModuleTensors(file, *classifier_, "cls_heads.");
   ops::appendModuleTensors(file, *regressor_, "reg_heads.");
+  if (fine_classifier_) {
+    nlohmann::json fine = nlohmann::json::array();
+    for (const Eigen::Vector3d& c : fine_centres) fine.push_back({c.x(), c.y(), c.z()});
+    file.metadata["fine_centres"] = fine;
+    ops::appendModuleTensors(file, *fine_classifier_, "cls2_heads.");
+  }
   ops::writeTensorFile(path, file);
 }
 
@@ -169,18 +227,14 @@ std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const s
     throw InputError(source + ": field 'mean' must hold 3 finite numbers");
   }
   model->mean = Eigen::Vector3d(mean[0], mean[1], mean[2]);
-  const auto centres = field<std::vector<std::vector<double>>>(meta, "centres", source);
-  if (centres.size() != model->classes()) {
-    throw InputError(source + ": field 'centres' has " + std::to_string(centres.size()) + " entries for " +
-                     std::to_string(model->classes()) + " classes");
-  }
-  for (size_t i = 0; i < centres.size(); ++i) {
-    if (centres[i].size() != 3) throw InputError(source + ": centres[" + std::to_string(i) + "] must hold 3 numbers");
-    model->centres[i] = Eigen::Vector3d(centres[i][0], centres[i][1], centres[i][2]);
-  }
+  model->centres = readCentres(meta, "centres", model->classes(), source);
   ops::loadModuleTensors(file, *model->encoder_, "encoder.", source);
   ops::loadModuleTensors(file, *model->classifier_, "cls_heads.", source);
   ops::loadModuleTensors(file, *model->regressor_, "reg_heads.", source);
+  if (model->fine_classifier_) {
+    model->fine_centres = readCentres(meta, "fine_centres", model->fine_centres.size(), source);
+    ops::loadModuleTensors(file, *model->fine_classifier_, "cls2_heads.", source);
+  }
   return model;
 }
 
@@ -254,6 +308,19 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   stream.keepAlive(std::make_shared<ops::Tensor>(gathered));
   stream.keepAlive(std::make_shared<ops::Tensor>(input));
   return p;
+}
+
+const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const ops::Tensor& pooled,
+                               const std::vector<float>& level1_probabilities) {
+  HierarchicalHead& head = model.fineClassifier();
+  rt::Context& context = stream.context();
+  auto probabilities = std::make_shared<ops::Tensor>(
+      ops::Tensor::fromHost(context, "predict.level1_probabilities", pooled.rows(), model.classes(), level1_probabilities));
+  auto input = std::make_shared<ops::Tensor>(context, "predict.fine_input", pooled.rows(), head.inputWidth());
+  ops::concatColumns(stream, *probabilities, pooled, *input);
+  stream.keepAlive(probabilities);
+  stream.keepAlive(input);
+  return head.forward(stream, *input, {false, nullptr});
 }
 
 std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,

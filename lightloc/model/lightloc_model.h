@@ -1,13 +1,16 @@
 // A whole LightLoc model for one scene: the frozen encoder, the classification head (SCG), the
 // regression head (SCR), the voxelization, the training mean that centres world coordinates and
-// the K-means centres of the training positions. Saved as one tensor file (docs/checkpoint.md):
-// tensors "encoder.*", "cls_heads.*", "reg_heads.*" (the names test.py merges the released files
-// into) and metadata {"kind": "lightloc-model", "config", "mean", "centres", ...}.
+// the K-means centres of the training positions, and optionally the level-2 classifier of the
+// hierarchical classification (paper Sec. 3.2) with its k1 * k2 fine centres. Saved as one tensor
+// file (docs/checkpoint.md): tensors "encoder.*", "cls_heads.*", "reg_heads.*" (the names test.py
+// merges the released files into), "cls2_heads.*" when hierarchical, and metadata
+// {"kind": "lightloc-model", "config", "mean", "centres", "fine_centres" (hierarchical only), ...}.
 #pragma once
 
 #include "lightloc/model/classifier_head.h"
 #include "lightloc/model/encoder.h"
 #include "lightloc/model/frame_input.h"
+#include "lightloc/model/hierarchical_head.h"
 #include "lightloc/model/regressor_head.h"
 #include "ops/gather.h"
 #include "ops/sparse/sparse_pooling.h"
@@ -17,6 +20,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +41,9 @@ struct ModelConfig {
   // The regressor predicts (world - mean) / coordinate_scale. 1 is the released code (metres);
   // a scale near the scene's extent puts targets near unit size, which trains much faster.
   float coordinate_scale = 1.0f;
+  // The level-2 classifier; absent (files written before it existed) = no hierarchy. Its
+  // in_features and level1_classes must equal the classifier's.
+  std::optional<HierarchicalHeadConfig> hierarchy;
 
   // The released widths around `encoder` for k classes (regressor C = k + encoder out, H = 2C).
   static ModelConfig released(const EncoderConfig& encoder, uint64_t classes);
@@ -61,11 +68,17 @@ class LightLocModel {
   ClassifierHead& classifier() { return *classifier_; }
   RegressorHead& regressor() { return *regressor_; }
   uint64_t classes() const { return config_.classifier.classes; }
+  // Whether the model has the level-2 classifier (config().hierarchy).
+  bool hierarchical() const { return fine_classifier_ != nullptr; }
+  // The level-2 classifier; Error when the model is not hierarchical.
+  HierarchicalHead& fineClassifier();
 
   // World coordinates inside the model are relative to this point (the training mean).
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   // K-means centres of the mean-centred training positions, one per class.
   std::vector<Eigen::Vector3d> centres;
+  // Hierarchical models only: the k1 * k2 fine centres (mean-centred), flat index l1 * k2 + l2.
+  std::vector<Eigen::Vector3d> fine_centres;
 
   // Writes the model atomically; `extra` is merged into the metadata (training summary).
   void save(const std::filesystem::path& path, const nlohmann::json& extra = {});
@@ -78,6 +91,7 @@ class LightLocModel {
   std::unique_ptr<Encoder> encoder_;
   std::unique_ptr<ClassifierHead> classifier_;
   std::unique_ptr<RegressorHead> regressor_;
+  std::unique_ptr<HierarchicalHead> fine_classifier_;
 };
 
 // Writes a scene-agnostic encoder file (metadata kind "lightloc-encoder", tensors "encoder.*").
@@ -110,6 +124,12 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
 // frame and `descriptors` holds the rows' descriptors.
 void regressorInput(rt::Stream& stream, const ops::Tensor& class_feature, const ops::GatherIndex& row_frames,
                     const ops::Tensor& descriptors, ops::Tensor& gathered_class, ops::Tensor& out);
+
+// Records the level-2 classifier in inference mode on `pooled` (frames x C) conditioned on the
+// host-computed level-1 softmax probabilities (frames x k1); returns its logits (frames x k2,
+// owned by the head, valid after submit). Error when the model is not hierarchical.
+const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const ops::Tensor& pooled,
+                               const std::vector<float>& level1_probabilities);
 
 // Softmax confidence per frame of the predicted class (host, from downloaded logits).
 std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,
