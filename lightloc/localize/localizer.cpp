@@ -105,12 +105,26 @@ LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) 
   const std::vector<float> logits = prediction.logits.download();
   const std::vector<float> coordinates = prediction.coordinates.download();
   const std::vector<float> lidar = encoded.lidar_points.download();
-  const Clock::time_point predicted_at = Clock::now();
+  Clock::time_point predicted_at = Clock::now();
 
   const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
   result.predicted_class = predicted_class;
   result.confidence = confidence;
   result.class_centre = model.centres.at(predicted_class) + model.mean;
+  if (model.hierarchical()) {
+    // The level-2 head is conditioned on the level-1 probabilities, known only after this download.
+    const ops::Tensor& fine_logits =
+        model::predictFine(*stream_, model, prediction.pooled, model::softmaxRows(logits, 1, model.classes()));
+    stream_->submitAndWait();
+    const uint64_t k2 = model.config().hierarchy->classes;
+    const model::HierarchicalClass fine =
+        model::hierarchicalClasses(logits, fine_logits.download(), 1, model.classes(), k2).at(0);
+    result.hierarchical = true;
+    result.fine_class = fine.fine;
+    result.hierarchical_confidence = fine.confidence;
+    result.fine_centre = model.fine_centres.at(fine.fine) + model.mean;
+    predicted_at = Clock::now();  // the level-2 head is part of the heads stage
+  }
 
   const std::size_t n = coordinates.size() / 3;
   result.correspondences = n;

@@ -67,6 +67,11 @@ struct LocalizationResult {
   uint32_t predicted_class = 0;     // the classifier's region
   double confidence = 0.0;          // softmax probability of predicted_class
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
+  // Hierarchical models only (paper Sec. 3.2): the level-2 decision inside predicted_class.
+  bool hierarchical = false;
+  uint32_t fine_class = 0;                 // predicted_class * k2 + level-2 class
+  double hierarchical_confidence = 0.0;    // p(level 1) * p(level 2): the Kalman filter's c
+  Eigen::Vector3d fine_centre = Eigen::Vector3d::Zero();  // that fine cluster's centre, world frame
   StageTimes times;
   bool ok() const { return status == LocalizationStatus::kOk; }
 };

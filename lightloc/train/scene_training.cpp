@@ -2,6 +2,7 @@
 #include "lightloc/train/scene_training.h"
 
 #include "lightloc/data/atomic_write.h"
+#include "lightloc/train/fine_classification.h"
 #include "lightloc/train/kmeans.h"
 #include "lightloc/train/training_checkpoint.h"
 #include "runtime/error.h"
@@ -30,7 +31,7 @@ nlohmann::json rsdJson(const RsdConfig& c) {
 }  // namespace
 
 nlohmann::json SceneTrainingConfig::fingerprint() const {
-  return {{"encoder_file", encoder_file.string()},
+  nlohmann::json j = {{"encoder_file", encoder_file.string()},
           {"encoder", model::encoderConfigToJson(encoder_config)},
           {"classes", classes},
           {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
@@ -55,6 +56,17 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
             {"max_grad_norm", scr.max_grad_norm},
             {"rsd", rsdJson(scr.rsd)},
             {"seed", scr.seed}}}};
+  // Only hierarchical runs carry the key, so checkpoints of flat runs keep their fingerprint.
+  if (hierarchical_k2 > 0) {
+    j["hierarchy"] = {{"k2", hierarchical_k2},
+                      {"hyper_hidden", fine_hyper_hidden},
+                      {"hidden", fine_hidden},
+                      {"epochs", fine.epochs},
+                      {"batch", fine.batch},
+                      {"max_lr", fine.max_lr},
+                      {"seed", fine.seed}};
+  }
+  return j;
 }
 
 SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& manifest, SceneTrainingConfig config,
@@ -76,9 +88,24 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   KMeansOptions km;
   km.seed = 0;
   km.what = manifest.file.string() + " training positions";
-  const Clustering clusters = kmeans(set.positions(), static_cast<int>(config.classes), km);
-  say("K-means: " + std::to_string(config.classes) + " clusters of " + std::to_string(set.frames.size()) +
-      " training frames");
+  const bool hierarchical = config.hierarchical_k2 > 0;
+  if (hierarchical && !config.class_guidance) {
+    throw InputError("train: hierarchical classification needs the level-1 classifier (class guidance on)");
+  }
+  Clustering clusters;
+  HierarchicalClustering fine_clusters;
+  if (hierarchical) {
+    fine_clusters = kmeansHierarchical(set.positions(), static_cast<int>(config.classes),
+                                       static_cast<int>(config.hierarchical_k2), km);
+    clusters.centres = fine_clusters.level1_centres;
+    clusters.labels = fine_clusters.level1_labels;
+    say("Hierarchical K-means: " + std::to_string(config.classes) + " x " + std::to_string(config.hierarchical_k2) +
+        " clusters of " + std::to_string(set.frames.size()) + " training frames");
+  } else {
+    clusters = kmeans(set.positions(), static_cast<int>(config.classes), km);
+    say("K-means: " + std::to_string(config.classes) + " clusters of " + std::to_string(set.frames.size()) +
+        " training frames");
+  }
 
   // The model around the frozen encoder.
   model::VoxelConfig voxels;
@@ -91,6 +118,15 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   mc.voxels = voxels;
   mc.pooling = config.pooling;
   mc.class_guidance = config.class_guidance;
+  if (hierarchical) {
+    model::HierarchicalHeadConfig hc;
+    hc.in_features = mc.classifier.in_features;
+    hc.level1_classes = config.classes;
+    hc.classes = config.hierarchical_k2;
+    hc.hyper_hidden = config.fine_hyper_hidden;
+    hc.hidden = config.fine_hidden;
+    mc.hierarchy = hc;
+  }
   if (config.coordinate_scale) {
     mc.coordinate_scale = *config.coordinate_scale;
   } else {
@@ -104,6 +140,9 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   if (!config.encoder_file.empty()) model::loadEncoderWeights(config.encoder_file, model.encoder());
   model.mean = set.mean;
   for (uint32_t c = 0; c < config.classes; ++c) model.centres[c] = clusters.centres.row(c).transpose();
+  if (hierarchical) {
+    for (size_t c = 0; c < model.fine_centres.size(); ++c) model.fine_centres[c] = fine_clusters.centres.row(c).transpose();
+  }
 
   // Encoder passes.
   config.features.pooling = config.pooling;
@@ -171,6 +210,22 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
         return summary;
       }
     }
+  }
+
+  // Part 2 of the hierarchical classification: once, after the whole of SCG (a resumed run whose
+  // log has it finds the trained head in the checkpoint).
+  if (hierarchical && !log.contains("fine")) {
+    std::vector<int32_t> level2(features.pooled_frame.size());
+    for (size_t i = 0; i < level2.size(); ++i) level2[i] = fine_clusters.level2_labels[features.pooled_frame[i]];
+    const FineTrainingResult r = trainFineClassifier(
+        context, model.classifier(), model.fineClassifier(), *features.pooled, std::move(level2), config.fine,
+        [&](uint64_t done, uint64_t total, double loss) {
+          if (events.progress) events.progress("fine", done, total, loss);
+        });
+    log["fine"] = {{"epochs", r.epochs}, {"seconds", r.seconds}, {"accuracy", r.final_accuracy}};
+    say("Level-2 classifier: " + std::to_string(config.fine.epochs) + " epochs in " + std::to_string(r.seconds) +
+        " s, accuracy " + std::to_string(r.final_accuracy));
+    checkpoint();
   }
 
   // SCR.

@@ -33,6 +33,13 @@ struct SceneTrainingConfig {
   ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
   FeatureConfig features;
   ScgConfig scg;
+  // Hierarchical classification (paper Sec. 3.2): k2 sub-regions per level-1 region, learnt by a
+  // level-2 head after SCG; 0 = off (the released model). When on, the level-1 labels are the
+  // hierarchical clustering's (flat fine label / k2) and the model stores the k1 * k2 centres.
+  uint32_t hierarchical_k2 = 0;
+  uint64_t fine_hyper_hidden = 256;      // widths of the level-2 head (model::HierarchicalHeadConfig)
+  uint64_t fine_hidden = 256;
+  ScgConfig fine;                        // its training recipe (the SCG one by default)
   ScrConfig scr;
   std::filesystem::path output;          // the model file
   std::filesystem::path checkpoint;      // default: output + ".ckpt"
@@ -47,7 +54,7 @@ struct SceneTrainingConfig {
 // that epoch's checkpoint (tests use it to simulate a kill).
 struct TrainingEvents {
   std::function<void(const std::string& line)> message;
-  // phase "encode" | "scg" | "scr"; done/total in that phase's unit; loss may be NaN.
+  // phase "encode" | "scg" | "fine" | "scr"; done/total in that phase's unit; loss may be NaN.
   std::function<void(const std::string& phase, uint64_t done, uint64_t total, double loss)> progress;
   std::function<bool(const std::string& phase, const nlohmann::json& epoch)> epoch_done;
 };

@@ -15,10 +15,14 @@ namespace lightloc::train {
 
 ScgTrainer::ScgTrainer(rt::Context& context, model::ClassifierHead& head, const RowStore& buffer,
                        std::vector<int32_t> labels, const ScgConfig& config)
+    : ScgTrainer(context, head, head.config().classes, buffer, std::move(labels), config) {}
+
+ScgTrainer::ScgTrainer(rt::Context& context, ops::Module& head, uint64_t classes_out, const RowStore& buffer,
+                       std::vector<int32_t> labels, const ScgConfig& config)
     : context_(context), head_(head), buffer_(buffer), labels_(std::move(labels)), config_(config) {
   if (buffer.rows() < 2) throw InputError("SCG: the feature buffer needs at least 2 frames (BatchNorm statistics)");
   if (labels_.size() != buffer.rows()) throw Error("SCG: one label per buffer row is needed");
-  const int32_t classes = static_cast<int32_t>(head.config().classes);
+  const int32_t classes = static_cast<int32_t>(classes_out);
   for (size_t i = 0; i < labels_.size(); ++i) {
     if (labels_[i] < 0 || labels_[i] >= classes) {
       throw InputError("SCG: label " + std::to_string(labels_[i]) + " of buffer row " + std::to_string(i) +
@@ -41,7 +45,7 @@ ScgTrainer::ScgTrainer(rt::Context& context, model::ClassifierHead& head, const 
   labels_dev_ = ops::Tensor(context, "scg.labels", 1, batch_, ops::DType::I32);
   loss_ = ops::Tensor(context, "scg.loss", 1, 1);
   correct_ = ops::Tensor(context, "scg.correct", 1, 1, ops::DType::I32);
-  grad_logits_ = ops::Tensor(context, "scg.grad_logits", batch_, head.config().classes);
+  grad_logits_ = ops::Tensor(context, "scg.grad_logits", batch_, classes_out);
   random_key_ = ops::makePhiloxKey(context, "scg.dropout_key", static_cast<uint32_t>(config.seed), 0);
 }
 

@@ -40,6 +40,10 @@ class ScgTrainer {
   // empty buffer or a bad label.
   ScgTrainer(rt::Context& context, model::ClassifierHead& head, const RowStore& buffer, std::vector<int32_t> labels,
              const ScgConfig& config);
+  // The same recipe for any classification module (not owned) with `classes` outputs, e.g. the
+  // level-2 head of the hierarchical classification on a buffer of [level-1 probabilities | feature].
+  ScgTrainer(rt::Context& context, ops::Module& head, uint64_t classes, const RowStore& buffer,
+             std::vector<int32_t> labels, const ScgConfig& config);
   uint64_t stepsPerEpoch() const { return steps_per_epoch_; }
   uint32_t batch() const { return batch_; }
   // Runs epoch `epoch` (deterministic from the seed and the epoch number, so a resumed run repeats
@@ -51,7 +55,7 @@ class ScgTrainer {
 
  private:
   rt::Context& context_;
-  model::ClassifierHead& head_;
+  ops::Module& head_;
   const RowStore& buffer_;
   std::vector<int32_t> labels_;
   ScgConfig config_;

@@ -45,6 +45,7 @@ void saveTrainingCheckpoint(const std::filesystem::path& path, const nlohmann::j
                    {"log", progress.log}};
   ops::appendModuleTensors(file, model.classifier(), "cls_heads.");
   ops::appendModuleTensors(file, model.regressor(), "reg_heads.");
+  if (model.hierarchical()) ops::appendModuleTensors(file, model.fineClassifier(), "cls2_heads.");
   appendMoments(file, scg_optimizer, "scg.adamw");
   if (scr_optimizer) appendMoments(file, *scr_optimizer, "scr.adamw");
   ops::writeTensorFile(path, file);
@@ -77,6 +78,10 @@ std::optional<TrainingProgress> loadTrainingCheckpoint(const std::filesystem::pa
   }
   ops::loadModuleTensors(file, model.classifier(), "cls_heads.", source);
   ops::loadModuleTensors(file, model.regressor(), "reg_heads.", source);
+  // The level-2 head is saved once its stage has run (the log then has "fine").
+  if (model.hierarchical() && p.log.contains("fine")) {
+    ops::loadModuleTensors(file, model.fineClassifier(), "cls2_heads.", source);
+  }
   loadMoments(file, scg_optimizer, "scg.adamw", source);
   if (scr_optimizer) loadMoments(file, *scr_optimizer, "scr.adamw", source);
   return p;
