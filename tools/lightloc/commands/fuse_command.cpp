@@ -1,0 +1,281 @@
+// `lightloc fuse`: SLAM drift correction (paper Sec. 3.2). Odometry (any SLAM's KITTI or TUM
+// poses, or the built-in ICP odometry on the scans) is fused by the Kalman filter of Eq. 3-5 with
+// the model's predicted (fine) cluster centre and its confidence per frame; writes the fused
+// trajectory, metrics, a per-frame CSV and plots, and prints odometry-only next to fused error.
+#include "lightloc/data/manifest.h"
+#include "lightloc/data/sequence.h"
+#include "lightloc/localize/atomic_file.h"
+#include "lightloc/localize/evaluation_report.h"
+#include "lightloc/localize/localizer.h"
+#include "lightloc/localize/sequence_localization.h"
+#include "lightloc/localize/svg_plot.h"
+#include "lightloc/localize/trajectory_output.h"
+#include "lightloc/model/lightloc_model.h"
+#include "lightloc/slam/icp_odometry.h"
+#include "lightloc/slam/kalman_fusion.h"
+#include "lightloc/slam/trajectory_tools.h"
+#include "runtime/error.h"
+#include "tools/lightloc/command.h"
+#include "tools/lightloc/progress_bar.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+
+namespace lightloc::cli {
+
+namespace {
+
+struct FuseArgs {
+  std::string model, manifest, odometry, out, drift;
+  std::string split = "test";
+  std::optional<std::string> sequence;
+  double gate = 0.0;
+  double process_per_metre = 0.05;
+  std::string solver = "sc2pcr";
+};
+
+// "--drift YAW[,SCALE]": heading bias [rad per metre] and relative step-length error.
+slam::DriftOptions parseDrift(const std::string& text) {
+  slam::DriftOptions d;
+  std::istringstream in(text);
+  char comma = 0;
+  if (!(in >> d.yaw_bias_per_metre) || ((in >> comma) && (comma != ',' || !(in >> d.scale_error))) || !in.eof() ||
+      !std::isfinite(d.yaw_bias_per_metre) || !std::isfinite(d.scale_error)) {
+    throw InputError("--drift: expected YAW_PER_METRE[,SCALE_ERROR] (e.g. 0.002,0.05), got '" + text + "'");
+  }
+  return d;
+}
+
+// Odometry poses of every frame: the built-in ICP on the scans, or a pose file.
+std::vector<Eigen::Isometry3d> readOdometry(const FuseArgs& args, const localize::SelectedFrames& selected) {
+  std::vector<Eigen::Isometry3d> poses;
+  if (args.odometry == "icp") {
+    slam::IcpOdometry icp{slam::IcpConfig{}};
+    ProgressBar bar(selected.sequence.name() + " icp", selected.sequence.size(), "frames");
+    const auto start = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < selected.sequence.size(); ++i) {
+      const data::PointCloud cloud = selected.sequence.loadPoints(i);
+      std::vector<Eigen::Vector3f> xyz;
+      xyz.reserve(cloud.points.size());
+      for (const Eigen::Vector4f& p : cloud.points) xyz.push_back(p.head<3>());
+      poses.push_back(icp.registerFrame(xyz));
+      bar.update(i + 1, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    }
+    return poses;
+  }
+  for (const localize::TrajectoryFrame& f : localize::readTrajectoryForSequence(args.odometry, selected)) {
+    if (!f.sensor_to_world) {
+      throw InputError("--odometry: " + args.odometry + " has no pose for frame " + std::to_string(f.frame) +
+                       " of " + selected.sequence.name() + " (odometry must cover every frame)");
+    }
+    poses.push_back(*f.sensor_to_world);
+  }
+  return poses;
+}
+
+// Pearson correlation of two equally long series (NaN when either is constant or empty).
+double correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  const double n = static_cast<double>(a.size());
+  double ma = 0, mb = 0;
+  for (size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    sab += (a[i] - ma) * (b[i] - mb);
+    saa += (a[i] - ma) * (a[i] - ma);
+    sbb += (b[i] - mb) * (b[i] - mb);
+  }
+  return sab / std::sqrt(saa * sbb);
+}
+
+// Per-frame table: errors of the odometry and the fused pose, and the measurement used.
+void writeFuseCsv(const std::filesystem::path& path, const std::vector<localize::TrajectoryFrame>& frames,
+                  const std::vector<double>& odometry_error, const std::vector<double>& fused_error,
+                  const std::vector<slam::PositionMeasurement>& measurements, const std::vector<double>& centre_error) {
+  std::ostringstream out;
+  out << "frame,timestamp,odometry_error_m,fused_error_m,confidence,centre_error_m,measurement\n";
+  for (size_t i = 0; i < frames.size(); ++i) {
+    out << frames[i].frame << ',' << frames[i].timestamp << ',' << odometry_error[i] << ',' << fused_error[i] << ','
+        << measurements[i].confidence << ',' << centre_error[i] << ',' << (measurements[i].valid ? 1 : 0) << '\n';
+  }
+  localize::writeFileAtomically(path, out.str());
+}
+
+// The paper's Fig. 3a: the predicted centre's position error against its confidence.
+void writeConfidencePlot(const std::filesystem::path& path, const std::string& name,
+                         const std::vector<slam::PositionMeasurement>& measurements,
+                         const std::vector<double>& centre_error) {
+  localize::PlotSpec plot;
+  plot.title = name + ": cluster-centre error against confidence";
+  plot.x_label = "confidence c = p1 * p2";
+  plot.y_label = "position error of the predicted centre [m]";
+  localize::PlotSeries points;
+  points.style = localize::SeriesStyle::kScatter;
+  for (size_t i = 0; i < measurements.size(); ++i) points.points.emplace_back(measurements[i].confidence, centre_error[i]);
+  plot.series.push_back(points);
+  plot.x_range = Eigen::Vector2d(0.0, 1.0);
+  localize::writeSvg(path, plot);
+}
+
+// Odometry, fused and ground-truth x-y paths in one figure.
+void writePathPlot(const std::filesystem::path& path, const std::string& name,
+                   const std::vector<Eigen::Isometry3d>& odometry, const std::vector<Eigen::Isometry3d>& fused,
+                   const std::vector<Eigen::Isometry3d>& truth) {
+  localize::PlotSpec plot;
+  plot.title = name + ": odometry, fused and ground truth";
+  plot.x_label = "x [m]";
+  plot.y_label = "y [m]";
+  plot.equal_aspect = true;
+  const Eigen::Vector3d origin = truth.front().translation();
+  auto series = [&](const std::string& label, const std::vector<Eigen::Isometry3d>& poses, localize::Rgb color) {
+    localize::PlotSeries s;
+    s.name = label;
+    s.color = color;
+    for (const auto& p : poses) s.points.emplace_back((p.translation() - origin).head<2>());
+    plot.series.push_back(s);
+  };
+  series("ground truth", truth, {0, 0, 0});
+  series("odometry", odometry, {214, 39, 40});
+  series("fused", fused, {31, 119, 180});
+  localize::writeSvg(path, plot);
+}
+
+int runFuse(const FuseArgs& args) {
+  if (!(args.gate >= 0.0 && args.gate <= 1.0)) throw InputError("--gate: must lie in [0, 1]");
+  if (args.odometry != "icp" && !std::filesystem::is_regular_file(args.odometry)) {
+    throw InputError("--odometry: " + args.odometry + " is neither 'icp' nor an existing pose file");
+  }
+  std::optional<slam::DriftOptions> drift;
+  if (!args.drift.empty()) drift = parseDrift(args.drift);
+  const data::Manifest manifest = data::readManifest(args.manifest);
+  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.split, args.sequence);
+  localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
+                                localize::makeLocalizerOptions(args.solver, 0));
+  const bool hierarchical = localizer.model().hierarchical();
+  std::fprintf(stderr, "fuse: model %s (%s classification) on %s\n", args.model.c_str(),
+               hierarchical ? "hierarchical" : "level-1 only", localizer.context().description().name.c_str());
+  std::filesystem::create_directories(args.out);
+
+  slam::FusionOptions fusion;
+  fusion.kalman.min_confidence = args.gate;
+  fusion.kalman.process_variance_per_metre = args.process_per_metre;
+  localize::EvaluationReport fused_report, odometry_report;
+  nlohmann::json summary = nlohmann::json::object();
+  std::printf("%-24s %8s %14s %12s %10s %12s\n", "sequence", "frames", "odometry [m]", "fused [m]", "better",
+              "corr(e, c)");
+  for (const data::SequenceSpec& spec : specs) {
+    const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(spec), {});
+    std::vector<Eigen::Isometry3d> truth;
+    for (const data::FrameInfo& info : selected.sequence.frames()) truth.push_back(info.sensor_to_world);
+    // Odometry starts at the ground-truth pose of frame 0, as the paper's filter starts from a known pose.
+    std::vector<Eigen::Isometry3d> odometry = readOdometry(args, selected);
+    const Eigen::Isometry3d anchor = truth.front() * odometry.front().inverse();
+    for (Eigen::Isometry3d& p : odometry) p = anchor * p;
+    if (drift) {
+      odometry = slam::addDrift(odometry, *drift);
+    }
+
+    ProgressBar bar(spec.name + " classify", selected.sequence.size(), "frames");
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<localize::TrajectoryFrame> frames = localize::localizeSequence(localizer, selected, [&](size_t d, size_t) {
+      bar.update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    });
+    std::vector<slam::PositionMeasurement> measurements(frames.size());
+    std::vector<double> centre_error(frames.size());
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const localize::LocalizationResult& r = *frames[i].localization;
+      measurements[i].centre = r.hierarchical ? r.fine_centre : r.class_centre;
+      measurements[i].confidence = r.hierarchical ? r.hierarchical_confidence : r.confidence;
+      measurements[i].valid = true;
+      centre_error[i] = (measurements[i].centre - truth[i].translation()).norm();
+    }
+    const std::vector<Eigen::Isometry3d> fused = slam::fuseTrajectory(odometry, measurements, fusion);
+    const std::vector<double> odometry_error = slam::positionErrors(odometry, truth);
+    const std::vector<double> fused_error = slam::positionErrors(fused, truth);
+    std::vector<double> confidence;
+    size_t used = 0;
+    for (const auto& m : measurements) {
+      confidence.push_back(m.confidence);
+      used += m.confidence >= args.gate ? 1 : 0;
+    }
+
+    std::vector<localize::TrajectoryFrame> fused_frames = frames, odometry_frames = frames;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      fused_frames[i].sensor_to_world = fused[i];
+      odometry_frames[i].sensor_to_world = odometry[i];
+    }
+    fused_report.addSequence(spec.name, fused_frames, truth);
+    odometry_report.addSequence(spec.name, odometry_frames, truth);
+    localize::writeTrajectories(args.out, spec.name, fused_frames);
+    localize::writeTrajectories(args.out, spec.name, odometry_frames, ".odometry");
+    localize::writeGroundTruthTrajectories(args.out, spec.name, fused_frames, truth);
+    writeFuseCsv(localize::sequenceOutputPath(args.out, spec.name, ".fuse.csv"), frames, odometry_error, fused_error,
+                 measurements, centre_error);
+    writeConfidencePlot(localize::sequenceOutputPath(args.out, spec.name, ".confidence.svg"), spec.name, measurements,
+                        centre_error);
+    writePathPlot(localize::sequenceOutputPath(args.out, spec.name, ".fused.svg"), spec.name, odometry, fused, truth);
+
+    const double odo = slam::meanPositionError(odometry, truth), fus = slam::meanPositionError(fused, truth);
+    const double corr = correlation(centre_error, confidence);
+    summary[spec.name] = {{"frames", frames.size()},
+                          {"odometry_mean_error_m", odo},
+                          {"fused_mean_error_m", fus},
+                          {"improvement", odo > 0 ? 1.0 - fus / odo : 0.0},
+                          {"measurements_above_gate", used},
+                          {"centre_error_confidence_correlation", std::isfinite(corr) ? nlohmann::json(corr) : nlohmann::json()}};
+    std::printf("%-24s %8zu %14.3f %12.3f %9.1f%% %12.3f\n", spec.name.c_str(), frames.size(), odo, fus,
+                odo > 0 ? 100.0 * (1.0 - fus / odo) : 0.0, corr);
+  }
+
+  nlohmann::json json = {{"manifest", args.manifest},
+                         {"split", args.split},
+                         {"model", args.model},
+                         {"hierarchical", hierarchical},
+                         {"odometry", args.odometry},
+                         {"drift", args.drift.empty() ? nlohmann::json() : nlohmann::json(args.drift)},
+                         {"gate", args.gate},
+                         {"sequences", summary},
+                         {"fused", fused_report.toJson()},
+                         {"odometry_only", odometry_report.toJson()}};
+  const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
+  localize::writeFileAtomically(metrics, json.dump(2) + "\n");
+  for (const std::filesystem::path& plot : fused_report.writePlots(args.out)) std::printf("plot: %s\n", plot.string().c_str());
+  std::printf("metrics: %s\n", metrics.string().c_str());
+  std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (fused), .odometry.kitti.txt/.tum.txt, .gt.*, "
+              ".fuse.csv, .fused.svg, .confidence.svg\n", args.out.c_str());
+  return 0;
+}
+
+std::function<int()> setupFuse(CLI::App& app) {
+  app.description("Correct odometry drift with the model's cluster centres (Kalman filter, paper Sec. 3.2)");
+  auto args = std::make_shared<FuseArgs>();
+  app.add_option("--model", args->model, "Model file (hierarchical: fine centres and c = p1 * p2)")
+      ->required()->check(CLI::ExistingFile);
+  app.add_option("--manifest", args->manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
+  app.add_option("--split", args->split, "Which sequences of the manifest")
+      ->capture_default_str()->check(CLI::IsMember({"test", "train"}));
+  app.add_option("--sequence", args->sequence, "Only this sequence of the split");
+  app.add_option("--odometry", args->odometry,
+                 "KITTI or TUM pose file of any SLAM / odometry, or 'icp' for the built-in scan-to-map ICP")
+      ->required();
+  app.add_option("--drift", args->drift,
+                 "Add artificial drift to the odometry (demonstrations): YAW_PER_METRE[,SCALE_ERROR], e.g. 0.002,0.05");
+  app.add_option("--gate", args->gate, "Skip measurements with a confidence below this")->capture_default_str();
+  app.add_option("--process-noise", args->process_per_metre, "Process variance per metre of motion [m^2/m]")
+      ->capture_default_str();
+  app.add_option("--out", args->out, "Output folder")->required();
+  app.add_option("--solver", args->solver, "Pose solver of the localizer")
+      ->capture_default_str()->check(CLI::IsMember({"sc2pcr", "ransac"}));
+  return [args] { return runFuse(*args); };
+}
+
+}  // namespace
+
+LIGHTLOC_COMMAND("fuse", setupFuse);
+
+}  // namespace lightloc::cli
