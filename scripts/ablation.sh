@@ -8,8 +8,8 @@ out=${LIGHTLOC_ABLATION_OUT:-out/ablation}
 scene=${LIGHTLOC_DEMO_OUT:-out/demo}/scene/manifest.json
 lightloc="$build/bin/lightloc"
 [[ -f "$scene" ]] || "$lightloc" simulate --out "$(dirname "$scene")"
-common=(--manifest "$scene" --encoder data/encoders/demo-encoder.llt --classes 25 --passes 1 --scr-passes 1
-        --scg-epochs 50 --scg-batch 64 --scr-epochs 12 --frames-per-step 16 --voxels-per-frame 128 --restart)
+common=(--manifest "$scene" --random-encoder --widths 16,32,64,128,128,128,128,256,256 --classes 25 --passes 1 --scr-passes 1
+        --scg-epochs 50 --scg-batch 64 --scr-epochs 12 --frames-per-step 4 --voxels-per-frame 64 --restart)
 declare -A flags=([full]="" [no-rsd]="--no-rsd" [no-scg]="--no-scg" [no-scg-no-rsd]="--no-scg --no-rsd")
 
 mkdir -p "$out"

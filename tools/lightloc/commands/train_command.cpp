@@ -62,7 +62,11 @@ int runTrain(TrainArgs& args) {
       std::copy(args.widths.begin(), args.widths.end(), config.encoder_config.conv_planes.begin());
     }
   } else {
-    config.encoder_file = args.encoder.empty() ? shippedEncoder() : std::filesystem::path(args.encoder);
+    if (args.encoder.empty()) {
+      throw InputError("train: choose the frozen encoder: --encoder FILE (an encoder or model file, e.g. " +
+                       shippedEncoder().string() + ") or --random-encoder");
+    }
+    config.encoder_file = args.encoder;
     if (!std::filesystem::exists(config.encoder_file)) {
       throw InputError(config.encoder_file.string() +
                        ": encoder file not found (train one with `lightloc train-backbone`, or pass --random-encoder)");
@@ -123,8 +127,9 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_option("--manifest", args->manifest, "Dataset manifest (its train sequences are used)")
       ->required()->check(CLI::ExistingFile);
   app.add_option("--out", args->out, "Model file to write")->required();
-  app.add_option("--encoder", args->encoder, "Encoder or model file (default: the shipped demo encoder)");
-  app.add_flag("--random-encoder", args->random_encoder, "Use a freshly initialised encoder (ablations, tests)");
+  CLI::Option* encoder_opt = app.add_option("--encoder", args->encoder, "Frozen encoder: an encoder or model file (e.g. data/encoders/demo-encoder.llt)");
+  app.add_flag("--random-encoder", args->random_encoder, "Use a freshly initialised (seeded) encoder instead of a file")
+      ->excludes(encoder_opt);
   app.add_option("--widths", args->widths, "With --random-encoder: the 9 encoder widths")->delimiter(',');
   app.add_option("--classes", c.classes, "K-means clusters k1 (25 for Oxford-like, 100 for NCLT-like)")
       ->capture_default_str()->check(CLI::Range(2, 100000));
