@@ -41,7 +41,8 @@ void ScrTrainStep::record(rt::Stream& stream, const ops::Tensor& x, const ops::T
 }
 
 double ScrTrainStep::setLearningRate(uint64_t schedule_step) {
-  const double lr = ops::oneCycleLr(config_.schedule, std::min(schedule_step, config_.schedule.total_steps - 1));
+  // InputError past the schedule's last step: a step count that outgrew the schedule is a bug.
+  const double lr = ops::oneCycleLr(config_.schedule, schedule_step);
   optimizer_->setStep(steps_ + 1, static_cast<float>(lr));
   return lr;
 }
