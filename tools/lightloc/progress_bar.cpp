@@ -33,7 +33,8 @@ void ProgressBar::print(size_t done, double elapsed_s, bool newline) {
   constexpr int kWidth = 30;
   const double fraction = total_ ? static_cast<double>(done) / static_cast<double>(total_) : 1.0;
   const int filled = static_cast<int>(fraction * kWidth);
-  const double rate = elapsed_s > 0.0 ? static_cast<double>(done) / elapsed_s : 0.0;
+  // No rate before half a second of work: the first item's time says nothing about the rest.
+  const double rate = elapsed_s > 0.5 ? static_cast<double>(done) / elapsed_s : 0.0;
   const double eta = rate > 0.0 && done < total_ ? static_cast<double>(total_ - done) / rate : 0.0;
   std::fprintf(stderr, "%s%-8s [%s%s] %zu/%zu  %.1f %s/s  ETA %4.0f s  %s%s", tty_ ? "\r" : "", label_.c_str(),
                std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(), done, total_, rate,
