@@ -133,6 +133,9 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_option("--widths", args->widths, "With --random-encoder: the 9 encoder widths")->delimiter(',');
   app.add_option("--classes", c.classes, "K-means clusters k1 (25 for Oxford-like, 100 for NCLT-like)")
       ->capture_default_str()->check(CLI::Range(2, 100000));
+  app.add_option("--fine-classes", c.hierarchical_k2,
+                 "Hierarchical classifier (for `lightloc fuse`): k2 fine clusters inside each of the k1; 0 = off")
+      ->capture_default_str()->check(CLI::Range(0, 100000));
   app.add_option("--voxel-size", args->voxel_size, "Voxel size in metres (default: the manifest's)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--flip-z", c.flip_z, "Negate z before voxelising (released Oxford/NCLT models)");
