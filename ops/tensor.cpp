@@ -61,6 +61,32 @@ Tensor Tensor::rowSlice(uint64_t first, uint64_t count) const {
   return t;
 }
 
+Tensor Tensor::subTensor(uint64_t first_element, uint64_t rows, uint64_t cols) const {
+  if (!buffer_) throw Error("sub-tensor of an undefined tensor");
+  const std::string what = "sub-tensor " + std::to_string(rows) + " x " + std::to_string(cols) + " at element " +
+                           std::to_string(first_element) + " of tensor '" + name() + "'";
+  if (rows == 0 || cols == 0) throw Error(what + ": empty");
+  // Reject absurd requests before multiplying, so that the bounds check cannot overflow.
+  const uint64_t available = bytes() / 4;
+  if (rows > kAbsurdElements || cols > kAbsurdElements || first_element > available ||
+      rows * paddedStride(cols) > available - first_element) {
+    throw Error(what + ": outside its " + std::to_string(available) + " elements of memory");
+  }
+  const uint64_t offset = offset_ + first_element * 4;
+  if (offset % kSubTensorAlignmentBytes) {
+    throw Error(what + ": starts at byte " + std::to_string(offset) + " of its buffer, not a multiple of " +
+                std::to_string(kSubTensorAlignmentBytes));
+  }
+  Tensor t = *this;
+  t.offset_ = offset;
+  t.rows_ = rows;
+  t.cols_ = cols;
+  t.stride_ = paddedStride(cols);
+  return t;
+}
+
+bool Tensor::isPartialView() const { return buffer_ && (offset_ != 0 || bytes() != buffer_->size()); }
+
 template <typename T>
 static void uploadPadded(rt::Buffer& buffer, uint64_t offset, uint64_t rows, uint64_t cols, uint64_t stride,
                          std::span<const T> data) {

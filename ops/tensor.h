@@ -1,7 +1,8 @@
 // A 2-D fp32 tensor on the device: rows x cols, stored row-major with each row padded to a
 // multiple of 4 floats so that shaders read rows as vec4 texels. INVARIANT: padding columns are
 // always zero (uploads write them, every kernel stores zeros there), so kernels may read whole
-// vec4s without reading garbage. Vectors are 1 x n. The tensor owns its buffer.
+// vec4s without reading garbage. Vectors are 1 x n. The tensor owns its buffer, shared with its
+// copies and views (rowSlice, subTensor), so a view keeps the memory alive.
 #pragma once
 
 #include "runtime/buffer.h"
@@ -22,6 +23,10 @@ enum class DType { F32, I32, U32 };
 
 // Floats (or 32-bit integers) per padded row for `cols` columns.
 inline uint64_t paddedStride(uint64_t cols) { return (cols + 3) / 4 * 4; }
+
+// Byte alignment of a subTensor's start: the largest minStorageBufferOffsetAlignment /
+// minTexelBufferOffsetAlignment Vulkan allows, so a view binds on every device.
+inline constexpr uint64_t kSubTensorAlignmentBytes = 256;
 
 class Tensor {
  public:
@@ -48,6 +53,16 @@ class Tensor {
   rt::BufferView rowView(uint64_t first, uint64_t count) const;
   // Rows [first, first + count) as a tensor sharing this tensor's memory (writes are shared).
   Tensor rowSlice(uint64_t first, uint64_t count) const;
+  // A rows x cols tensor (its own row stride paddedStride(cols)) over this tensor's memory from
+  // element `first_element` on, sharing it (writes are shared). Error naming this tensor when the
+  // view does not fit in this tensor's memory, is empty, or starts at a byte offset in the buffer
+  // that is not a multiple of kSubTensorAlignmentBytes. The caller keeps the view's padding zero.
+  Tensor subTensor(uint64_t first_element, uint64_t rows, uint64_t cols) const;
+  // True when this tensor covers only part of its buffer (a rowSlice or subTensor view).
+  bool isPartialView() const;
+  // Tensor handles (copies and views, this one included) sharing this tensor's buffer; 0 when
+  // undefined. ParameterArena uses it to refuse memory that another object also holds.
+  long memoryHandles() const { return buffer_.use_count(); }
 
   // Uploads rows * cols floats (row-major, unpadded); synchronous.
   void upload(std::span<const float> data);
@@ -60,7 +75,7 @@ class Tensor {
 
  private:
   std::shared_ptr<rt::Buffer> buffer_;
-  uint64_t offset_ = 0;  // bytes into the buffer where row 0 starts (row slices)
+  uint64_t offset_ = 0;  // bytes into the buffer where row 0 starts (row slices, sub-tensors)
   uint64_t rows_ = 0, cols_ = 0, stride_ = 0;
   DType dtype_ = DType::F32;
 };

@@ -16,13 +16,13 @@ ScrTrainStep::ScrTrainStep(rt::Context& context, model::RegressorHead& head, con
   ops::validateOneCycle(config.schedule);
   ops::validateAdamW(config.adamw);
   if (!(config.max_grad_norm > 0.0f)) throw InputError("scr step: max_grad_norm must be positive");
-  std::vector<ops::Tensor> values, grads;
-  for (ops::Parameter* p : ops::parameters(head)) {
-    values.push_back(p->value);  // shares the parameter's buffer
-    grads.push_back(p->grad);
-  }
-  clipper_ = std::make_unique<ops::GradientClipper>(context, grads, config.max_grad_norm, config.tensors_per_dispatch);
-  optimizer_ = std::make_unique<ops::AdamW>(context, values, grads, config.adamw, config.tensors_per_dispatch);
+  // The regression head is built of Linear layers only, which read Parameter::value/grad at each
+  // use, so it may be packed (no BatchNorm: see ops/parameter_arena.h).
+  arena_ = std::make_unique<ops::ParameterArena>(context, ops::parameters(head), "scr.params");
+  clipper_ = std::make_unique<ops::GradientClipper>(context, std::vector<ops::Tensor>{arena_->grads()},
+                                                    config.max_grad_norm);
+  optimizer_ = std::make_unique<ops::AdamW>(context, std::vector<ops::Tensor>{arena_->values()},
+                                            std::vector<ops::Tensor>{arena_->grads()}, config.adamw);
   mean_loss_ = ops::Tensor(context, "scr.mean_loss", 1, 1);
 }
 

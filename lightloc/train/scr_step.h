@@ -3,11 +3,15 @@
 // backward, global gradient-norm clipping on the true fp32 gradients, and AdamW whose learning rate
 // comes from the one-cycle schedule through the optimizer's hyper-parameter buffer, so the
 // recorded commands do not depend on the step (released recipe: docs in the reference, 4.3).
+// The head's parameters are packed into one ParameterArena (ops/parameter_arena.h), so clipping
+// and AdamW see one flat gradient and one flat value tensor: 3 dispatches per step on every device
+// (norm, finish, update) instead of one or more per parameter tensor.
 #pragma once
 
 #include "lightloc/model/regressor_head.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
+#include "ops/parameter_arena.h"
 #include "ops/schedule.h"
 #include "ops/tensor.h"
 #include "runtime/stream.h"
@@ -22,9 +26,6 @@ struct ScrStepConfig {
   float max_grad_norm = 1.0f;
   ops::AdamWConfig adamw;
   ops::OneCycleConfig schedule;  // total_steps must be set
-  // Parameter tensors per AdamW / clipping dispatch: 0 = the device's choice (ops/grad_clip.h), 8 =
-  // fewest dispatches (24 tensors in 3 + 4 dispatches instead of 24 + 25).
-  uint32_t tensors_per_dispatch = 0;
 };
 
 // What one step reports (read back after its single submit).
@@ -37,8 +38,10 @@ struct ScrStepResult {
 
 class ScrTrainStep {
  public:
-  // Trains `head` (not owned; must outlive this object). Allocates the optimizer state, the
-  // clipper and the loss buffers. InputError when the schedule or AdamW config is invalid.
+  // Trains `head` (not owned; must outlive this object). Packs the head's parameters into a
+  // ParameterArena (the head's Parameters then view it; an earlier ScrTrainStep on the same head
+  // must not be used afterwards) and allocates the optimizer state, the clipper and the loss
+  // buffers. InputError when the schedule or AdamW config is invalid.
   ScrTrainStep(rt::Context& context, model::RegressorHead& head, const ScrStepConfig& config);
 
   // Records one whole step for inputs x (N x C) and targets (N x 3) into `stream`; no submit.
@@ -53,7 +56,10 @@ class ScrTrainStep {
   ScrStepResult run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
   // Per-row L1 losses of the last recorded step (1 x rows; RSD takes per-frame medians of it).
   const ops::Tensor& rowLoss() const { return row_loss_; }
+  // The optimizer of the flat arena: one moment tensor each (training checkpoints save them).
   ops::AdamW& optimizer() { return *optimizer_; }
+  // The flat parameter and gradient tensors the head's Parameters view.
+  const ops::ParameterArena& arena() const { return *arena_; }
   // Restores the step count after a resume (the optimizer moments are restored by the caller).
   void setStepsDone(uint64_t steps) { steps_ = steps; }
 
@@ -65,6 +71,7 @@ class ScrTrainStep {
   rt::Context& context_;
   model::RegressorHead& head_;
   ScrStepConfig config_;
+  std::unique_ptr<ops::ParameterArena> arena_;
   std::unique_ptr<ops::GradientClipper> clipper_;
   std::unique_ptr<ops::AdamW> optimizer_;
   ops::Tensor row_loss_, mean_loss_, grad_pred_;

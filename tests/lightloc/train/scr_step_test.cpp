@@ -1,8 +1,10 @@
-// The fused regression-head step: one submit and at most 100 dispatches per step, clipping sees
+// The fused regression-head step: one submit and at most 100 dispatches per step, of which exactly
+// 3 are clipping and AdamW (the head's parameters are packed into one arena), clipping sees
 // the true gradients, bit-identical replays, and training a small head on a synthetic regression
 // task lowers its L1 loss below 30 % of the initial value (fails when any part of the step is wrong).
 #include "lightloc/train/scr_step.h"
 
+#include "ops/l1_loss.h"
 #include "ops/module.h"
 #include "runtime/error.h"
 #include "tests/support/gpu_test.h"
@@ -51,13 +53,26 @@ ScrStepConfig stepConfig(uint64_t total_steps) {
 
 class ScrStepTest : public GpuTest {};
 
+// Dispatches of the step's forward, L1 loss and backward alone, recorded the same way.
+size_t modelDispatches(rt::Context& ctx, model::RegressorHead& head, const Batch& batch) {
+  rt::Stream stream(ctx);
+  ops::Tensor row_loss(ctx, "row_loss", 1, batch.x.rows()), mean_loss(ctx, "mean_loss", 1, 1);
+  ops::Tensor grad_pred(ctx, "grad_pred", batch.x.rows(), 3);
+  const ops::Tensor& pred = head.forward(stream, batch.x, {true, nullptr});
+  ops::l1Loss(stream, pred, batch.target, row_loss, mean_loss, &grad_pred);
+  head.backward(stream, grad_pred, {false, false});
+  const size_t dispatches = stream.pendingDispatches();
+  stream.submitAndWait();
+  return dispatches;
+}
+
 TEST_F(ScrStepTest, OneSubmitAndAtMost100DispatchesPerStep) {
   auto& ctx = context();
   model::RegressorHead head(ctx, smallHead(1));
-  ScrStepConfig config = stepConfig(10);
-  config.tensors_per_dispatch = 8;  // lavapipe's default is one tensor per optimizer dispatch
-  ScrTrainStep step(ctx, head, config);
+  ScrTrainStep step(ctx, head, stepConfig(10));
+  EXPECT_EQ(step.arena().parameterCount(), 24u);  // 12 Linear layers, all packed
   const Batch batch = makeBatch(ctx, 300, 16, 1);
+  const size_t model_dispatches = modelDispatches(ctx, head, batch);
   rt::Stream stream(ctx);
   for (int i = 0; i < 2; ++i) {
     const uint64_t submits = stream.totalSubmits();
@@ -65,6 +80,10 @@ TEST_F(ScrStepTest, OneSubmitAndAtMost100DispatchesPerStep) {
     EXPECT_EQ(stream.totalSubmits(), submits + 1);
     EXPECT_LE(r.dispatches, 100u);
     EXPECT_GT(r.dispatches, 20u);  // 12 Linear layers forward and backward really were recorded
+    // Clipping (norm + finish) and AdamW over the flat arena: 3 on every device (it was 49 on
+    // lavapipe, one dispatch per parameter tensor). The model's own count is measured, not fixed,
+    // because layer fusions change it.
+    EXPECT_EQ(r.dispatches, model_dispatches + 3);
     EXPECT_TRUE(std::isfinite(r.loss));
   }
   EXPECT_EQ(step.stepsDone(), 2u);
