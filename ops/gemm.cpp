@@ -1,5 +1,5 @@
-// GEMM launcher: shape checks, per-device tiles, chunking over rows (NN, NT) or over the reduction
-// dimension (TN) so that every binding fits the device's limits.
+// GEMM launcher: shape checks, per-device tiles, C split over up to four storage bindings, and
+// chunking over rows (NN, NT) or over the reduction (TN) only where operands exceed the limits.
 #include "ops/gemm.h"
 
 #include "ops/shape_check.h"
@@ -18,10 +18,15 @@ struct GemmParams {
   uint32_t m, n, k;
   uint32_t lda, ldb, ldc;
   uint32_t flags;
+  uint32_t rows_per_c;  // rows of C per storage binding
+  uint32_t ldmask;
+  uint32_t row0;        // first row of this dispatch (index into ASums)
 };
-static_assert(sizeof(GemmParams) == 28, "must match shaders/gemm.comp");
+static_assert(sizeof(GemmParams) == 40, "must match shaders/gemm.comp");
 
-constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4;
+constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMask = 8, kFlagASums = 16;
+// Storage bindings C may span in one dispatch (shaders/gemm.comp C0..C3).
+constexpr uint64_t kOutputBindings = 4;
 // Iterations of the kernel's main loop per dispatch: lavapipe ends loops after 65,535.
 constexpr uint64_t kMaxLoopIterations = 32768;
 
@@ -66,6 +71,12 @@ Dims checkShapes(Transpose t, const Tensor& a, const Tensor& b, const Tensor& c,
   if (e.bias && (e.bias->rows() != 1 || e.bias->cols() != d.n)) {
     throw Error(what + "bias " + describe(*e.bias) + " must be 1 x " + std::to_string(d.n));
   }
+  if (e.mask && (e.mask->rows() != d.m || e.mask->cols() != d.n)) {
+    throw Error(what + "mask " + describe(*e.mask) + " must be " + std::to_string(d.m) + " x " + std::to_string(d.n));
+  }
+  if (e.a_sums && (e.a_sums->rows() != 1 || e.a_sums->cols() != d.m)) {
+    throw Error(what + "a_sums " + describe(*e.a_sums) + " must be 1 x " + std::to_string(d.m));
+  }
   if (d.m > UINT32_MAX || d.n > UINT32_MAX || d.k > UINT32_MAX) throw Error(what + "dimension exceeds 2^32");
   return d;
 }
@@ -76,8 +87,19 @@ constexpr uint64_t kTnScratchBytes = 32ull << 20;
 
 // On CPU devices the NN kernel is ~2.5x faster than the TN kernel (tools/bench --sweep), and a
 // transpose costs one memory pass: C = A^T B runs as transpose(A chunk) then NN, chunk by chunk.
-bool useTransposedTn(const rt::Context& ctx, const GemmOptions& o) {
-  return o.tn_path == TnPath::Transpose || (o.tn_path == TnPath::Auto && ctx.isLavapipe());
+// Rows of the reduction per chunk of the transposed path: the M x kc scratch must fit the scratch
+// budget and a binding, and the NN kernel loops kc / 4 times.
+uint64_t transposedChunkRows(const Dims& d, uint64_t limit_storage) {
+  const uint64_t budget = std::min(kTnScratchBytes, limit_storage);
+  const uint64_t kc = std::max<uint64_t>(budget / (4 * std::max<uint64_t>(d.m, 1)) / 4 * 4, 4);
+  return std::min({kc, 4 * kMaxLoopIterations, paddedStride(d.k)});
+}
+
+// A reduction longer than one scratch chunk costs two dispatches per chunk on the transposed
+// path; the direct kernel does it in one, so Auto keeps the transpose for single chunks only.
+bool useTransposedTn(const rt::Context& ctx, const GemmOptions& o, const Dims& d, uint64_t limit_storage) {
+  if (o.tn_path != TnPath::Auto) return o.tn_path == TnPath::Transpose;
+  return ctx.isLavapipe() && d.k <= transposedChunkRows(d, limit_storage);
 }
 
 void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor& c, const GemmEpilogue& e,
@@ -89,11 +111,7 @@ void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
     gemm(stream, Transpose::TN, a, b, c, e, direct);
     return;
   }
-  // Rows of the reduction per chunk: the M x kc scratch must fit the scratch budget and a
-  // binding, and the NN kernel loops kc / 4 times.
-  const uint64_t budget = std::min(kTnScratchBytes, limit_storage);
-  uint64_t kc = std::max<uint64_t>(budget / (4 * std::max<uint64_t>(d.m, 1)) / 4 * 4, 4);
-  kc = std::min({kc, 4 * kMaxLoopIterations, paddedStride(d.k)});
+  const uint64_t kc = transposedChunkRows(d, limit_storage);
   if (d.k > kc && e.relu) throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");
   Tensor scratch(ctx, c.name() + ".tn_transposed", d.m, std::min(kc, d.k));
   stream.keepAlive(std::make_shared<Tensor>(scratch));
@@ -105,7 +123,7 @@ void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
     if (rows != scratch.cols()) stream.keepAlive(std::make_shared<Tensor>(at));
     transpose(stream, a.rowSlice(k0, rows), at);
     GemmEpilogue chunk = e;
-    if (k0 > 0) chunk = {nullptr, false, true};  // bias and the caller's accumulate apply once
+    if (k0 > 0) chunk = {nullptr, false, true, e.mask, e.a_sums};  // bias and the caller's accumulate apply once
     gemm(stream, Transpose::NN, at, b.rowSlice(k0, rows), c, chunk, nn);
   }
 }
@@ -140,25 +158,53 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   if (t == Transpose::TN && (tiles.rows % 4 != 0 || tiles.subgroup % (tiles.rows / 4) != 0)) {
     throw Error("gemm TN: rows per workgroup must be a multiple of 4 dividing 4 x subgroup size");
   }
+  if (d.n == 0 && e.a_sums && d.m > 0) throw Error("gemm: a_sums '" + e.a_sums->name() + "' needs N > 0");
   if (d.m == 0 || d.n == 0) return;
 
-  using K = rt::BindingKind;
-  const rt::Pipeline& p = ctx.pipelines().get({shaderName(t), {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage},
-                                               sizeof(GemmParams), {tiles.subgroup, tiles.rows}});
   uint64_t limit_storage = ctx.limits().max_storage_buffer_range;
   uint64_t limit_texel = ctx.limits().max_texel_buffer_elements * 16;
   if (options.max_binding_bytes) {
     limit_storage = std::min(limit_storage, options.max_binding_bytes);
     limit_texel = std::min(limit_texel, options.max_binding_bytes);
   }
-  const Tensor& bias = e.bias ? *e.bias : c;  // any valid binding when unused
-  uint32_t base_flags = (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
-  const uint64_t groups_x = ((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup;
+  if (t == Transpose::TN && useTransposedTn(ctx, options, d, limit_storage)) {
+    gemmTnByTranspose(stream, a, b, c, e, options, d, limit_storage);
+    return;
+  }
+  if (e.a_sums && e.a_sums->bytes() > limit_storage) {
+    throw DeviceError("gemm: a_sums '" + e.a_sums->name() + "' exceeds the device's storage-binding limit");
+  }
+
+  using K = rt::BindingKind;
+  const rt::Pipeline& p =
+      ctx.pipelines().get({shaderName(t),
+                           {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage,
+                            K::TexelVec4, K::Storage},
+                           sizeof(GemmParams),
+                           {tiles.subgroup, tiles.rows}});
+  // Unused bindings get one row of C: valid for either binding kind and never read.
+  const rt::BufferView unused = c.rowView(0, 1);
+  const rt::BufferView bias = e.bias ? e.bias->view() : unused;
+  const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
+  const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
+  auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
+  const uint32_t extra_flags = (e.mask ? kFlagMask : 0) | (e.a_sums ? kFlagASums : 0);
+  const uint32_t base_flags =
+      (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0) | extra_flags;
+  const uint64_t groups_x = std::max<uint64_t>(((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup, 1);
   const std::string label = std::string("gemm_") + transposeName(t) + " " + std::to_string(d.m) + "x" +
                             std::to_string(d.n) + "x" + std::to_string(d.k);
+  auto params = [&](uint64_t rows, uint64_t k, uint32_t flags, uint64_t rows_per_c, uint64_t row0) {
+    return GemmParams{static_cast<uint32_t>(rows),       static_cast<uint32_t>(d.n),
+                      static_cast<uint32_t>(k),          static_cast<uint32_t>(a.stride()),
+                      static_cast<uint32_t>(b.stride()), static_cast<uint32_t>(c.stride()),
+                      flags,                             static_cast<uint32_t>(rows_per_c),
+                      static_cast<uint32_t>(mask_stride), static_cast<uint32_t>(row0)};
+  };
 
   if (t != Transpose::TN) {
-    // Rows of A and C are independent: chunk M. B is bound whole. The kernel loops K/4 times.
+    // Rows of A and C are independent: C spans up to four bindings, and only operands beyond
+    // that (or beyond a texel binding) split M into several dispatches. B is bound whole.
     if ((d.k + 3) / 4 > kMaxLoopIterations) {
       throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
                   " is longer than one dispatch can loop over (" + std::to_string(4 * kMaxLoopIterations) + ")");
@@ -166,28 +212,36 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
     if (b.bytes() > limit_texel) {
       throw DeviceError("gemm: operand B '" + b.name() + "' exceeds the device's texel-binding limit");
     }
-    const uint64_t row_bytes = std::max(a.stride(), c.stride()) * 4;
-    uint64_t step = std::max<uint64_t>(std::min(limit_storage, limit_texel) / std::max<uint64_t>(row_bytes, 16), 1);
+    const auto rowsWithin = [](uint64_t limit, const Tensor& t) {
+      return std::max<uint64_t>(limit / std::max<uint64_t>(t.stride() * 4, 16), 1);
+    };
+    uint64_t rows_per_c = rowsWithin(limit_storage, c);
+    if (rows_per_c >= tiles.rows) rows_per_c = rows_per_c / tiles.rows * tiles.rows;
+    uint64_t step = std::min(rowsWithin(limit_texel, a), kOutputBindings * rows_per_c);
+    if (e.mask) step = std::min(step, rowsWithin(limit_texel, *e.mask));
     if (step >= tiles.rows) step = step / tiles.rows * tiles.rows;
     for (uint64_t r0 = 0; r0 < d.m; r0 += step) {
       const uint64_t rows = std::min(step, d.m - r0);
-      GemmParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(d.n), static_cast<uint32_t>(d.k),
-                        static_cast<uint32_t>(a.stride()), static_cast<uint32_t>(b.stride()),
-                        static_cast<uint32_t>(c.stride()), base_flags};
-      stream.dispatch(p, {a.rowView(r0, rows), b.view(), bias.view(), c.rowView(r0, rows)}, &params, groups_x,
-                      (rows + tiles.rows - 1) / tiles.rows, label, gemmFlops(rows, d.n, d.k));
+      std::vector<rt::BufferView> outputs;
+      for (uint64_t first = 0; first < rows; first += rows_per_c) {
+        outputs.push_back(c.rowView(r0 + first, std::min(rows_per_c, rows - first)));
+      }
+      while (outputs.size() < kOutputBindings) outputs.push_back(outputs.front());  // never indexed
+      const GemmParams pc = params(rows, d.k, base_flags, rows_per_c, r0);
+      stream.dispatch(p,
+                      {a.rowView(r0, rows), b.view(), bias, outputs[0], outputs[1], outputs[2], outputs[3],
+                       maskRows(r0, rows), a_sums},
+                      &pc, groups_x, (rows + tiles.rows - 1) / tiles.rows, label, gemmFlops(rows, d.n, d.k));
     }
-    return;
-  }
-
-  if (useTransposedTn(ctx, options)) {
-    gemmTnByTranspose(stream, a, b, c, e, options, d, limit_storage);
     return;
   }
 
   // TN: the reduction runs over rows of A and B; chunk K and accumulate the chunks in order.
   if (c.bytes() > limit_storage) {
     throw DeviceError("gemm TN: output C '" + c.name() + "' exceeds the device's storage-binding limit");
+  }
+  if (e.mask && e.mask->bytes() > limit_texel) {
+    throw DeviceError("gemm TN: mask '" + e.mask->name() + "' exceeds the device's texel-binding limit");
   }
   const uint64_t row_bytes = std::max(a.stride(), b.stride()) * 4;
   // lavapipe stops any shader loop silently after 65,535 iterations (LP_MAX_TGSI_LOOP_ITERATIONS);
@@ -201,27 +255,28 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   if (d.k > step && e.relu) {
     throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");
   }
+  const rt::BufferView c_view = c.view();
   if (d.k == 0) {
-    GemmParams params{static_cast<uint32_t>(d.m), static_cast<uint32_t>(d.n), 0, static_cast<uint32_t>(a.stride()),
-                      static_cast<uint32_t>(b.stride()), static_cast<uint32_t>(c.stride()), base_flags};
-    stream.dispatch(p, {a.view(), b.view(), bias.view(), c.view()}, &params, groups_x, groups_y, label, 0.0);
+    const GemmParams pc = params(d.m, 0, base_flags, d.m, 0);
+    stream.dispatch(p, {a.view(), b.view(), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums},
+                    &pc, groups_x, groups_y, label, 0.0);
     return;
   }
   for (uint64_t k0 = 0; k0 < d.k; k0 += step) {
     const uint64_t rows = std::min(step, d.k - k0);
     uint32_t flags = base_flags;
-    if (k0 > 0) flags = kFlagAccumulate;  // bias and the caller's accumulate apply once, in the first chunk
-    GemmParams params{static_cast<uint32_t>(d.m), static_cast<uint32_t>(d.n), static_cast<uint32_t>(rows),
-                      static_cast<uint32_t>(a.stride()), static_cast<uint32_t>(b.stride()),
-                      static_cast<uint32_t>(c.stride()), flags};
-    stream.dispatch(p, {a.rowView(k0, rows), b.rowView(k0, rows), bias.view(), c.view()}, &params, groups_x, groups_y,
-                    label, gemmFlops(d.m, d.n, rows));
+    if (k0 > 0) flags = kFlagAccumulate | extra_flags;  // bias and the caller's accumulate apply once
+    const GemmParams pc = params(d.m, rows, flags, d.m, 0);
+    stream.dispatch(p,
+                    {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m),
+                     a_sums},
+                    &pc, groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));
   }
 }
 
 void gemmReference(Transpose t, uint64_t m, uint64_t n, uint64_t k, const std::vector<float>& a,
                    const std::vector<float>& b, std::vector<float>& c, const std::vector<float>* bias, bool relu,
-                   bool accumulate) {
+                   bool accumulate, const std::vector<float>* mask) {
   c.resize(m * n);
   for (uint64_t i = 0; i < m; ++i) {
     for (uint64_t j = 0; j < n; ++j) {
@@ -231,12 +286,23 @@ void gemmReference(Transpose t, uint64_t m, uint64_t n, uint64_t k, const std::v
         const double bv = t == Transpose::NT ? b[j * k + p] : b[p * n + j];
         acc += av * bv;
       }
+      if (mask && !((*mask)[i * n + j] > 0.0f)) acc = 0.0;
       if (accumulate) acc += c[i * n + j];
       if (bias) acc += (*bias)[j];
       if (relu && acc < 0.0) acc = 0.0;
       c[i * n + j] = static_cast<float>(acc);
     }
   }
+}
+
+std::vector<float> gemmASumsReference(Transpose t, uint64_t m, uint64_t k, const std::vector<float>& a) {
+  std::vector<float> sums(m);
+  for (uint64_t i = 0; i < m; ++i) {
+    double acc = 0.0;
+    for (uint64_t p = 0; p < k; ++p) acc += t == Transpose::TN ? a[p * m + i] : a[i * k + p];
+    sums[i] = static_cast<float>(acc);
+  }
+  return sums;
 }
 
 }  // namespace lightloc::ops

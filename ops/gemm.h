@@ -20,11 +20,17 @@ namespace lightloc::ops {
 // the weight gradient).
 enum class Transpose { NN, NT, TN };
 
-// Optional fused epilogue, applied in this order: accumulate, bias, ReLU.
+// Optional fused epilogue, applied in this order: mask, accumulate, bias, ReLU.
 struct GemmEpilogue {
   const Tensor* bias = nullptr;  // 1 x N, added to every row
   bool relu = false;
-  bool accumulate = false;       // C += result instead of C = result
+  bool accumulate = false;       // C += result instead of C = result (a_sums too)
+  // M x N: the product is zeroed where mask <= 0 (the ReLU backward of the layer whose output the
+  // mask is), so a Linear's input gradient comes out already masked for the layer before it.
+  const Tensor* mask = nullptr;
+  // 1 x M: receives sum_k op(A)[m][k] (the column sums of dY in the weight gradient dY^T X, i.e.
+  // the bias gradient), computed from the A values the kernel loads anyway.
+  Tensor* a_sums = nullptr;
 };
 
 // Tile configuration: SG lanes (the subgroup size) per workgroup, TM output rows per workgroup.
@@ -41,10 +47,14 @@ struct GemmOptions {
   GemmTiles tiles{0, 0};            // {0, 0}: the device's tuned tiles
   uint64_t max_binding_bytes = 0;   // 0: device limits; smaller values force chunking (tests)
   uint64_t tn_k_chunk = 0;          // TN: rows of the reduction per dispatch (0: the device's tuned value)
-  TnPath tn_path = TnPath::Auto;    // Auto: transpose + NN on CPU devices, the direct kernel elsewhere
+  // Auto: on CPU devices transpose + NN when one scratch chunk covers the reduction (the NN kernel
+  // is faster there), else the direct kernel (one dispatch instead of two per chunk).
+  TnPath tn_path = TnPath::Auto;
 };
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.
+// One dispatch whenever the operands fit: A and B are texel bindings, and C spans up to four
+// storage bindings; larger operands (or a long TN reduction) are split into several dispatches.
 void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Tensor& c,
           const GemmEpilogue& epilogue = {}, const GemmOptions& options = {});
 
@@ -60,6 +70,8 @@ inline double gemmFlops(uint64_t m, uint64_t n, uint64_t k) { return 2.0 * doubl
 // accumulating. Shapes follow the same convention as gemm().
 void gemmReference(Transpose t, uint64_t m, uint64_t n, uint64_t k, const std::vector<float>& a,
                    const std::vector<float>& b, std::vector<float>& c, const std::vector<float>* bias = nullptr,
-                   bool relu = false, bool accumulate = false);
+                   bool relu = false, bool accumulate = false, const std::vector<float>* mask = nullptr);
+// CPU reference of GemmEpilogue::a_sums: sum_k op(A)[m][k] for m < M (double accumulation).
+std::vector<float> gemmASumsReference(Transpose t, uint64_t m, uint64_t k, const std::vector<float>& a);
 
 }  // namespace lightloc::ops

@@ -62,7 +62,7 @@ const Tensor* LinearLayer::backward(rt::Stream& stream, const Tensor& dy, const 
   requireForward(name_, input_, dy);
   requireFeatures(name_, dy, outFeatures(), "output gradient");
   const Tensor* masked = &dy;
-  if (relu_) {
+  if (relu_ && !grad_arrives_masked_) {
     reluBackward(stream, dy, output_, output_);  // the output is dead now: reuse it for the masked gradient
     masked = &output_;
   }
@@ -70,6 +70,7 @@ const Tensor* LinearLayer::backward(rt::Stream& stream, const Tensor& dy, const 
   if (options.need_input_grad) {
     ensureShape(stream.context(), input_grad_, name_ + ".input_grad", input_.rows(), inFeatures());
     grads.input = &input_grad_;
+    if (mask_input_grad_) grads.input_mask = &input_;  // the input is the previous layer's ReLU output
   }
   grads.weight = &weight_.grad;
   grads.bias = &bias_.grad;
@@ -163,12 +164,24 @@ const Tensor* DropoutLayer::backward(rt::Stream& stream, const Tensor& dy, const
   return &input_grad_;
 }
 
+void fuseReluBackward(LinearLayer& relu_layer, LinearLayer& next) {
+  if (!relu_layer.relu()) throw Error("fuseReluBackward: '" + relu_layer.name_ + "' has no ReLU");
+  if (relu_layer.outFeatures() != next.inFeatures()) {
+    throw Error("fuseReluBackward: '" + relu_layer.name_ + "' gives " + std::to_string(relu_layer.outFeatures()) +
+                " features, '" + next.name_ + "' takes " + std::to_string(next.inFeatures()));
+  }
+  relu_layer.grad_arrives_masked_ = true;
+  next.mask_input_grad_ = true;
+}
+
 ResidualBlock::ResidualBlock(rt::Context& context, const std::array<std::string, 3>& names, uint64_t channels,
                              uint64_t hidden, std::mt19937_64& rng)
     : context_(context), name_(names[0] + "/" + names[2]) {
   layers_[0] = std::make_unique<LinearLayer>(context, names[0], channels, channels, true, rng);
   layers_[1] = std::make_unique<LinearLayer>(context, names[1], channels, hidden, true, rng);
   layers_[2] = std::make_unique<LinearLayer>(context, names[2], hidden, channels, true, rng);
+  fuseReluBackward(*layers_[0], *layers_[1]);
+  fuseReluBackward(*layers_[1], *layers_[2]);
 }
 
 const Tensor& ResidualBlock::forward(rt::Stream& stream, const Tensor& x, const ForwardContext& context) {

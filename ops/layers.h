@@ -29,6 +29,8 @@ class LinearLayer : public Module {
   uint64_t inFeatures() const { return weight_.value.cols(); }
   uint64_t outFeatures() const { return weight_.value.rows(); }
   bool relu() const { return relu_; }
+  // True when the next layer masks this layer's output gradient (see fuseReluBackward).
+  bool gradientArrivesMasked() const { return grad_arrives_masked_; }
   Parameter& weight() { return weight_; }
   Parameter& bias() { return bias_; }
 
@@ -37,11 +39,20 @@ class LinearLayer : public Module {
   void collectParameters(std::vector<Parameter*>& out) override;
 
  private:
+  friend void fuseReluBackward(LinearLayer& relu_layer, LinearLayer& next);
   std::string name_;
   bool relu_;
+  bool grad_arrives_masked_ = false;  // the next layer applied this layer's ReLU backward
+  bool mask_input_grad_ = false;      // this layer applies the previous layer's ReLU backward
   Parameter weight_, bias_;
   Tensor input_, output_, input_grad_;
 };
+
+// Declares that `relu_layer`'s output is `next`'s input, always: `next` then zeroes its input
+// gradient where its input is <= 0 inside its dX GEMM, and `relu_layer` skips its own ReLU
+// backward (one activation-sized pass and one dispatch fewer). Throws unless `relu_layer` has a
+// ReLU and the widths chain.
+void fuseReluBackward(LinearLayer& relu_layer, LinearLayer& next);
 
 // torch.nn.BatchNorm1d(features) with ReLU after it when `relu`. Parameters "<name>.weight"
 // (gamma), "<name>.bias" (beta); buffers "<name>.running_mean", "<name>.running_var".

@@ -1,4 +1,4 @@
-// Linear forward and backward as GEMMs plus a deterministic column sum for the bias gradient.
+// Linear forward and backward as GEMMs; the bias gradient rides along the weight gradient.
 #include "ops/linear.h"
 
 #include "ops/elementwise.h"
@@ -49,18 +49,22 @@ void linearBackward(rt::Stream& stream, const Tensor& x, const Tensor& weight, c
   requireShape("linearBackward", dy, x.rows(), weight.rows(), "output gradient");
   if (grads.input) {
     requireShape("linearBackward", *grads.input, x.rows(), x.cols(), "input gradient");
+    if (grads.input_mask) requireShape("linearBackward", *grads.input_mask, x.rows(), x.cols(), "input mask");
     GemmEpilogue e;
     e.accumulate = grads.accumulate_input;
+    e.mask = grads.input_mask;
     gemm(stream, Transpose::NN, dy, weight, *grads.input, e);
   }
+  if (grads.bias) requireShape("linearBackward", *grads.bias, 1, weight.rows(), "bias gradient");
   if (grads.weight) {
     requireShape("linearBackward", *grads.weight, weight.rows(), weight.cols(), "weight gradient");
     GemmEpilogue e;
     e.accumulate = grads.accumulate_params;
+    e.a_sums = grads.bias;  // db = dY^T 1, from the dY values the weight gradient loads anyway
     gemm(stream, Transpose::TN, dy, x, *grads.weight, e);
+    return;
   }
   if (grads.bias) {
-    requireShape("linearBackward", *grads.bias, 1, weight.rows(), "bias gradient");
     if (!grads.accumulate_params) {
       sumColumns(stream, dy, *grads.bias);
       return;

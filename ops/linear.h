@@ -1,6 +1,7 @@
 // Fully connected layer y = x W^T + b (W stored out x in, as PyTorch does), with optional ReLU fused
 // into the GEMM epilogue. Forward and backward run on the tuned GEMM (ops/gemm.h): forward NT with
-// bias/ReLU in the epilogue, dX = dY W (NN), dW = dY^T X (TN), db = column sums of dY.
+// bias/ReLU in the epilogue, dX = dY W (NN, optionally masked by the previous layer's ReLU), and
+// dW = dY^T X (TN) with db = column sums of dY produced by the same dispatch.
 #pragma once
 
 #include "ops/tensor.h"
@@ -22,6 +23,9 @@ struct LinearGradients {
   Tensor* bias = nullptr;          // db (1 x out)
   bool accumulate_input = false;   // dX += dY W: a residual branch adds onto the skip gradient
   bool accumulate_params = false;  // dW += ..., db += ...: gradient accumulation over micro-batches
+  // When x is a ReLU output, pass x: dX is zeroed where x <= 0, which is the previous layer's
+  // ReLU backward fused into this GEMM (that layer then takes its gradient as already masked).
+  const Tensor* input_mask = nullptr;
 };
 
 // Gradients of y = x W^T + b for dY (rows x out). With a fused ReLU, pass dY already masked by

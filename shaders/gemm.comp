@@ -5,6 +5,10 @@
 // uniform texel buffers, A is fetched cooperatively and shared with subgroupShuffle (never
 // subgroupBroadcast, never shared memory). Rows are padded to a multiple of 4 floats and the
 // padding is zero (ops/tensor.h); the K tail is still masked so that padding never matters.
+// C may span up to four storage bindings (rows_per_c rows each) so that one dispatch covers an
+// output larger than a binding (lavapipe: 128 MiB); the epilogue can multiply by a ReLU mask
+// (Mask > 0: the ReLU backward of this product's consumer) and write the reduction sums of op(A)
+// (ASums[m] = sum_k op(A)[m][k]: a Linear's bias gradient rides along its weight gradient).
 #version 450
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_shuffle : require
@@ -18,15 +22,48 @@ layout(local_size_x_id = 0) in;
 layout(push_constant) uniform GemmParams {
   uint M, N, K;
   uint lda, ldb, ldc;  // row strides in floats, multiples of 4
-  uint flags;          // 1: add bias[n], 2: ReLU, 4: accumulate into C
+  uint flags;          // 1: add bias[n], 2: ReLU, 4: accumulate into C (and ASums), 8: mask, 16: ASums
+  uint rows_per_c;     // rows of C per binding C0..C3
+  uint ldmask;         // row stride of Mask in floats
+  uint row0;           // first row of this dispatch in ASums (row chunks)
 } p;
 
 layout(binding = 0) uniform samplerBuffer A;
 layout(binding = 1) uniform samplerBuffer B;
 layout(binding = 2) uniform samplerBuffer Bias;
-layout(binding = 3) buffer COut { vec4 C[]; };
+layout(binding = 3) buffer COut0 { vec4 C0[]; };
+layout(binding = 4) buffer COut1 { vec4 C1[]; };
+layout(binding = 5) buffer COut2 { vec4 C2[]; };
+layout(binding = 6) buffer COut3 { vec4 C3[]; };
+layout(binding = 7) uniform samplerBuffer Mask;
+layout(binding = 8) buffer ASumsOut { float ASums[]; };
 
-const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u;
+const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u, FLAG_MASK = 8u, FLAG_ASUMS = 16u;
+
+vec4 loadC(uint row, uint n4) {
+  uint part = row / p.rows_per_c;
+  uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
+  if (part == 0) return C0[i];
+  if (part == 1) return C1[i];
+  if (part == 2) return C2[i];
+  return C3[i];
+}
+
+void storeCValue(uint row, uint n4, vec4 v) {
+  uint part = row / p.rows_per_c;
+  uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
+  if (part == 0) C0[i] = v;
+  else if (part == 1) C1[i] = v;
+  else if (part == 2) C2[i] = v;
+  else C3[i] = v;
+}
+
+// Writes (or accumulates) one reduction sum of op(A); only the first column of workgroups does.
+void storeASum(uint m, float v) {
+  if ((p.flags & FLAG_ASUMS) == 0 || gl_WorkGroupID.x != 0 || m >= p.M) return;
+  uint i = p.row0 + m;
+  ASums[i] = (p.flags & FLAG_ACCUMULATE) != 0 ? ASums[i] + v : v;
+}
 
 vec4 acc[TM];
 
@@ -43,20 +80,31 @@ void fetchA(uint m0, uint lane, uint kb, out vec4 a_reg[RA]) {
 }
 #endif
 
+#if !TRANS_A
+// NN/NT: lane `lane` summed rows m0 + lane + r * SG of A; rows past the tile belong to the next one.
+void storeRowSums(uint m0, uint lane, vec4 asum[RA]) {
+  for (uint r = 0; r < RA; ++r) {
+    uint i = lane + r * SG;
+    if (i < TM) storeASum(m0 + i, dot(asum[r], vec4(1)));
+  }
+}
+#endif
+
 void storeC(uint m0, uint n4) {
   uint N4 = (p.N + 3) / 4;
   if (n4 >= N4) return;
-  uint ldc4 = p.ldc / 4;
+  uint ldm4 = p.ldmask / 4;
   vec4 bias = (p.flags & FLAG_BIAS) != 0 ? texelFetch(Bias, int(n4)) : vec4(0);
   bvec4 valid = lessThan(uvec4(n4 * 4) + uvec4(0, 1, 2, 3), uvec4(p.N));
   for (uint i = 0; i < TM; ++i) {
     uint row = m0 + i;
     if (row >= p.M) break;
     vec4 v = acc[i];
-    if ((p.flags & FLAG_ACCUMULATE) != 0) v += C[row * ldc4 + n4];
+    if ((p.flags & FLAG_MASK) != 0) v *= vec4(greaterThan(texelFetch(Mask, int(row * ldm4 + n4)), vec4(0)));
+    if ((p.flags & FLAG_ACCUMULATE) != 0) v += loadC(row, n4);
     v += bias;
     if ((p.flags & FLAG_RELU) != 0) v = max(v, vec4(0));
-    C[row * ldc4 + n4] = mix(vec4(0), v, valid);  // padding columns stay zero
+    storeCValue(row, n4, mix(vec4(0), v, valid));  // padding columns stay zero
   }
 }
 
@@ -74,8 +122,11 @@ void main() {
   uint n4c = min(n4, N4 - 1);
   uint K4 = p.K / 4;
   vec4 a_reg[RA];
+  vec4 asum[RA];
+  for (uint r = 0; r < RA; ++r) asum[r] = vec4(0);
   for (uint kb = 0; kb < K4; ++kb) {
     fetchA(m0, lane, kb, a_reg);
+    for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
     uint k = kb * 4;
     vec4 b0 = texelFetch(B, int((k + 0) * ldb4 + n4c));
     vec4 b1 = texelFetch(B, int((k + 1) * ldb4 + n4c));
@@ -94,11 +145,13 @@ void main() {
     vec4 b1 = rem > 1 ? texelFetch(B, int((k + 1) * ldb4 + n4c)) : vec4(0);
     vec4 b2 = rem > 2 ? texelFetch(B, int((k + 2) * ldb4 + n4c)) : vec4(0);
     bvec4 kvalid = lessThan(uvec4(0, 1, 2, 3), uvec4(rem));
+    for (uint r = 0; r < RA; ++r) asum[r] += mix(vec4(0), a_reg[r], kvalid);
     for (uint i = 0; i < TM; ++i) {
       vec4 a = mix(vec4(0), subgroupShuffle(a_reg[i / SG], i % SG), kvalid);
       acc[i] += a.x * b0 + a.y * b1 + a.z * b2;
     }
   }
+  storeRowSums(m0, lane, asum);
 #elif !TRANS_A && TRANS_B
   // NT: the lane's four output columns are four rows of B; dot products over blocks of 4 k.
   uint n0 = n4 * 4;
@@ -107,6 +160,8 @@ void main() {
   uint K4 = (p.K + 3) / 4;
   uint rem = p.K - (K4 - 1) * 4;  // 1..4 valid k in the last block
   vec4 a_reg[RA];
+  vec4 asum[RA];
+  for (uint r = 0; r < RA; ++r) asum[r] = vec4(0);
   for (uint kb = 0; kb < K4; ++kb) {
     fetchA(m0, lane, kb, a_reg);
     vec4 b0 = texelFetch(B, int(r0 + kb)), b1 = texelFetch(B, int(r1 + kb));
@@ -117,11 +172,13 @@ void main() {
       b2 = mix(vec4(0), b2, kvalid); b3 = mix(vec4(0), b3, kvalid);
       for (uint r = 0; r < RA; ++r) a_reg[r] = mix(vec4(0), a_reg[r], kvalid);
     }
+    for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
     for (uint i = 0; i < TM; ++i) {
       vec4 a = subgroupShuffle(a_reg[i / SG], i % SG);
       acc[i] += vec4(dot(a, b0), dot(a, b1), dot(a, b2), dot(a, b3));
     }
   }
+  storeRowSums(m0, lane, asum);
 #elif TRANS_A && !TRANS_B
   // TN: row k of A holds the TM output rows contiguously (T4 texels); each round the subgroup
   // fetches KR rows of A at once and every lane reads its own vec4 of row k of B.
@@ -131,8 +188,10 @@ void main() {
   uint lda4 = p.lda / 4;
   uint mt = min(m0 / 4 + lane % T4, lda4 - 1);
   uint k_full = (p.K / KR) * KR;
+  vec4 asum = vec4(0);  // this lane's share of the column sums of A (its k rows, its 4 columns)
   for (uint k0 = 0; k0 < k_full; k0 += KR) {
     vec4 a_reg = texelFetch(A, int((k0 + lane / T4) * lda4 + mt));
+    asum += a_reg;
     for (uint r = 0; r < KR; ++r) {
       vec4 b = texelFetch(B, int((k0 + r) * ldb4 + n4c));
       for (uint t = 0; t < T4; ++t) {
@@ -147,6 +206,7 @@ void main() {
   if (k_full < p.K) {
     uint ka = min(k_full + lane / T4, p.K - 1);
     vec4 a_reg = texelFetch(A, int(ka * lda4 + mt));
+    if (k_full + lane / T4 < p.K) asum += a_reg;
     for (uint r = 0; r < KR; ++r) {
       if (k_full + r >= p.K) break;
       vec4 b = texelFetch(B, int((k_full + r) * ldb4 + n4c));
@@ -158,6 +218,13 @@ void main() {
         acc[4 * t + 3] += a.w * b;
       }
     }
+  }
+  // Lanes t, T4 + t, 2 T4 + t, ... hold the same four columns: sum them in a fixed order.
+  vec4 col_sum = vec4(0);
+  for (uint r = 0; r < KR; ++r) col_sum += subgroupShuffle(asum, r * T4 + lane % T4);
+  if (lane < T4) {
+    uint m = (m0 / 4 + lane) * 4;
+    for (uint j = 0; j < 4; ++j) storeASum(m + j, col_sum[j]);
   }
 #else
 #error "TN and NN/NT only: TT is not needed by LightLoc"

@@ -27,9 +27,11 @@ RegressorHead::RegressorHead(rt::Context& context, const RegressorHeadConfig& co
     layers_.add(std::make_unique<ResidualBlock>(context, std::array<std::string, 3>{p + "c0", p + "c1", p + "c2"}, c,
                                                 h, rng));
   }
-  layers_.add(std::make_unique<LinearLayer>(context, "fc1", c, c, true, rng));
-  layers_.add(std::make_unique<LinearLayer>(context, "fc2", c, h, true, rng));
-  layers_.add(std::make_unique<LinearLayer>(context, "fc3", h, 3, false, rng));
+  LinearLayer& fc1 = layers_.add(std::make_unique<LinearLayer>(context, "fc1", c, c, true, rng));
+  LinearLayer& fc2 = layers_.add(std::make_unique<LinearLayer>(context, "fc2", c, h, true, rng));
+  LinearLayer& fc3 = layers_.add(std::make_unique<LinearLayer>(context, "fc3", h, 3, false, rng));
+  fuseReluBackward(fc1, fc2);
+  fuseReluBackward(fc2, fc3);
 }
 
 uint64_t RegressorHead::macsPerRow() const {

@@ -229,6 +229,38 @@ TEST_F(ModuleTest, SequentialAndResidualBackwardMatchFiniteDifferences) {
   }
 }
 
+// fuseReluBackward moves fc1's ReLU backward into fc2's dX GEMM: the same gradients bit for bit
+// (the mask multiplies by exactly 0 or 1 either way), one dispatch fewer.
+TEST_F(ModuleTest, FusedReluBackwardMatchesTheSeparatePass) {
+  auto& ctx = context();
+  const uint64_t rows = 37;
+  const auto hx = test::randomFloats(rows * 3, 5), hdy = test::randomFloats(rows * 2, 6);
+  std::vector<std::vector<float>> grads[2];
+  size_t dispatches[2] = {0, 0};
+  for (int fused = 0; fused < 2; ++fused) {
+    TinyNet t = makeTinyNet(ctx, 3);
+    auto& fc1 = dynamic_cast<LinearLayer&>(t.net->child(1));
+    auto& fc2 = dynamic_cast<LinearLayer&>(t.net->child(2));
+    if (fused) fuseReluBackward(fc1, fc2);
+    EXPECT_EQ(fc1.gradientArrivesMasked(), fused == 1);
+    Tensor x = Tensor::fromHost(ctx, "x", rows, 3, hx), dy = Tensor::fromHost(ctx, "dy", rows, 2, hdy);
+    rt::Stream s(ctx);
+    t.net->forward(s, x, {true, nullptr});
+    const size_t before = s.pendingDispatches();
+    const Tensor* dx = t.net->backward(s, dy, {});
+    dispatches[fused] = s.pendingDispatches() - before;
+    s.submitAndWait();
+    grads[fused].push_back(dx->download());
+    for (Parameter* p : parameters(*t.net)) grads[fused].push_back(p->grad.download());
+  }
+  EXPECT_EQ(dispatches[1] + 1, dispatches[0]);
+  ASSERT_EQ(grads[0].size(), grads[1].size());
+  for (size_t i = 0; i < grads[0].size(); ++i) EXPECT_EQ(grads[0][i], grads[1][i]) << "gradient " << i;
+  std::mt19937_64 rng(1);
+  LinearLayer plain(ctx, "plain", 3, 4, false, rng), other(ctx, "other", 5, 2, false, rng);
+  EXPECT_THROW(fuseReluBackward(plain, other), Error);  // no ReLU (and 4 -> 5 does not chain)
+}
+
 TEST_F(ModuleTest, AccumulateParamsAddsAndZeroGradClears) {
   auto& ctx = context();
   TinyNet t = makeTinyNet(ctx, 3);
