@@ -1,10 +1,10 @@
 // AdamW with PyTorch's semantics (torch.optim.AdamW: decoupled weight decay, bias corrections),
-// one fused shader over all parameter tensors: on GPUs each dispatch updates up to 8 tensors, so
-// the LightLoc regression head (20 tensors) takes 3 dispatches; on lavapipe, and on devices with
-// fewer than 25 storage bindings per stage, one dispatch per tensor (see tensorsPerDispatch). The
-// parameters stay in the caller's tensors (no flat arena: a Tensor owns its buffer); m and v are
-// owned here. Learning rate, betas, eps, weight decay and bias corrections live in a small device
-// buffer rewritten by setStep(), so a recorded update reads them when it executes.
+// one fused shader over a list of parameter tensors: on GPUs each dispatch updates up to 8 tensors;
+// on lavapipe, and on devices with fewer than 25 storage bindings per stage, one dispatch per
+// tensor (see tensorsPerDispatch). A module packed into an ops::ParameterArena is one tensor, so
+// its whole update is one dispatch on every device (the regression head's training step does
+// this). m and v are owned here. Learning rate, betas, eps, weight decay and bias corrections live
+// in a small device buffer rewritten by setStep(), so a recorded update reads them when it executes.
 #pragma once
 
 #include "ops/tensor.h"

@@ -24,7 +24,7 @@ struct GemmParams {
 };
 static_assert(sizeof(GemmParams) == 40, "must match shaders/gemm.comp");
 
-constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMask = 8, kFlagASums = 16;
+constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4;
 // Storage bindings C may span in one dispatch (shaders/gemm.comp C0..C3).
 constexpr uint64_t kOutputBindings = 4;
 // Iterations of the kernel's main loop per dispatch: lavapipe ends loops after 65,535.
@@ -176,21 +176,22 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   }
 
   using K = rt::BindingKind;
-  const rt::Pipeline& p =
-      ctx.pipelines().get({shaderName(t),
-                           {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage,
-                            K::TexelVec4, K::Storage},
-                           sizeof(GemmParams),
-                           {tiles.subgroup, tiles.rows}});
+  // Specialised per epilogue (shaders/gemm.comp): parts C spans, mask, a_sums.
+  auto pipeline = [&](uint64_t c_parts) -> const rt::Pipeline& {
+    return ctx.pipelines().get({shaderName(t),
+                                {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage,
+                                 K::Storage, K::TexelVec4, K::Storage},
+                                sizeof(GemmParams),
+                                {tiles.subgroup, tiles.rows, static_cast<uint32_t>(c_parts), e.mask ? 1u : 0u,
+                                 e.a_sums ? 1u : 0u}});
+  };
   // Unused bindings get one row of C: valid for either binding kind and never read.
   const rt::BufferView unused = c.rowView(0, 1);
   const rt::BufferView bias = e.bias ? e.bias->view() : unused;
   const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
   const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
   auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
-  const uint32_t extra_flags = (e.mask ? kFlagMask : 0) | (e.a_sums ? kFlagASums : 0);
-  const uint32_t base_flags =
-      (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0) | extra_flags;
+  const uint32_t base_flags = (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
   const uint64_t groups_x = std::max<uint64_t>(((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup, 1);
   const std::string label = std::string("gemm_") + transposeName(t) + " " + std::to_string(d.m) + "x" +
                             std::to_string(d.n) + "x" + std::to_string(d.k);
@@ -226,9 +227,10 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
       for (uint64_t first = 0; first < rows; first += rows_per_c) {
         outputs.push_back(c.rowView(r0 + first, std::min(rows_per_c, rows - first)));
       }
+      const uint64_t parts = outputs.size();
       while (outputs.size() < kOutputBindings) outputs.push_back(outputs.front());  // never indexed
       const GemmParams pc = params(rows, d.k, base_flags, rows_per_c, r0);
-      stream.dispatch(p,
+      stream.dispatch(pipeline(parts),
                       {a.rowView(r0, rows), b.view(), bias, outputs[0], outputs[1], outputs[2], outputs[3],
                        maskRows(r0, rows), a_sums},
                       &pc, groups_x, (rows + tiles.rows - 1) / tiles.rows, label, gemmFlops(rows, d.n, d.k));
@@ -258,16 +260,16 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   const rt::BufferView c_view = c.view();
   if (d.k == 0) {
     const GemmParams pc = params(d.m, 0, base_flags, d.m, 0);
-    stream.dispatch(p, {a.view(), b.view(), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums},
+    stream.dispatch(pipeline(1), {a.view(), b.view(), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums},
                     &pc, groups_x, groups_y, label, 0.0);
     return;
   }
   for (uint64_t k0 = 0; k0 < d.k; k0 += step) {
     const uint64_t rows = std::min(step, d.k - k0);
     uint32_t flags = base_flags;
-    if (k0 > 0) flags = kFlagAccumulate | extra_flags;  // bias and the caller's accumulate apply once
+    if (k0 > 0) flags = kFlagAccumulate;  // bias and the caller's accumulate apply once
     const GemmParams pc = params(d.m, rows, flags, d.m, 0);
-    stream.dispatch(p,
+    stream.dispatch(pipeline(1),
                     {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m),
                      a_sums},
                     &pc, groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));

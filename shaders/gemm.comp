@@ -17,12 +17,17 @@
 
 layout(constant_id = 0) const uint SG = 8;  // lanes per workgroup == subgroup size (queried)
 layout(constant_id = 1) const uint TM = 8;  // output rows per workgroup (NN/NT: any; TN: multiple of 4)
+// The epilogue's optional parts are specialization constants, not flags: lavapipe executes both
+// sides of a uniform branch, so a part the pipeline does not use must not be compiled in.
+layout(constant_id = 2) const uint C_PARTS = 1;         // storage bindings C spans (1..4)
+layout(constant_id = 3) const bool WITH_MASK = false;   // multiply the product by (Mask > 0)
+layout(constant_id = 4) const bool WITH_ASUMS = false;  // write the reduction sums of op(A)
 layout(local_size_x_id = 0) in;
 
 layout(push_constant) uniform GemmParams {
   uint M, N, K;
   uint lda, ldb, ldc;  // row strides in floats, multiples of 4
-  uint flags;          // 1: add bias[n], 2: ReLU, 4: accumulate into C (and ASums), 8: mask, 16: ASums
+  uint flags;          // 1: add bias[n], 2: ReLU, 4: accumulate into C (and ASums)
   uint rows_per_c;     // rows of C per binding C0..C3
   uint ldmask;         // row stride of Mask in floats
   uint row0;           // first row of this dispatch in ASums (row chunks)
@@ -38,9 +43,10 @@ layout(binding = 6) buffer COut3 { vec4 C3[]; };
 layout(binding = 7) uniform samplerBuffer Mask;
 layout(binding = 8) buffer ASumsOut { float ASums[]; };
 
-const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u, FLAG_MASK = 8u, FLAG_ASUMS = 16u;
+const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u;
 
 vec4 loadC(uint row, uint n4) {
+  if (C_PARTS == 1) return C0[row * (p.ldc / 4) + n4];
   uint part = row / p.rows_per_c;
   uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
   if (part == 0) return C0[i];
@@ -50,6 +56,10 @@ vec4 loadC(uint row, uint n4) {
 }
 
 void storeCValue(uint row, uint n4, vec4 v) {
+  if (C_PARTS == 1) {
+    C0[row * (p.ldc / 4) + n4] = v;
+    return;
+  }
   uint part = row / p.rows_per_c;
   uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
   if (part == 0) C0[i] = v;
@@ -60,7 +70,7 @@ void storeCValue(uint row, uint n4, vec4 v) {
 
 // Writes (or accumulates) one reduction sum of op(A); only the first column of workgroups does.
 void storeASum(uint m, float v) {
-  if ((p.flags & FLAG_ASUMS) == 0 || gl_WorkGroupID.x != 0 || m >= p.M) return;
+  if (!WITH_ASUMS || gl_WorkGroupID.x != 0 || m >= p.M) return;
   uint i = p.row0 + m;
   ASums[i] = (p.flags & FLAG_ACCUMULATE) != 0 ? ASums[i] + v : v;
 }
@@ -100,7 +110,7 @@ void storeC(uint m0, uint n4) {
     uint row = m0 + i;
     if (row >= p.M) break;
     vec4 v = acc[i];
-    if ((p.flags & FLAG_MASK) != 0) v *= vec4(greaterThan(texelFetch(Mask, int(row * ldm4 + n4)), vec4(0)));
+    if (WITH_MASK) v *= vec4(greaterThan(texelFetch(Mask, int(row * ldm4 + n4)), vec4(0)));
     if ((p.flags & FLAG_ACCUMULATE) != 0) v += loadC(row, n4);
     v += bias;
     if ((p.flags & FLAG_RELU) != 0) v = max(v, vec4(0));
@@ -126,7 +136,7 @@ void main() {
   for (uint r = 0; r < RA; ++r) asum[r] = vec4(0);
   for (uint kb = 0; kb < K4; ++kb) {
     fetchA(m0, lane, kb, a_reg);
-    for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
+    if (WITH_ASUMS) for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
     uint k = kb * 4;
     vec4 b0 = texelFetch(B, int((k + 0) * ldb4 + n4c));
     vec4 b1 = texelFetch(B, int((k + 1) * ldb4 + n4c));
@@ -145,7 +155,7 @@ void main() {
     vec4 b1 = rem > 1 ? texelFetch(B, int((k + 1) * ldb4 + n4c)) : vec4(0);
     vec4 b2 = rem > 2 ? texelFetch(B, int((k + 2) * ldb4 + n4c)) : vec4(0);
     bvec4 kvalid = lessThan(uvec4(0, 1, 2, 3), uvec4(rem));
-    for (uint r = 0; r < RA; ++r) asum[r] += mix(vec4(0), a_reg[r], kvalid);
+    if (WITH_ASUMS) for (uint r = 0; r < RA; ++r) asum[r] += mix(vec4(0), a_reg[r], kvalid);
     for (uint i = 0; i < TM; ++i) {
       vec4 a = mix(vec4(0), subgroupShuffle(a_reg[i / SG], i % SG), kvalid);
       acc[i] += a.x * b0 + a.y * b1 + a.z * b2;
@@ -172,7 +182,7 @@ void main() {
       b2 = mix(vec4(0), b2, kvalid); b3 = mix(vec4(0), b3, kvalid);
       for (uint r = 0; r < RA; ++r) a_reg[r] = mix(vec4(0), a_reg[r], kvalid);
     }
-    for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
+    if (WITH_ASUMS) for (uint r = 0; r < RA; ++r) asum[r] += a_reg[r];
     for (uint i = 0; i < TM; ++i) {
       vec4 a = subgroupShuffle(a_reg[i / SG], i % SG);
       acc[i] += vec4(dot(a, b0), dot(a, b1), dot(a, b2), dot(a, b3));
@@ -191,7 +201,7 @@ void main() {
   vec4 asum = vec4(0);  // this lane's share of the column sums of A (its k rows, its 4 columns)
   for (uint k0 = 0; k0 < k_full; k0 += KR) {
     vec4 a_reg = texelFetch(A, int((k0 + lane / T4) * lda4 + mt));
-    asum += a_reg;
+    if (WITH_ASUMS) asum += a_reg;
     for (uint r = 0; r < KR; ++r) {
       vec4 b = texelFetch(B, int((k0 + r) * ldb4 + n4c));
       for (uint t = 0; t < T4; ++t) {
@@ -206,7 +216,7 @@ void main() {
   if (k_full < p.K) {
     uint ka = min(k_full + lane / T4, p.K - 1);
     vec4 a_reg = texelFetch(A, int(ka * lda4 + mt));
-    if (k_full + lane / T4 < p.K) asum += a_reg;
+    if (WITH_ASUMS && k_full + lane / T4 < p.K) asum += a_reg;
     for (uint r = 0; r < KR; ++r) {
       if (k_full + r >= p.K) break;
       vec4 b = texelFetch(B, int((k_full + r) * ldb4 + n4c));
@@ -221,8 +231,9 @@ void main() {
   }
   // Lanes t, T4 + t, 2 T4 + t, ... hold the same four columns: sum them in a fixed order.
   vec4 col_sum = vec4(0);
-  for (uint r = 0; r < KR; ++r) col_sum += subgroupShuffle(asum, r * T4 + lane % T4);
-  if (lane < T4) {
+  if (WITH_ASUMS)
+    for (uint r = 0; r < KR; ++r) col_sum += subgroupShuffle(asum, r * T4 + lane % T4);
+  if (WITH_ASUMS && lane < T4) {
     uint m = (m0 / 4 + lane) * 4;
     for (uint j = 0; j < 4; ++j) storeASum(m + j, col_sum[j]);
   }

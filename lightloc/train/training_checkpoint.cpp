@@ -9,7 +9,7 @@ namespace lightloc::train {
 
 namespace {
 
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;  // 2: the regression head's optimizer moments are one flat arena tensor
 
 void appendMoments(ops::TensorFile& file, const ops::AdamW& optimizer, const std::string& prefix) {
   for (size_t i = 0; i < optimizer.firstMoments().size(); ++i) {
