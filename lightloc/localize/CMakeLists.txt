@@ -3,7 +3,6 @@
 # and the sequence-level localization and evaluation the CLI uses (these need lightloc_model and
 # lightloc_data).
 add_library(lightloc_localize STATIC
-  atomic_file.cpp
   rigid_fit.cpp
   pose_estimate.cpp
   ransac.cpp

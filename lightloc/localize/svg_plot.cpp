@@ -1,7 +1,7 @@
 // SVG rendering: data bounds, nice ticks, a clipped plot area, legend and viridis colour bar.
 #include "lightloc/localize/svg_plot.h"
 
-#include "lightloc/localize/atomic_file.h"
+#include "lightloc/data/atomic_write.h"
 #include "runtime/error.h"
 
 #include <algorithm>
@@ -274,7 +274,7 @@ std::string renderSvg(const PlotSpec& plot) {
 }
 
 void writeSvg(const std::filesystem::path& path, const PlotSpec& plot) {
-  writeFileAtomically(path, renderSvg(plot));
+  data::writeFileAtomically(path, renderSvg(plot));
 }
 
 }  // namespace lightloc::localize

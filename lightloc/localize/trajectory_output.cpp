@@ -3,7 +3,7 @@
 
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/text_lines.h"
-#include "lightloc/localize/atomic_file.h"
+#include "lightloc/data/atomic_write.h"
 #include "runtime/error.h"
 
 #include <Eigen/Geometry>
@@ -121,7 +121,7 @@ TrajectoryFiles writeGroundTruthTrajectories(const std::filesystem::path& dir, c
 void writeFrameCsv(const std::filesystem::path& path, const std::vector<TrajectoryFrame>& frames) {
   std::string text = kCsvHeader;
   for (const TrajectoryFrame& f : frames) text += csvRow(f);
-  writeFileAtomically(path, text);
+  data::writeFileAtomically(path, text);
 }
 
 }  // namespace lightloc::localize

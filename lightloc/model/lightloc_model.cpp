@@ -325,13 +325,12 @@ const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const o
 
 std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,
                                                          uint64_t classes) {
+  const std::vector<float> probabilities = softmaxRows(logits, frames, classes);
   std::vector<std::pair<uint32_t, double>> out;
   for (uint64_t f = 0; f < frames; ++f) {
-    const float* row = logits.data() + f * classes;
+    const float* row = probabilities.data() + f * classes;
     const uint64_t best = static_cast<uint64_t>(std::max_element(row, row + classes) - row);
-    double sum = 0.0;
-    for (uint64_t c = 0; c < classes; ++c) sum += std::exp(static_cast<double>(row[c]) - row[best]);
-    out.emplace_back(static_cast<uint32_t>(best), 1.0 / sum);
+    out.emplace_back(static_cast<uint32_t>(best), double(row[best]));
   }
   return out;
 }

@@ -3,7 +3,7 @@
 // metrics, per-frame CSV, trajectories and SVG plots (see docs/localization.md).
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
-#include "lightloc/localize/atomic_file.h"
+#include "lightloc/data/atomic_write.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/pose_solver.h"
@@ -11,6 +11,7 @@
 #include "lightloc/localize/trajectory_output.h"
 #include "runtime/error.h"
 #include "tools/lightloc/command.h"
+#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
 
 #include <chrono>
@@ -25,15 +26,10 @@ namespace lightloc::cli {
 namespace {
 
 struct EvalArgs {
+  SequenceOptions seq;  // --manifest, --split, --sequence, --frames, --solver, --seed
   std::string model;
   std::string trajectory;
-  std::string manifest;
-  std::string split = "test";
-  std::optional<std::string> sequence;
-  std::optional<std::string> frames;
   std::string out;
-  std::string solver = "sc2pcr";
-  uint64_t seed = 0;
 };
 
 // The predicted frames of one sequence: from the model, or from the --trajectory file.
@@ -51,20 +47,20 @@ int runEval(const EvalArgs& args) {
   if (args.model.empty() == args.trajectory.empty()) {
     throw InputError("eval: give exactly one of --model (localize, then score) and --trajectory (score a file)");
   }
-  const data::Manifest manifest = data::readManifest(args.manifest);
-  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.split, args.sequence);
+  const data::Manifest manifest = data::readManifest(args.seq.manifest);
+  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
   if (!args.trajectory.empty() && specs.size() != 1) {
-    throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.split + " split of " +
-                     args.manifest + " has " + std::to_string(specs.size()) + "; name one with --sequence");
+    throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.seq.split + " split of " +
+                     args.seq.manifest + " has " + std::to_string(specs.size()) + "; name one with --sequence");
   }
   const localize::FrameRange range =
-      args.frames ? localize::parseFrameRange(*args.frames, "--frames") : localize::FrameRange{};
+      args.seq.frames ? localize::parseFrameRange(*args.seq.frames, "--frames") : localize::FrameRange{};
   std::unique_ptr<localize::Localizer> localizer;
   if (!args.model.empty()) {
     localizer = std::make_unique<localize::Localizer>(rt::ContextOptions::fromEnvironment(), args.model,
-                                                      localize::makeLocalizerOptions(args.solver, args.seed));
+                                                      localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
     std::fprintf(stderr, "eval: model %s on %s, solver %s\n", args.model.c_str(),
-                 localizer->context().description().name.c_str(), args.solver.c_str());
+                 localizer->context().description().name.c_str(), args.seq.solver.c_str());
     localize::warnOnVoxelMismatch(manifest, *localizer);
   }
   std::filesystem::create_directories(args.out);
@@ -82,16 +78,16 @@ int runEval(const EvalArgs& args) {
   }
 
   nlohmann::json json = report.toJson();
-  json["manifest"] = args.manifest;
-  json["split"] = args.split;
+  json["manifest"] = args.seq.manifest;
+  json["split"] = args.seq.split;
   if (localizer) {
     json["model"] = args.model;
-    json["solver"] = args.solver;
+    json["solver"] = args.seq.solver;
   } else {
     json["trajectory"] = args.trajectory;
   }
   const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
-  localize::writeFileAtomically(metrics, json.dump(2) + "\n");
+  data::writeFileAtomically(metrics, json.dump(2) + "\n");
   const std::vector<std::filesystem::path> plots = report.writePlots(args.out);
 
   std::printf("%s", report.table().c_str());
@@ -105,18 +101,12 @@ int runEval(const EvalArgs& args) {
 std::function<int()> setupEval(CLI::App& app) {
   app.description("Score localization against a manifest's ground truth: error table, JSON, CSV, plots");
   auto args = std::make_shared<EvalArgs>();
+  addSequenceOptions(app, args->seq, true);
   CLI::Option* model =
       app.add_option("--model", args->model, "Model file: localize, then score")->check(CLI::ExistingFile);
   app.add_option("--trajectory", args->trajectory, "Score this KITTI or TUM trajectory instead of running a model")
       ->check(CLI::ExistingFile)->excludes(model);
-  app.add_option("--manifest", args->manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
-  app.add_option("--split", args->split, "Which sequences of the manifest")
-      ->capture_default_str()->check(CLI::IsMember({"test", "train"}));
-  app.add_option("--sequence", args->sequence, "Only this sequence of the split");
-  app.add_option("--frames", args->frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
   app.add_option("--out", args->out, "Output folder")->required();
-  app.add_option("--solver", args->solver, "Pose solver")->capture_default_str()->check(CLI::IsMember({"sc2pcr", "ransac"}));
-  app.add_option("--seed", args->seed, "Solver seed (RANSAC sampling)")->capture_default_str();
   return [args] { return runEval(*args); };
 }
 

@@ -4,7 +4,7 @@
 // trajectory, metrics, a per-frame CSV and plots, and prints odometry-only next to fused error.
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
-#include "lightloc/localize/atomic_file.h"
+#include "lightloc/data/atomic_write.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/sequence_localization.h"
@@ -16,6 +16,7 @@
 #include "lightloc/slam/trajectory_tools.h"
 #include "runtime/error.h"
 #include "tools/lightloc/command.h"
+#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
 
 #include <chrono>
@@ -32,12 +33,10 @@ namespace lightloc::cli {
 namespace {
 
 struct FuseArgs {
-  std::string model, manifest, odometry, out, drift;
-  std::string split = "test";
-  std::optional<std::string> sequence;
+  SequenceOptions seq;  // --manifest, --split, --sequence, --solver, --seed
+  std::string model, odometry, out, drift;
   double gate = 0.0;
   double process_per_metre = 0.05;
-  std::string solver = "sc2pcr";
 };
 
 // "--drift YAW[,SCALE]": heading bias [rad per metre] and relative step-length error.
@@ -103,7 +102,7 @@ void writeFuseCsv(const std::filesystem::path& path, const std::vector<localize:
     out << frames[i].frame << ',' << frames[i].timestamp << ',' << odometry_error[i] << ',' << fused_error[i] << ','
         << measurements[i].confidence << ',' << centre_error[i] << ',' << (measurements[i].valid ? 1 : 0) << '\n';
   }
-  localize::writeFileAtomically(path, out.str());
+  data::writeFileAtomically(path, out.str());
 }
 
 // The paper's Fig. 3a: the predicted centre's position error against its confidence.
@@ -152,10 +151,10 @@ int runFuse(const FuseArgs& args) {
   }
   std::optional<slam::DriftOptions> drift;
   if (!args.drift.empty()) drift = parseDrift(args.drift);
-  const data::Manifest manifest = data::readManifest(args.manifest);
-  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.split, args.sequence);
+  const data::Manifest manifest = data::readManifest(args.seq.manifest);
+  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
   localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localize::makeLocalizerOptions(args.solver, 0));
+                                localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
   const bool hierarchical = localizer.model().hierarchical();
   std::fprintf(stderr, "fuse: model %s (%s classification) on %s\n", args.model.c_str(),
                hierarchical ? "hierarchical" : "level-1 only", localizer.context().description().name.c_str());
@@ -232,8 +231,8 @@ int runFuse(const FuseArgs& args) {
                 odo > 0 ? 100.0 * (1.0 - fus / odo) : 0.0, corr);
   }
 
-  nlohmann::json json = {{"manifest", args.manifest},
-                         {"split", args.split},
+  nlohmann::json json = {{"manifest", args.seq.manifest},
+                         {"split", args.seq.split},
                          {"model", args.model},
                          {"hierarchical", hierarchical},
                          {"odometry", args.odometry},
@@ -243,7 +242,7 @@ int runFuse(const FuseArgs& args) {
                          {"fused", fused_report.toJson()},
                          {"odometry_only", odometry_report.toJson()}};
   const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
-  localize::writeFileAtomically(metrics, json.dump(2) + "\n");
+  data::writeFileAtomically(metrics, json.dump(2) + "\n");
   for (const std::filesystem::path& plot : fused_report.writePlots(args.out)) std::printf("plot: %s\n", plot.string().c_str());
   std::printf("metrics: %s\n", metrics.string().c_str());
   std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (fused), .odometry.kitti.txt/.tum.txt, .gt.*, "
@@ -254,12 +253,9 @@ int runFuse(const FuseArgs& args) {
 std::function<int()> setupFuse(CLI::App& app) {
   app.description("Correct odometry drift with the model's cluster centres (Kalman filter, paper Sec. 3.2)");
   auto args = std::make_shared<FuseArgs>();
+  addSequenceOptions(app, args->seq, false);
   app.add_option("--model", args->model, "Model file (hierarchical: fine centres and c = p1 * p2)")
       ->required()->check(CLI::ExistingFile);
-  app.add_option("--manifest", args->manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
-  app.add_option("--split", args->split, "Which sequences of the manifest")
-      ->capture_default_str()->check(CLI::IsMember({"test", "train"}));
-  app.add_option("--sequence", args->sequence, "Only this sequence of the split");
   app.add_option("--odometry", args->odometry,
                  "KITTI or TUM pose file of any SLAM / odometry, or 'icp' for the built-in scan-to-map ICP")
       ->required();
@@ -269,8 +265,6 @@ std::function<int()> setupFuse(CLI::App& app) {
   app.add_option("--process-noise", args->process_per_metre, "Process variance per metre of motion [m^2/m]")
       ->capture_default_str();
   app.add_option("--out", args->out, "Output folder")->required();
-  app.add_option("--solver", args->solver, "Pose solver of the localizer")
-      ->capture_default_str()->check(CLI::IsMember({"sc2pcr", "ransac"}));
   return [args] { return runFuse(*args); };
 }
 

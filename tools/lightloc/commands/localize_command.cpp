@@ -7,6 +7,7 @@
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
 #include "tools/lightloc/command.h"
+#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
 
 #include <chrono>
@@ -21,27 +22,22 @@ namespace lightloc::cli {
 namespace {
 
 struct LocalizeArgs {
+  SequenceOptions seq;  // --manifest, --split, --sequence, --frames, --solver, --seed
   std::string model;
-  std::string manifest;
-  std::string split = "test";
-  std::optional<std::string> sequence;
-  std::optional<std::string> frames;
   std::string out;
-  std::string solver = "sc2pcr";
-  uint64_t seed = 0;
 };
 
 int runLocalize(const LocalizeArgs& args) {
-  const data::Manifest manifest = data::readManifest(args.manifest);
-  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.split, args.sequence);
+  const data::Manifest manifest = data::readManifest(args.seq.manifest);
+  const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
   const localize::FrameRange range =
-      args.frames ? localize::parseFrameRange(*args.frames, "--frames") : localize::FrameRange{};
+      args.seq.frames ? localize::parseFrameRange(*args.seq.frames, "--frames") : localize::FrameRange{};
   localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localize::makeLocalizerOptions(args.solver, args.seed));
+                                localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
   std::fprintf(stderr, "localize: model %s (%llu classes, voxel %.2f m) on %s, solver %s\n", args.model.c_str(),
                static_cast<unsigned long long>(localizer.model().classes()),
                localizer.model().config().voxels.voxel_size, localizer.context().description().name.c_str(),
-               args.solver.c_str());
+               args.seq.solver.c_str());
   localize::warnOnVoxelMismatch(manifest, localizer);
   std::filesystem::create_directories(args.out);
 
@@ -71,15 +67,9 @@ int runLocalize(const LocalizeArgs& args) {
 std::function<int()> setupLocalize(CLI::App& app) {
   app.description("Localize the scans of a manifest's sequences with a trained model; write trajectories");
   auto args = std::make_shared<LocalizeArgs>();
+  addSequenceOptions(app, args->seq, true);
   app.add_option("--model", args->model, "Model file (lightloc-model)")->required()->check(CLI::ExistingFile);
-  app.add_option("--manifest", args->manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
-  app.add_option("--split", args->split, "Which sequences of the manifest")
-      ->capture_default_str()->check(CLI::IsMember({"test", "train"}));
-  app.add_option("--sequence", args->sequence, "Only this sequence of the split");
-  app.add_option("--frames", args->frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
   app.add_option("--out", args->out, "Output folder")->required();
-  app.add_option("--solver", args->solver, "Pose solver")->capture_default_str()->check(CLI::IsMember({"sc2pcr", "ransac"}));
-  app.add_option("--seed", args->seed, "Solver seed (RANSAC sampling)")->capture_default_str();
   return [args] { return runLocalize(*args); };
 }
 

@@ -1,0 +1,21 @@
+// Declaration of the shared sequence/solver options.
+#include "tools/lightloc/sequence_options.h"
+
+namespace lightloc::cli {
+
+void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frames) {
+  app.add_option("--manifest", options.manifest, "Dataset manifest JSON")->required()->check(CLI::ExistingFile);
+  app.add_option("--split", options.split, "Which sequences of the manifest")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"test", "train"}));
+  app.add_option("--sequence", options.sequence, "Only this sequence of the split");
+  if (with_frames) {
+    app.add_option("--frames", options.frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
+  }
+  app.add_option("--solver", options.solver, "Pose solver")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"sc2pcr", "ransac"}));
+  app.add_option("--seed", options.seed, "Solver seed (RANSAC sampling)")->capture_default_str();
+}
+
+}  // namespace lightloc::cli

@@ -1,0 +1,26 @@
+// The options shared by the commands that run a model over a manifest's sequences (localize,
+// eval, fuse), declared once so that their names, defaults and checks never drift apart.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace lightloc::cli {
+
+struct SequenceOptions {
+  std::string manifest;
+  std::string split = "test";
+  std::optional<std::string> sequence;
+  std::optional<std::string> frames;  // inclusive a:b, only where the command takes --frames
+  std::string solver = "sc2pcr";
+  uint64_t seed = 0;
+};
+
+// Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,
+// --frames to `app`, bound to `options` (which must outlive the app's parse).
+void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frames);
+
+}  // namespace lightloc::cli
