@@ -70,3 +70,6 @@ lightloc_cli_error_test(cli.train_bad_manifest_exits_2 "bad_manifest.json"
   ${cli} train --manifest ${tmp}/bad_manifest.json --out ${tmp}/never.llt --random-encoder)
 lightloc_cli_error_test(cli.train_too_many_classes_exits_2 "use fewer classes"
   ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out ${tmp}/never.llt --random-encoder --classes 500)
+# An output folder that cannot be created is refused before any encoder pass.
+lightloc_cli_error_test(cli.train_unwritable_out_exits_2 "cannot create the folder"
+  ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out /proc/lightloc/never.llt --random-encoder)

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -47,6 +48,11 @@ int runTrain(TrainArgs& args) {
   const data::Manifest manifest = data::readManifest(args.manifest);
   train::SceneTrainingConfig& config = args.config;
   config.output = args.out;
+  // Create the output folder now: finding it missing after minutes of encoder passes is no help.
+  const std::filesystem::path out_dir = std::filesystem::absolute(args.out).parent_path();
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw InputError("--out: cannot create the folder " + out_dir.string() + ": " + ec.message());
   config.voxel_size = args.voxel_size;
   config.resume = !args.restart;
   config.class_guidance = !args.no_scg;
