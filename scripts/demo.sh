@@ -2,7 +2,7 @@
 # The main job a new user runs first (`make demo`), on the built-in default scene:
 # simulate two drives along a real Boreas route (one to train, one to test), train LightLoc's heads
 # (SCG then SCR with RSD) on the shipped scene-agnostic encoder, localize the test drive and print
-# the error table and where the trajectories and plots are. About 10 minutes on 2 CPU cores.
+# the error table and where the trajectories and plots are. About 10 minutes on 2 idle CPU cores.
 set -euo pipefail
 build=${1:-build}
 out=${LIGHTLOC_DEMO_OUT:-out/demo}
@@ -24,7 +24,7 @@ echo "== 3. Training on drive 1 (model: $out/model.llt)"
 "$lightloc" train --manifest "$out/scene/manifest.json" --out "$out/model.llt" \
   --random-encoder --widths 16,32,64,128,128,128,128,256,256 \
   --classes 25 --passes 1 --scr-passes 1 --scg-epochs 50 --scg-batch 64 \
-  --scr-epochs 12 --frames-per-step 4 --voxels-per-frame 64 --restart
+  --scr-epochs 80 --frames-per-step 4 --voxels-per-frame 64 --restart
 echo
 echo "== 4. Localizing drive 2 and scoring it against the ground truth"
 "$lightloc" eval --model "$out/model.llt" --manifest "$out/scene/manifest.json" --split test --out "$out/eval"
