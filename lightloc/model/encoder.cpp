@@ -75,14 +75,33 @@ Encoder::Encoder(rt::Context& context, const EncoderConfig& config)
       w.kernel.grad = ops::Tensor(context, prefix + "kernel.grad", rows, cout);
       w.bias.grad = ops::Tensor(context, prefix + "bias.grad", 1, cout);
     }
-    const float bound = 1.0f / std::sqrt(static_cast<float>(rows));
-    std::uniform_real_distribution<float> uniform(-bound, bound);
-    std::vector<float> kernel(rows * cout), bias(cout);
-    for (float& v : kernel) v = uniform(rng);
-    for (float& v : bias) v = uniform(rng);
+    std::vector<float> kernel(rows * cout), bias(cout, 0.0f);
+    if (config.init == EncoderInit::kHeNormal) {
+      std::normal_distribution<float> normal(0.0f, std::sqrt(2.0f / static_cast<float>(rows)));
+      for (float& v : kernel) v = normal(rng);
+    } else {
+      const float bound = 1.0f / std::sqrt(static_cast<float>(rows));
+      std::uniform_real_distribution<float> uniform(-bound, bound);
+      for (float& v : kernel) v = uniform(rng);
+      for (float& v : bias) v = uniform(rng);
+    }
     w.kernel.value.upload(kernel);
     w.bias.value.upload(bias);
     weights_.push_back(std::move(w));
+  }
+}
+
+void Encoder::scaleOutput(float factor) {
+  if (!(factor > 0.0f) || !std::isfinite(factor)) {
+    throw InputError("encoder: output scale must be a positive number, got " + std::to_string(factor));
+  }
+  for (size_t i = 0; i < layers_.size(); ++i) {
+    if (layers_[i].name != "res2_conv3" && layers_[i].name != "res2_skip") continue;
+    for (ops::Parameter* p : {&weights_[i].kernel, &weights_[i].bias}) {
+      std::vector<float> v = p->value.download();
+      for (float& x : v) x *= factor;
+      p->value.upload(v);
+    }
   }
 }
 

@@ -20,13 +20,23 @@
 
 namespace lightloc::model {
 
+// How a fresh encoder's weights are drawn (a file's weights replace them anyway).
+enum class EncoderInit {
+  kMinkowski,  // MinkowskiConvolution.reset_parameters: kernel and bias uniform in +-1/sqrt(Cin K)
+  // Kernel N(0, 2 / (Cin K)), bias 0 (He): an untrained encoder whose features still depend on
+  // the input. Under kMinkowski the signal shrinks ~2.4x per ReLU layer while the biases do not,
+  // so after 11 layers the features are mostly the propagated biases, nearly the same everywhere.
+  kHeNormal,
+};
+
 // Widths of the encoder; the defaults are the released ones, tests use small ones.
 struct EncoderConfig {
   // conv1..conv4, res1_conv1..3, res2_conv1, res2_conv2 output widths (res2_conv3 and res2_skip
   // produce conv_planes[8]); conv_planes[6] must equal conv_planes[3] for the first residual add.
   std::array<uint32_t, 9> conv_planes = {32, 64, 128, 256, 256, 256, 256, 512, 512};
   uint32_t in_channels = 3;  // the representative point's xyz
-  uint64_t seed = 0;         // seeds MinkowskiEngine-style uniform initialisation
+  uint64_t seed = 0;         // seeds the initialisation
+  EncoderInit init = EncoderInit::kMinkowski;
   // Allocates gradients and keeps the forward's activations for backwardSparse(); off for the
   // frozen encoder of scene training, whose memory then holds only the weights.
   bool trainable = false;
@@ -47,9 +57,8 @@ uint64_t encoderParameterCount(const EncoderConfig& config);
 
 class Encoder : public ops::Module {
  public:
-  // Allocates the weights and initialises them like MinkowskiConvolution.reset_parameters:
-  // kernel and bias uniform in +-1/sqrt(Cin * K), drawn layer by layer from a generator seeded
-  // with config.seed, so equal configs give bit-identical weights.
+  // Allocates the weights and initialises them as config.init says, drawn layer by layer from a
+  // generator seeded with config.seed, so equal configs give bit-identical weights.
   Encoder(rt::Context& context, const EncoderConfig& config);
 
   const EncoderConfig& config() const { return config_; }
@@ -78,6 +87,10 @@ class Encoder : public ops::Module {
   ops::Tensor backwardSparse(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const ops::Tensor& d_output,
                              const ops::BackwardOptions& options = {});
   bool trainable() const { return config_.trainable; }
+  // Multiplies every output feature by `factor` (> 0), exactly: the output is the sum of a ReLU
+  // branch and a linear skip, so scaling the kernels and biases of their last layers scales it.
+  // InputError for a non-positive or non-finite factor.
+  void scaleOutput(float factor);
 
   // The dense Module forward cannot run a sparse network without coordinates: throws Error
   // pointing to the sparse overload.

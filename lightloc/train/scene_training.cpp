@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 namespace lightloc::train {
 
@@ -33,6 +34,8 @@ nlohmann::json rsdJson(const RsdConfig& c) {
 nlohmann::json SceneTrainingConfig::fingerprint() const {
   nlohmann::json j = {{"encoder_file", encoder_file.string()},
           {"encoder", model::encoderConfigToJson(encoder_config)},
+          {"encoder_init", encoder_config.init == model::EncoderInit::kHeNormal ? "he" : "minkowski"},
+          {"calibration_frames", calibration_frames},
           {"classes", classes},
           {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
           {"flip_z", flip_z},
@@ -138,6 +141,15 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   say("Regressor coordinate unit: " + std::to_string(mc.coordinate_scale) + " m");
   model::LightLocModel model(context, mc);
   if (!config.encoder_file.empty()) model::loadEncoderWeights(config.encoder_file, model.encoder());
+  if (config.encoder_file.empty() && config.calibration_frames > 0) {
+    const double rms = encoderOutputRms(context, model.encoder(), set, voxels, config.calibration_frames);
+    const double norm = rms * std::sqrt(double(model.encoder().outChannels()));
+    if (norm > 0.0) model.encoder().scaleOutput(static_cast<float>(1.0 / norm));
+    char text[112];
+    std::snprintf(text, sizeof text, "Fresh encoder: descriptor RMS norm %.3g on %u frames, scaled to 1", norm,
+                  std::min<uint32_t>(config.calibration_frames, static_cast<uint32_t>(set.frames.size())));
+    say(text);
+  }
   model.mean = set.mean;
   for (uint32_t c = 0; c < config.classes; ++c) model.centres[c] = clusters.centres.row(c).transpose();
   if (hierarchical) {

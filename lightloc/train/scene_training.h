@@ -23,6 +23,10 @@ struct SceneTrainingConfig {
   // freshly initialised encoder of `encoder_config` (tests, ablations).
   std::filesystem::path encoder_file;
   model::EncoderConfig encoder_config;
+  // A fresh encoder's output is scaled, on up to this many training frames (0 = off), so that a
+  // descriptor's RMS L2 norm is 1: the norm of the L2-normalised logits beside it in the
+  // regressor's input, so neither part swamps the other. Encoders from files keep their scale.
+  uint32_t calibration_frames = 0;
   uint32_t classes = 25;                 // k1 K-means clusters
   std::optional<float> voxel_size;       // default: the manifest's
   bool flip_z = false;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <future>
 #include <numeric>
 #include <random>
@@ -23,6 +24,26 @@ std::vector<data::PointCloud> loadBatch(const TrainingSet& set, const std::vecto
 }
 
 }  // namespace
+
+double encoderOutputRms(rt::Context& context, model::Encoder& encoder, const TrainingSet& set,
+                        const model::VoxelConfig& voxels, uint32_t frames) {
+  const uint64_t n = set.frames.size(), take = std::min<uint64_t>(frames, n);
+  double sum_sq = 0.0;
+  uint64_t count = 0;
+  rt::Stream stream(context);
+  for (uint64_t i = 0; i < take; ++i) {
+    const uint32_t f = static_cast<uint32_t>(i * n / take);
+    const data::PointCloud cloud = set.loadPoints(f);
+    model::FrameBatch batch;
+    batch.add(cloud.points, nullptr, set.mean, model::Augmentation{}, voxels, set.describe(f));
+    ops::sparse::CoordinateManager manager(context);
+    const model::EncodedBatch encoded = model::encodeBatch(stream, manager, encoder, batch, voxels);
+    stream.submitAndWait();
+    for (float v : encoded.descriptors.features.download()) sum_sq += double(v) * double(v);
+    count += encoded.descriptors.features.numel();
+  }
+  return count ? std::sqrt(sum_sq / double(count)) : 0.0;
+}
 
 TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& encoder, const TrainingSet& set,
                                         const model::VoxelConfig& voxels, const FeatureConfig& config,

@@ -50,6 +50,11 @@ struct TrainingFeatures {
   double seconds = 0.0;
 };
 
+// RMS of the encoder's output features over up to `frames` training frames spread evenly over
+// the set, without augmentation (calibrates a fresh encoder's output scale).
+double encoderOutputRms(rt::Context& context, model::Encoder& encoder, const TrainingSet& set,
+                        const model::VoxelConfig& voxels, uint32_t frames);
+
 // Progress of the encoder passes: frames done of the total.
 using FeatureProgress = std::function<void(uint64_t done, uint64_t total)>;
 

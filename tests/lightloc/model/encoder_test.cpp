@@ -215,6 +215,53 @@ TEST_F(EncoderTest, ForwardIsDeterministicAndSeeded) {
   EXPECT_NE(c.kernelOf(0).value.download(), a.kernelOf(0).value.download());
 }
 
+// He initialisation: zero biases, kernels N(0, 2 / fan_in); Minkowski's: uniform +-1/sqrt(fan_in).
+TEST_F(EncoderTest, InitialisationsFollowTheirDistributions) {
+  EncoderConfig he = smallConfig(3), mink = smallConfig(3);
+  he.conv_planes = {32, 32, 32, 32, 32, 32, 32, 32, 32};
+  mink.conv_planes = he.conv_planes;
+  he.init = EncoderInit::kHeNormal;
+  Encoder a(context(), he), b(context(), mink);
+  for (size_t i = 0; i < a.layers().size(); ++i) {
+    SCOPED_TRACE(a.layers()[i].name);
+    const double fan_in = double(a.kernelOf(i).value.rows());
+    const auto k = a.kernelOf(i).value.download();
+    double sq = 0.0;
+    for (float v : k) sq += double(v) * v;
+    EXPECT_NEAR(std::sqrt(sq / k.size()), std::sqrt(2.0 / fan_in), 0.1 * std::sqrt(2.0 / fan_in));
+    for (float v : a.biasOf(i).value.download()) EXPECT_EQ(v, 0.0f);
+    const auto km = b.kernelOf(i).value.download();
+    const float bound = 1.0f / std::sqrt(float(fan_in));
+    EXPECT_LE(*std::max_element(km.begin(), km.end()), bound);
+    EXPECT_GE(*std::min_element(km.begin(), km.end()), -bound);
+    const auto bm = b.biasOf(i).value.download();
+    EXPECT_GT(*std::max_element(bm.begin(), bm.end()), 0.0f) << "Minkowski biases are drawn, not zero";
+  }
+}
+
+// scaleOutput multiplies the output features by the factor (both init kinds, biases included).
+TEST_F(EncoderTest, ScaleOutputScalesTheFeaturesExactly) {
+  const auto coords = randomVoxels(5, 0.3, 51);
+  const auto features = test::randomFloats(coords.size() / 4 * 3, 52, -5.0f, 5.0f);
+  for (EncoderInit init : {EncoderInit::kMinkowski, EncoderInit::kHeNormal}) {
+    EncoderConfig config = smallConfig(4);
+    config.init = init;
+    Encoder encoder(context(), config);
+    const auto before = run(encoder, coords, features).features.download();
+    encoder.scaleOutput(4.0f);  // a power of two: the scaled products round exactly as before
+    const auto after = run(encoder, coords, features).features.download();
+    ASSERT_EQ(before.size(), after.size());
+    double norm = 0.0;
+    for (size_t i = 0; i < before.size(); ++i) {
+      EXPECT_EQ(after[i], 4.0f * before[i]) << i;
+      norm += std::abs(before[i]);
+    }
+    EXPECT_GT(norm, 0.0) << "the check needs a non-zero output";
+    EXPECT_THROW(encoder.scaleOutput(0.0f), InputError);
+    EXPECT_THROW(encoder.scaleOutput(NAN), InputError);
+  }
+}
+
 TEST_F(EncoderTest, SaveLoadRoundTrip) {
   const auto coords = randomVoxels(4, 0.4, 41);
   const auto features = test::randomFloats(coords.size() / 4 * 3, 42);

@@ -24,6 +24,7 @@ struct TrainArgs {
   std::string out;
   std::string encoder;
   bool random_encoder = false;
+  std::string encoder_init = "minkowski";
   std::vector<uint32_t> widths;
   train::SceneTrainingConfig config;
   std::optional<float> voxel_size;
@@ -61,6 +62,7 @@ int runTrain(TrainArgs& args) {
       args.second_stage == "released" ? train::RsdSecondStage::kReleased : train::RsdSecondStage::kIntended;
   config.pooling = args.pooling == "max" ? ops::sparse::GlobalPoolMode::Max : ops::sparse::GlobalPoolMode::Average;
   if (args.random_encoder) {
+    config.encoder_config.init = args.encoder_init == "he" ? model::EncoderInit::kHeNormal : model::EncoderInit::kMinkowski;
     if (!args.widths.empty()) {
       if (args.widths.size() != config.encoder_config.conv_planes.size()) {
         throw InputError("--widths needs " + std::to_string(config.encoder_config.conv_planes.size()) + " numbers");
@@ -137,6 +139,12 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_flag("--random-encoder", args->random_encoder, "Use a freshly initialised (seeded) encoder instead of a file")
       ->excludes(encoder_opt);
   app.add_option("--widths", args->widths, "With --random-encoder: the 9 encoder widths")->delimiter(',');
+  app.add_option("--encoder-init", args->encoder_init,
+                 "With --random-encoder: he (features that depend on the input) or minkowski (as released)")
+      ->capture_default_str()->check(CLI::IsMember({"he", "minkowski"}));
+  app.add_option("--calibration-frames", c.calibration_frames,
+                 "With --random-encoder: frames on which its descriptors are scaled to unit RMS norm (0 = off)")
+      ->capture_default_str();
   app.add_option("--classes", c.classes, "K-means clusters k1 (25 for Oxford-like, 100 for NCLT-like)")
       ->capture_default_str()->check(CLI::Range(2, 100000));
   app.add_option("--fine-classes", c.hierarchical_k2,
