@@ -11,6 +11,7 @@
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
+#include <cmath>
 #include <filesystem>
 
 namespace lightloc::train {
@@ -96,6 +97,22 @@ TEST_F(SceneTrainingTest, LossesFallAndTheModelHoldsMeanAndCentres) {
   EXPECT_GT(model->mean.norm(), 1e5) << "the test route lies at UTM-sized coordinates";
   ASSERT_EQ(model->centres.size(), 5u);
   for (const auto& c : model->centres) EXPECT_LT(c.norm(), 150.0) << "centres are mean-centred";
+}
+
+// encoderOutputRms measures what scaleOutput then fixes: scaling by 1 / (RMS sqrt(C)) gives
+// descriptors of RMS L2 norm 1 on the same frames (the --calibration-frames step of trainScene).
+TEST_F(SceneTrainingTest, CalibrationScalesFreshDescriptorsToUnitNorm) {
+  const TrainingSet set = TrainingSet::fromManifest(manifest());
+  model::EncoderConfig ec = tinyConfig("unused").encoder_config;
+  ec.init = model::EncoderInit::kHeNormal;
+  model::Encoder encoder(context(), ec);
+  model::VoxelConfig voxels;
+  voxels.voxel_size = static_cast<float>(manifest().voxel_size);
+  const double rms = encoderOutputRms(context(), encoder, set, voxels, 4);
+  ASSERT_GT(rms, 0.0);
+  const double channels = double(encoder.outChannels());
+  encoder.scaleOutput(static_cast<float>(1.0 / (rms * std::sqrt(channels))));
+  EXPECT_NEAR(encoderOutputRms(context(), encoder, set, voxels, 4) * std::sqrt(channels), 1.0, 1e-4);
 }
 
 TEST_F(SceneTrainingTest, ResumeAfterAnInterruptionGivesBitIdenticalWeights) {
