@@ -10,5 +10,5 @@ mkdir -p "$out"
 "$lightloc" dataset data/balm.json
 "$lightloc" train --manifest data/balm.json --out "$out/model.llt" --random-encoder --widths 16,32,64,128,128,128,128,256,256 \
   --classes 10 --passes 2 --scr-passes 2 --scg-epochs 50 --scg-batch 32 \
-  --scr-epochs 20 --frames-per-step 4 --voxels-per-frame 128 --restart
+  --scr-epochs 100 --frames-per-step 4 --voxels-per-frame 128 --restart
 "$lightloc" eval --model "$out/model.llt" --manifest data/balm.json --split test --out "$out/eval"
