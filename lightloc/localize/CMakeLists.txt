@@ -15,6 +15,8 @@ add_library(lightloc_localize STATIC
   localizer.cpp
   trajectory_output.cpp
   sequence_localization.cpp
-  evaluation_report.cpp)
+  evaluation_report.cpp
+  oracle.cpp
+  baselines.cpp)
 target_link_libraries(lightloc_localize PUBLIC lightloc_model lightloc_data lightloc_headers)
 target_link_libraries(lightloc INTERFACE lightloc_localize)

@@ -60,6 +60,7 @@ void writeErrorCdfPlot(const std::filesystem::path& path,
   plot.y_range = Eigen::Vector2d(0.0, 1.0);
   double max_error = 0.0;
   for (const auto& [name, records] : sequences) {
+    if (records.empty()) continue;  // a sequence whose every frame failed has no curve
     std::vector<double> errors;
     for (const FrameRecord& record : records) errors.push_back(errorValue(record, kind));
     std::sort(errors.begin(), errors.end());

@@ -33,24 +33,20 @@ std::string format(const char* pattern, Args... args) {
 // A number, or "-" for the NaN of an empty statistic.
 std::string cell(double value, const char* pattern) { return std::isnan(value) ? "-" : format(pattern, value); }
 
-// One table line; `s` is null for a sequence without a posed frame (every cell "-").
-std::string tableRow(const std::string& name, const FrameCounts& counts, const ErrorStatistics* s,
-                     const MetricThresholds& thresholds) {
-  std::string row = format("%-20s %7zu %7zu", name.c_str(), counts.frames, counts.unposed);
-  const double nan = std::nan("");
-  for (auto [value, pattern] : {std::pair{s ? s->mean_position_m : nan, "%9.3f"},
-                                {s ? s->median_position_m : nan, "%9.3f"},
-                                {s ? s->mean_orientation_deg : nan, "%9.3f"},
-                                {s ? s->median_orientation_deg : nan, "%9.3f"}}) {
+// One table line: frames, failures, mean / median over posed frames (each "-" without one), then
+// the shares within thresholds over all frames.
+std::string tableRow(const std::string& name, const ErrorStatistics& s) {
+  std::string row = format("%-24s %7zu %7zu", name.c_str(), s.total(), s.failures);
+  for (auto [value, pattern] : {std::pair{s.mean_position_m, "%9.3f"},
+                                {s.median_position_m, "%9.3f"},
+                                {s.mean_orientation_deg, "%9.3f"},
+                                {s.median_orientation_deg, "%9.3f"}}) {
     row += ' ' + format("%9s", cell(value, pattern).c_str());
   }
-  if (s) {
-    for (const auto* shares : {&s->position_within, &s->orientation_within}) {
-      for (const ShareWithin& share : *shares) row += format(" %7s", cell(100.0 * share.fraction, "%6.1f%%").c_str());
-    }
-  } else {
-    for (size_t i = 0; i < thresholds.position_m.size() + thresholds.orientation_deg.size(); ++i) row += "       -";
+  for (const auto* shares : {&s.position_within, &s.orientation_within}) {
+    for (const ShareWithin& share : *shares) row += format(" %7s", cell(100.0 * share.fraction, "%6.1f%%").c_str());
   }
+  row += format(" %9s", cell(100.0 * s.joint_within.fraction, "%6.1f%%").c_str());
   return row + '\n';
 }
 
@@ -80,7 +76,7 @@ RuntimeStatistics summarizeRuntime(const std::vector<TrajectoryFrame>& frames) {
   return r;
 }
 
-EvaluationReport::EvaluationReport(MetricThresholds thresholds) : metrics_(std::move(thresholds)) {}
+EvaluationReport::EvaluationReport(MetricThresholds thresholds) : thresholds_(thresholds), metrics_(std::move(thresholds)) {}
 
 void EvaluationReport::addSequence(const std::string& name, std::vector<TrajectoryFrame>& frames,
                                    const std::vector<Eigen::Isometry3d>& ground_truth) {
@@ -98,8 +94,26 @@ void EvaluationReport::addSequence(const std::string& name, std::vector<Trajecto
       f.error = metrics_.add(name, f.frame, ground_truth[i], *f.sensor_to_world);
     } else {
       ++counts.unposed;
+      metrics_.addFailure(name);
     }
     if (f.localization) timed.push_back(f);
+  }
+}
+
+void EvaluationReport::addBaseline(const std::string& baseline, const std::string& name,
+                                   const std::vector<std::optional<Eigen::Isometry3d>>& poses,
+                                   const std::vector<Eigen::Isometry3d>& ground_truth) {
+  if (poses.size() != ground_truth.size()) {
+    throw Error("EvaluationReport: baseline '" + baseline + "' has " + std::to_string(poses.size()) +
+                " poses for the " + std::to_string(ground_truth.size()) + " frames of sequence '" + name + "'");
+  }
+  MetricsAccumulator& accumulator = baselines_.try_emplace(baseline, thresholds_).first->second;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (poses[i]) {
+      accumulator.add(name, i, ground_truth[i], *poses[i]);
+    } else {
+      accumulator.addFailure(name);
+    }
   }
 }
 
@@ -117,27 +131,40 @@ nlohmann::json EvaluationReport::toJson() const {
   }
   frames["overall"] = {{"frames", all.frames}, {"without_pose", all.unposed}};
   if (!all_timed.empty()) runtime["overall"] = runtimeJson(summarizeRuntime(all_timed));
-  return {{"metrics", localize::toJson(metrics_.summary())}, {"frames", frames}, {"runtime_ms", runtime}};
+  nlohmann::json baselines = nlohmann::json::object();
+  for (const auto& [baseline, accumulator] : baselines_) baselines[baseline] = localize::toJson(accumulator.summary());
+  return {{"metrics", localize::toJson(metrics_.summary())},
+          {"baselines", baselines},
+          {"frames", frames},
+          {"runtime_ms", runtime}};
 }
 
 std::string EvaluationReport::table() const {
   const MetricsSummary summary = metrics_.summary();
-  std::string header = format("%-20s %7s %7s %9s %9s %9s %9s", "sequence", "frames", "no pose", "mean m", "median m",
+  std::map<std::string, MetricsSummary> baseline_summaries;
+  for (const auto& [baseline, accumulator] : baselines_) baseline_summaries[baseline] = accumulator.summary();
+  std::string header = format("%-24s %7s %7s %9s %9s %9s %9s", "sequence", "frames", "no pose", "mean m", "median m",
                               "mean deg", "med deg");
   for (double t : summary.thresholds.position_m) header += format(" %6.2gm", t);
   for (double t : summary.thresholds.orientation_deg) header += format(" %4.2gdeg", t);
+  header += format(" %2.2gm&%.2gdeg", summary.thresholds.joint_position_m, summary.thresholds.joint_orientation_deg);
   std::string text = header + '\n' + std::string(header.size(), '-') + '\n';
-  FrameCounts all;
+  // A sequence's row, then one row per baseline on the same frames.
+  auto rows = [&](const std::string& label, auto pick) {
+    text += tableRow(label, pick(summary));
+    for (const auto& [baseline, s] : baseline_summaries) text += tableRow("  baseline " + baseline, pick(s));
+  };
   std::vector<TrajectoryFrame> all_timed;
   for (const auto& [name, counts] : counts_) {
-    const auto it = summary.sequences.find(name);
-    text += tableRow(name, counts, it == summary.sequences.end() ? nullptr : &it->second, summary.thresholds);
-    all.frames += counts.frames;
-    all.unposed += counts.unposed;
+    rows(name, [&](const MetricsSummary& s) {
+      const auto it = s.sequences.find(name);
+      return it == s.sequences.end() ? summarizeErrors({}, s.thresholds) : it->second;
+    });
     all_timed.insert(all_timed.end(), timed_.at(name).begin(), timed_.at(name).end());
   }
-  if (counts_.size() > 1 || counts_.empty()) text += tableRow("overall", all, all.frames > all.unposed ? &summary.overall : nullptr, summary.thresholds);
-  text += "errors over the frames with a pose; 'no pose' = failed or missing frames\n";
+  if (counts_.size() > 1 || counts_.empty()) rows("overall", [](const MetricsSummary& s) { return s.overall; });
+  text += "mean and median over the frames with a pose; 'no pose' = failed or missing frames, counted as outside "
+          "every share\n";
   if (!all_timed.empty()) {
     const RuntimeStatistics r = summarizeRuntime(all_timed);
     text += format("runtime per frame (mean ms over %zu frames): voxelize %.2f  encoder %.2f  heads %.2f  "

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,16 +41,27 @@ class EvaluationReport {
   explicit EvaluationReport(MetricThresholds thresholds = {});
 
   // Scores every posed frame of `frames` against `ground_truth` (one pose per frame, same order)
-  // and stores the error in the frame. Error statistics cover posed frames; unposed ones are counted.
+  // and stores the error in the frame. Mean and median cover posed frames; a frame without a pose
+  // is a failure, counted beside them and against every share within a threshold.
   void addSequence(const std::string& name, std::vector<TrajectoryFrame>& frames,
                    const std::vector<Eigen::Isometry3d>& ground_truth);
 
-  const MetricsAccumulator& metrics() const { return metrics_; }
+  // Scores baseline `baseline` (e.g. "class_centre") on the same frames of sequence `name`: one
+  // pose per frame, absent = a failure of the baseline.
+  void addBaseline(const std::string& baseline, const std::string& name,
+                   const std::vector<std::optional<Eigen::Isometry3d>>& poses,
+                   const std::vector<Eigen::Isometry3d>& ground_truth);
 
-  // {"metrics": <toJson(MetricsSummary)>, "frames": {...}, "runtime_ms": {...}} (docs/localization.md).
+  const MetricsAccumulator& metrics() const { return metrics_; }
+  // The baselines' accumulators by name.
+  const std::map<std::string, MetricsAccumulator>& baselines() const { return baselines_; }
+
+  // {"metrics": <toJson(MetricsSummary)>, "baselines": {"<name>": <same layout>}, "frames": {...},
+  // "runtime_ms": {...}} (docs/localization.md).
   nlohmann::json toJson() const;
 
-  // A fixed-width table: one row per sequence and an overall row, then runtime per stage.
+  // A fixed-width table: one row per sequence (each followed by its baselines' rows) and an overall
+  // row, then runtime per stage.
   std::string table() const;
 
   // Writes the trajectory and error-over-frame plots per sequence and the two CDFs into `dir`;
@@ -57,7 +69,9 @@ class EvaluationReport {
   std::vector<std::filesystem::path> writePlots(const std::filesystem::path& dir) const;
 
  private:
+  MetricThresholds thresholds_;
   MetricsAccumulator metrics_;
+  std::map<std::string, MetricsAccumulator> baselines_;
   std::map<std::string, FrameCounts> counts_;
   std::map<std::string, std::vector<TrajectoryFrame>> timed_;  // frames with a localizer result
 };

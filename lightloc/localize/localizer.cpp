@@ -81,6 +81,19 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
 Localizer::~Localizer() = default;
 
 LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) {
+  return run(points, nullptr, nullptr, 0);
+}
+
+LocalizationResult Localizer::localizeOracle(std::span<const Eigen::Vector4f> points,
+                                             const Eigen::Isometry3d& sensor_to_world, const OracleOptions& oracle,
+                                             uint64_t frame_key) {
+  validateOracle(oracle);
+  if (!sensor_to_world.matrix().allFinite()) throw InputError("localize oracle: the frame's pose is not finite");
+  return run(points, &sensor_to_world, &oracle, frame_key);
+}
+
+LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* truth,
+                                  const OracleOptions* oracle, uint64_t frame_key) {
   // One caller at a time: the stream and the model's scratch tensors are shared state.
   const std::lock_guard<std::mutex> lock(mutex_);
   LocalizationResult result;
@@ -89,7 +102,10 @@ LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) 
 
   const Clock::time_point start = Clock::now();
   model::FrameBatch batch;
-  batch.add(points, nullptr, model.mean, model::Augmentation{}, config.voxels, "localize: points");
+  // With a true pose the batch also carries the training targets (mean-centred, in the model's
+  // coordinate scale), pooled by the encoder pass onto its own stride-8 cells.
+  batch.add(points, truth, model.mean, model::Augmentation{}, config.voxels, "localize: points",
+            config.coordinate_scale);
   // The coordinate manager caches maps per input, so a fresh one per scan keeps memory flat.
   ops::sparse::CoordinateManager manager(context_);
   const model::VoxelizedBatch voxelized = model::voxelizeBatch(*stream_, manager, batch, config.voxels);
@@ -103,8 +119,13 @@ LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) 
   const model::Prediction prediction = model::predict(*stream_, model, encoded);
   stream_->submitAndWait();
   const std::vector<float> logits = prediction.logits.download();
-  const std::vector<float> coordinates = prediction.coordinates.download();
+  std::vector<float> coordinates = prediction.coordinates.download();
   const std::vector<float> lidar = encoded.lidar_points.download();
+  if (truth) {
+    // The oracle: the pooled targets in metres (mean-centred, like the regressor's output).
+    coordinates = encoded.world_points.download();
+    for (float& c : coordinates) c *= config.coordinate_scale;
+  }
   Clock::time_point predicted_at = Clock::now();
 
   const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
@@ -139,6 +160,7 @@ LocalizationResult Localizer::localize(std::span<const Eigen::Vector4f> points) 
       target(k, r) = coordinates[3 * r + k];
     }
   }
+  if (oracle) degradeOracle(target, *oracle, frame_key);
   if (n < options_.min_correspondences) {
     result.status = LocalizationStatus::kTooFewCorrespondences;
     result.failure = std::to_string(n) + " correspondences (stride-8 voxels), fewer than the " +

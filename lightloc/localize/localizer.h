@@ -2,6 +2,7 @@
 // the dataset's world frame. This is the API a robot program links (docs/localization.md).
 #pragma once
 
+#include "lightloc/localize/oracle.h"
 #include "lightloc/localize/pose_solver.h"
 #include "runtime/context.h"
 
@@ -98,6 +99,13 @@ class Localizer {
   // returns a result whose status says why, never a pose flagged ok.
   LocalizationResult localize(std::span<const Eigen::Vector4f> points);
 
+  // The oracle run of the same path: the scene coordinates are the ground truth of `points` under
+  // their true `sensor_to_world` pose (pooled world coordinates of the stride-8 voxels, as training
+  // computes its targets), degraded by `oracle` with draws keyed by `frame_key`; the classifier still
+  // runs (the result's class fields). InputError as localize(), or for invalid oracle options.
+  LocalizationResult localizeOracle(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d& sensor_to_world,
+                                    const OracleOptions& oracle, uint64_t frame_key);
+
   // The loaded model (its mean, centres and config); owned by the localizer.
   const model::LightLocModel& model() const { return *model_; }
   // The options it was built with, the file it loaded, and the context it runs on (its own or the caller's).
@@ -106,6 +114,10 @@ class Localizer {
   rt::Context& context() { return context_; }
 
  private:
+  // The shared path: with `truth` (and `oracle`) set, the scene coordinates are the degraded truth.
+  LocalizationResult run(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* truth,
+                         const OracleOptions* oracle, uint64_t frame_key);
+
   std::unique_ptr<rt::Context> owned_context_;  // set only by the ContextOptions constructor
   rt::Context& context_;
   std::filesystem::path model_file_;

@@ -21,11 +21,13 @@ double mean(const std::vector<double>& values) {
   return sum / static_cast<double>(values.size());
 }
 
-std::vector<ShareWithin> sharesWithin(const std::vector<double>& values, const std::vector<double>& thresholds) {
+// Shares over `total` frames (posed ones are `values`; the rest count as outside every threshold).
+std::vector<ShareWithin> sharesWithin(const std::vector<double>& values, const std::vector<double>& thresholds,
+                                      std::size_t total) {
   std::vector<ShareWithin> shares;
   for (double threshold : thresholds) {
     const auto within = std::count_if(values.begin(), values.end(), [&](double v) { return v <= threshold; });
-    shares.push_back({threshold, values.empty() ? kNaN : static_cast<double>(within) / static_cast<double>(values.size())});
+    shares.push_back({threshold, total == 0 ? kNaN : static_cast<double>(within) / static_cast<double>(total)});
   }
   return shares;
 }
@@ -64,6 +66,8 @@ PoseError poseError(const Eigen::Isometry3d& ground_truth, const Eigen::Isometry
 void validateThresholds(const MetricThresholds& thresholds) {
   checkThresholdList(thresholds.position_m, "position_m");
   checkThresholdList(thresholds.orientation_deg, "orientation_deg");
+  checkThresholdList({thresholds.joint_position_m}, "joint_position_m");
+  checkThresholdList({thresholds.joint_orientation_deg}, "joint_orientation_deg");
 }
 
 double median(std::vector<double> values) {
@@ -76,7 +80,8 @@ double median(std::vector<double> values) {
   return 0.5 * (lower + upper);
 }
 
-ErrorStatistics summarizeErrors(std::span<const PoseError> errors, const MetricThresholds& thresholds) {
+ErrorStatistics summarizeErrors(std::span<const PoseError> errors, const MetricThresholds& thresholds,
+                                std::size_t failures) {
   validateThresholds(thresholds);
   std::vector<double> position, position_xy, orientation;
   for (const PoseError& error : errors) {
@@ -86,14 +91,21 @@ ErrorStatistics summarizeErrors(std::span<const PoseError> errors, const MetricT
   }
   ErrorStatistics statistics;
   statistics.frames = errors.size();
+  statistics.failures = failures;
   statistics.mean_position_m = mean(position);
   statistics.median_position_m = median(position);
   statistics.mean_position_xy_m = mean(position_xy);
   statistics.median_position_xy_m = median(position_xy);
   statistics.mean_orientation_deg = mean(orientation);
   statistics.median_orientation_deg = median(orientation);
-  statistics.position_within = sharesWithin(position, thresholds.position_m);
-  statistics.orientation_within = sharesWithin(orientation, thresholds.orientation_deg);
+  const std::size_t total = statistics.total();
+  statistics.position_within = sharesWithin(position, thresholds.position_m, total);
+  statistics.orientation_within = sharesWithin(orientation, thresholds.orientation_deg, total);
+  const auto joint = std::count_if(errors.begin(), errors.end(), [&](const PoseError& e) {
+    return e.position_m <= thresholds.joint_position_m && e.orientation_deg <= thresholds.joint_orientation_deg;
+  });
+  statistics.joint_within = {thresholds.joint_position_m, thresholds.joint_orientation_deg,
+                             total == 0 ? kNaN : static_cast<double>(joint) / static_cast<double>(total)};
   return statistics;
 }
 
@@ -102,12 +114,17 @@ nlohmann::json toJson(const ErrorStatistics& statistics) {
     return nlohmann::json{{"mean", mean_value}, {"median", median_value}};
   };
   return {
-      {"frames", statistics.frames},
+      {"frames", statistics.total()},
+      {"posed", statistics.frames},
+      {"failures", statistics.failures},
       {"position_m", pair(statistics.mean_position_m, statistics.median_position_m)},
       {"position_xy_m", pair(statistics.mean_position_xy_m, statistics.median_position_xy_m)},
       {"orientation_deg", pair(statistics.mean_orientation_deg, statistics.median_orientation_deg)},
       {"within_position_m", sharesJson(statistics.position_within)},
       {"within_orientation_deg", sharesJson(statistics.orientation_within)},
+      {"within_joint", {{"position_m", statistics.joint_within.position_m},
+                        {"orientation_deg", statistics.joint_within.orientation_deg},
+                        {"fraction", statistics.joint_within.fraction}}},
   };
 }
 

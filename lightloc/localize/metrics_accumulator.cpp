@@ -32,6 +32,17 @@ PoseError MetricsAccumulator::add(const std::string& sequence, std::size_t frame
   return record.error;
 }
 
+void MetricsAccumulator::addFailure(const std::string& sequence) {
+  sequences_[sequence];  // the sequence is listed even when no frame of it has a pose
+  ++failures_[sequence];
+}
+
+std::size_t MetricsAccumulator::failureCount() const {
+  std::size_t count = 0;
+  for (const auto& [name, failures] : failures_) count += failures;
+  return count;
+}
+
 std::size_t MetricsAccumulator::frameCount() const {
   std::size_t count = 0;
   for (const auto& [name, records] : sequences_) count += records.size();
@@ -44,10 +55,11 @@ MetricsSummary MetricsAccumulator::summary() const {
   std::vector<PoseError> all;
   for (const auto& [name, records] : sequences_) {
     const std::vector<PoseError> errors = errorsOf(records);
-    summary.sequences[name] = summarizeErrors(errors, thresholds_);
+    const auto failed = failures_.find(name);
+    summary.sequences[name] = summarizeErrors(errors, thresholds_, failed == failures_.end() ? 0 : failed->second);
     all.insert(all.end(), errors.begin(), errors.end());
   }
-  summary.overall = summarizeErrors(all, thresholds_);
+  summary.overall = summarizeErrors(all, thresholds_, failureCount());
   return summary;
 }
 
@@ -56,7 +68,9 @@ nlohmann::json toJson(const MetricsSummary& summary) {
   for (const auto& [name, statistics] : summary.sequences) sequences[name] = toJson(statistics);
   return {
       {"thresholds", {{"position_m", summary.thresholds.position_m},
-                      {"orientation_deg", summary.thresholds.orientation_deg}}},
+                      {"orientation_deg", summary.thresholds.orientation_deg},
+                      {"joint", {{"position_m", summary.thresholds.joint_position_m},
+                                 {"orientation_deg", summary.thresholds.joint_orientation_deg}}}}},
       {"overall", toJson(summary.overall)},
       {"sequences", sequences},
   };

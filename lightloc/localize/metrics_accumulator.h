@@ -39,12 +39,17 @@ class MetricsAccumulator {
   // Records frame `frame` of `sequence` and returns its error.
   PoseError add(const std::string& sequence, std::size_t frame, const Eigen::Isometry3d& ground_truth,
                 const Eigen::Isometry3d& predicted);
+  // Records a frame of `sequence` that has no pose: it counts against every share within a
+  // threshold, and beside (not inside) the mean and median.
+  void addFailure(const std::string& sequence);
 
   // The records per sequence, in the order they were added.
   const std::map<std::string, std::vector<FrameRecord>>& sequences() const { return sequences_; }
 
-  // Number of frames added over all sequences.
+  // Number of posed frames added over all sequences.
   std::size_t frameCount() const;
+  // Number of frames without a pose over all sequences.
+  std::size_t failureCount() const;
 
   // Mean / median / share-within per sequence and overall.
   MetricsSummary summary() const;
@@ -52,6 +57,7 @@ class MetricsAccumulator {
  private:
   MetricThresholds thresholds_;
   std::map<std::string, std::vector<FrameRecord>> sequences_;
+  std::map<std::string, std::size_t> failures_;
 };
 
 // {"thresholds": {...}, "overall": {...}, "sequences": {"<name>": {...}}}; see docs/solvers.md.

@@ -109,7 +109,7 @@ SelectedFrames selectFrames(const data::Sequence& sequence, const FrameRange& ra
 }
 
 std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const SelectedFrames& selected,
-                                              const FrameProgress& progress) {
+                                              const FrameProgress& progress, const OracleOptions* oracle) {
   const data::Sequence& sequence = selected.sequence;
   std::vector<TrajectoryFrame> frames;
   frames.reserve(sequence.size());
@@ -119,7 +119,9 @@ std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const Select
     const data::PointCloud cloud = next.get();
     if (i + 1 < sequence.size()) next = std::async(std::launch::async, load, i + 1);
     TrajectoryFrame f{selected.first_index + i, sequence.frame(i).timestamp, {}, {}, {}};
-    f.localization = localizer.localize(cloud.points);
+    f.localization = oracle ? localizer.localizeOracle(cloud.points, sequence.frame(i).sensor_to_world, *oracle,
+                                                       selected.first_index + i)
+                            : localizer.localize(cloud.points);
     if (f.localization->ok()) f.sensor_to_world = f.localization->sensor_to_world;
     frames.push_back(std::move(f));
     if (progress) progress(i + 1, sequence.size());

@@ -49,13 +49,14 @@ void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isome
   for (size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector3d p = points[i].head<3>().cast<double>();
     if (!p.allFinite()) throw InputError(what + ": point " + std::to_string(i) + " is not finite");
-    // World coordinates of the point as stored (before the flip: the released code pairs flipped
-    // points with unflipped poses, reference 3.4, so the flip only changes the encoder's input).
+    if (voxels.flip_z) p.z() = -p.z();
+    // The target is the pose applied to the FLIPPED point, as released (w = R p_flipped + t,
+    // reference 3.4): the (LiDAR, world) pairs are then related by the dataset's own pose, which
+    // the solver recovers. Unflipped targets would differ by a reflection that no rotation fits.
     if (with_world) {
       const Eigen::Vector3d w = ((*sensor_to_world) * p - mean) / world_scale;
       for (int k = 0; k < 3; ++k) world_.push_back(static_cast<float>(w[k]));
     }
-    if (voxels.flip_z) p.z() = -p.z();
     const Eigen::Vector3d q = aug * p;
     for (int k = 0; k < 3; ++k) lidar_.push_back(static_cast<float>(q[k]));
   }

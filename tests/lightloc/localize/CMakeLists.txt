@@ -10,9 +10,11 @@ lightloc_add_test(lightloc_localize_test
     metrics_accumulator_test.cpp
     svg_plot_test.cpp
     eval_plots_test.cpp
+    baselines_test.cpp
+    oracle_test.cpp
   LIBS lightloc_localize)
 # The Localizer and the sequence runner on a small random-weight model (lavapipe).
 lightloc_add_test(lightloc_localizer_tests
-  SOURCES localizer_test.cpp
+  SOURCES localizer_test.cpp localizer_oracle_test.cpp synthetic_scan.cpp
   LIBS lightloc_localize
   GPU)

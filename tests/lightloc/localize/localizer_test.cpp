@@ -10,6 +10,7 @@
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "runtime/error.h"
+#include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
@@ -25,33 +26,7 @@ namespace {
 
 using ::testing::HasSubstr;
 using test::GpuTest;
-
-// A street-like scan: ground, two building faces, a few poles, shifted by `offset` (sensor frame).
-std::vector<Eigen::Vector4f> syntheticScan(uint64_t seed, const Eigen::Vector3f& offset, size_t points = 3000) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  std::vector<Eigen::Vector4f> scan;
-  for (size_t i = 0; i < points; ++i) {
-    Eigen::Vector3f p;
-    switch (i % 4) {
-      case 0:  // ground
-        p = {20.0f * u(rng), 20.0f * u(rng), -1.8f + 0.02f * u(rng)};
-        break;
-      case 1:  // wall at y = 9
-        p = {20.0f * u(rng), 9.0f, 3.0f + 4.0f * u(rng)};
-        break;
-      case 2:  // wall at x = -14
-        p = {-14.0f, 9.0f * u(rng), 3.0f + 4.0f * u(rng)};
-        break;
-      default:  // poles
-        p = {4.0f * std::round(2.0f * u(rng)), -5.0f, 1.0f + 2.5f * u(rng)};
-        break;
-    }
-    p += offset;
-    scan.emplace_back(p.x(), p.y(), p.z(), 0.5f);
-  }
-  return scan;
-}
+using test::syntheticScan;
 
 class LocalizerTest : public GpuTest {
  protected:
@@ -70,7 +45,9 @@ class LocalizerTest : public GpuTest {
     model.save(model_file_);
   }
 
-  // Options whose solver accepts any correspondences (so that the ok path runs on random weights).
+  // Options whose solver accepts any correspondences, so that the ok path runs on random weights:
+  // plumbing checks only. Accuracy is checked with the real 2 m threshold by the oracle tests
+  // (localizer_oracle_test.cpp).
   static LocalizerOptions permissiveRansac() {
     LocalizerOptions options = makeLocalizerOptions("ransac", 11);
     options.solver.ransac.inlier_threshold = 1e4;

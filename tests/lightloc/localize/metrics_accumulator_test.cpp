@@ -37,6 +37,21 @@ TEST(MetricsAccumulator, SummarisesPerSequenceAndPooled) {
   EXPECT_DOUBLE_EQ(summary.overall.position_within[0].fraction, 1.0 / 3.0);
 }
 
+TEST(MetricsAccumulator, CountsFailuresPerSequenceAndOverall) {
+  MetricsAccumulator accumulator = twoSequences();
+  accumulator.addFailure("2019-01-15");
+  accumulator.addFailure("only-failures");
+  EXPECT_EQ(accumulator.frameCount(), 3u);
+  EXPECT_EQ(accumulator.failureCount(), 2u);
+  const MetricsSummary summary = accumulator.summary();
+  EXPECT_EQ(summary.sequences.at("2019-01-15").failures, 1u);
+  EXPECT_DOUBLE_EQ(summary.sequences.at("2019-01-15").position_within[1].fraction, 1.0 / 3.0);
+  EXPECT_EQ(summary.sequences.at("only-failures").total(), 1u);
+  EXPECT_EQ(summary.overall.total(), 5u);
+  EXPECT_DOUBLE_EQ(summary.overall.position_within[0].fraction, 1.0 / 5.0);
+  EXPECT_DOUBLE_EQ(summary.overall.mean_position_m, 1.4);  // unchanged: over the posed frames
+}
+
 TEST(MetricsAccumulator, KeepsRecordsForThePlots) {
   const MetricsAccumulator accumulator = twoSequences();
   const std::vector<FrameRecord>& records = accumulator.sequences().at("2019-01-15");

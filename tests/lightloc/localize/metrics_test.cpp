@@ -70,6 +70,32 @@ TEST(SummarizeErrors, MeansMediansAndSharesWithin) {
   EXPECT_EQ(statistics.orientation_within[1].fraction, 0.75);
 }
 
+// Frames without a pose are failures: outside every share, beside the mean and median.
+TEST(SummarizeErrors, FailuresCountAgainstEverySharePassedOverByTheMeans) {
+  const std::vector<PoseError> errors{{0.4, 0.3, 1.0}, {1.0, 0.8, 6.0}, {1.9, 1.5, 4.0}, {6.7, 6.0, 9.0}};
+  const ErrorStatistics s = summarizeErrors(errors, MetricThresholds{}, 4);
+  EXPECT_EQ(s.frames, 4u);
+  EXPECT_EQ(s.failures, 4u);
+  EXPECT_EQ(s.total(), 8u);
+  EXPECT_DOUBLE_EQ(s.mean_position_m, 2.5);  // over the posed frames only
+  EXPECT_EQ(s.position_within[2].fraction, 3.0 / 8.0);
+  EXPECT_EQ(s.orientation_within[1].fraction, 2.0 / 8.0);
+  // Joint: within 2 m AND 5 deg (frame 1 is 1.0 m but 6 deg, so only frames 0 and 2).
+  EXPECT_EQ(s.joint_within.position_m, 2.0);
+  EXPECT_EQ(s.joint_within.orientation_deg, 5.0);
+  EXPECT_EQ(s.joint_within.fraction, 2.0 / 8.0);
+  const nlohmann::json json = toJson(s);
+  EXPECT_EQ(json.at("frames"), 8);
+  EXPECT_EQ(json.at("posed"), 4);
+  EXPECT_EQ(json.at("failures"), 4);
+  EXPECT_DOUBLE_EQ(json.at("within_joint").at("fraction").get<double>(), 0.25);
+  // Every frame failed: the shares are zero, not undefined; the means have nothing to cover.
+  const ErrorStatistics none = summarizeErrors({}, MetricThresholds{}, 3);
+  EXPECT_EQ(none.position_within[0].fraction, 0.0);
+  EXPECT_EQ(none.joint_within.fraction, 0.0);
+  EXPECT_TRUE(std::isnan(none.mean_position_m));
+}
+
 TEST(SummarizeErrors, UsesTheGivenThresholdList) {
   const std::vector<PoseError> errors{{0.1, 0.1, 0.1}, {0.3, 0.3, 0.3}};
   const ErrorStatistics statistics = summarizeErrors(errors, MetricThresholds{{0.2}, {0.05, 0.2, 1.0}});

@@ -79,25 +79,36 @@ TEST_F(FrameInputTest, GroundTruthMatchesTheCpuPoolingPerFrame) {
   }
 }
 
-TEST_F(FrameInputTest, WorldPointsAreCentredScaledAndIgnoreAugmentationAndFlip) {
-  const std::vector<Eigen::Vector4f> scan = {{1, 2, 3, 0}, {-4, 5, -6, 0}};
+// The target is the pose applied to the z-flipped, un-augmented point (released w = R p_flipped + t):
+// with the flip the (LiDAR, world) pairs must still be related by a rotation (det +1), which the
+// unflipped target (a reflection) is not.
+TEST_F(FrameInputTest, WorldPointsAreCentredScaledFlippedAndIgnoreAugmentation) {
+  const std::vector<Eigen::Vector4f> scan = {{1, 2, 3, 0}, {-4, 5, -6, 0}, {7, -1, 2, 0}, {0.5, 3, -1, 0}};
   const Eigen::Isometry3d p = pose(0.5, {100, 200, 10});
   const Eigen::Vector3d mean(90, 190, 5);
   Augmentation aug;
   aug.yaw_rad = 0.1;
   aug.dx = 0.7;
-  VoxelConfig flipped;
-  flipped.flip_z = true;
-  FrameBatch batch;
-  batch.add(scan, &p, mean, aug, flipped, "scan", 4.0);
-  for (size_t i = 0; i < scan.size(); ++i) {
-    const Eigen::Vector3d w = (p * scan[i].head<3>().cast<double>() - mean) / 4.0;
-    Eigen::Vector3d q = scan[i].head<3>().cast<double>();
-    q.z() = -q.z();
-    q = aug.transform() * q;
-    for (int k = 0; k < 3; ++k) {
-      EXPECT_NEAR(batch.world()[3 * i + k], w[k], 1e-5);
-      EXPECT_NEAR(batch.lidar()[3 * i + k], q[k], 1e-5);
+  for (const bool flip : {false, true}) {
+    VoxelConfig voxels;
+    voxels.flip_z = flip;
+    FrameBatch batch;
+    batch.add(scan, &p, mean, aug, voxels, "scan", 4.0);
+    FrameBatch plain;  // no augmentation: LiDAR side and target must be related by exactly `p`
+    plain.add(scan, &p, mean, {}, voxels, "scan", 4.0);
+    for (size_t i = 0; i < scan.size(); ++i) {
+      Eigen::Vector3d q = scan[i].head<3>().cast<double>();
+      if (flip) q.z() = -q.z();
+      const Eigen::Vector3d w = (p * q - mean) / 4.0;
+      const Eigen::Vector3d augmented = aug.transform() * q;
+      Eigen::Vector3d unaugmented;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(batch.world()[3 * i + k], w[k], 1e-5) << "flip " << flip;
+        EXPECT_NEAR(batch.lidar()[3 * i + k], augmented[k], 1e-5) << "flip " << flip;
+        unaugmented[k] = plain.lidar()[3 * i + k];
+      }
+      const Eigen::Vector3d target(plain.world()[3 * i], plain.world()[3 * i + 1], plain.world()[3 * i + 2]);
+      EXPECT_LT(((p * unaugmented - mean) / 4.0 - target).norm(), 1e-5) << "flip " << flip << " point " << i;
     }
   }
 }

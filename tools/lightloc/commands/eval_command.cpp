@@ -4,11 +4,13 @@
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
 #include "lightloc/data/atomic_write.h"
+#include "lightloc/localize/baselines.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/pose_solver.h"
 #include "lightloc/localize/sequence_localization.h"
 #include "lightloc/localize/trajectory_output.h"
+#include "lightloc/model/lightloc_model.h"
 #include "runtime/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/sequence_options.h"
@@ -30,6 +32,8 @@ struct EvalArgs {
   std::string model;
   std::string trajectory;
   std::string out;
+  bool oracle = false;
+  localize::OracleOptions oracle_options;
 };
 
 // The predicted frames of one sequence: from the model, or from the --trajectory file.
@@ -38,9 +42,45 @@ std::vector<localize::TrajectoryFrame> predictedFrames(const EvalArgs& args, loc
   if (!localizer) return localize::readTrajectoryForSequence(args.trajectory, selected);
   ProgressBar bar(selected.sequence.name(), selected.sequence.size(), "frames");
   const auto start = std::chrono::steady_clock::now();
-  return localize::localizeSequence(*localizer, selected, [&](size_t done, size_t) {
-    bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  });
+  return localize::localizeSequence(
+      *localizer, selected,
+      [&](size_t done, size_t) {
+        bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      },
+      args.oracle ? &args.oracle_options : nullptr);
+}
+
+// The baselines' reference from the model and the manifest's training poses; absent (with a
+// note) when the manifest lists no training sequence.
+std::optional<localize::BaselineReference> baselineReference(const data::Manifest& manifest,
+                                                             const localize::Localizer& localizer) {
+  if (manifest.train.empty()) {
+    std::fprintf(stderr, "eval: %s lists no training sequence: no baselines\n", manifest.file.string().c_str());
+    return std::nullopt;
+  }
+  std::vector<Eigen::Isometry3d> training_poses;
+  for (const data::Sequence& sequence : data::openSequences(manifest.train)) {
+    for (const data::FrameInfo& info : sequence.frames()) training_poses.push_back(info.sensor_to_world);
+  }
+  return localize::makeBaselineReference(localizer.model().mean, localizer.model().centres, training_poses);
+}
+
+// Scores the baselines on the frames the localizer ran on (their class is the classifier's).
+void addBaselines(localize::EvaluationReport& report, const localize::BaselineReference& reference,
+                  const std::string& sequence, const std::vector<localize::TrajectoryFrame>& frames,
+                  const std::vector<Eigen::Isometry3d>& ground_truth) {
+  std::vector<std::optional<Eigen::Isometry3d>> class_centre, training_mean;
+  for (const localize::TrajectoryFrame& f : frames) {
+    if (f.localization) {
+      class_centre.push_back(localize::classCentrePose(reference, f.localization->predicted_class));
+      training_mean.push_back(localize::trainingMeanPose(reference));
+    } else {
+      class_centre.emplace_back();
+      training_mean.emplace_back();
+    }
+  }
+  report.addBaseline(localize::kClassCentreBaseline, sequence, class_centre, ground_truth);
+  report.addBaseline(localize::kTrainingMeanBaseline, sequence, training_mean, ground_truth);
 }
 
 int runEval(const EvalArgs& args) {
@@ -49,6 +89,9 @@ int runEval(const EvalArgs& args) {
   }
   const data::Manifest manifest = data::readManifest(args.seq.manifest);
   const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
+  if (args.oracle && args.model.empty()) {
+    throw InputError("eval: --oracle needs --model (for its voxel size, flip, mean and coordinate scale)");
+  }
   if (!args.trajectory.empty() && specs.size() != 1) {
     throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.seq.split + " split of " +
                      args.seq.manifest + " has " + std::to_string(specs.size()) + "; name one with --sequence");
@@ -61,8 +104,17 @@ int runEval(const EvalArgs& args) {
                                                       localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
     std::fprintf(stderr, "eval: model %s on %s, solver %s\n", args.model.c_str(),
                  localizer->context().description().name.c_str(), args.seq.solver.c_str());
+    if (args.oracle) {
+      std::fprintf(stderr,
+                   "eval: ORACLE run: scene coordinates = ground truth (noise %.3g m, outliers %.3g%%%s); the "
+                   "regressor is not used\n",
+                   args.oracle_options.noise_sigma_m, 100.0 * args.oracle_options.outlier_fraction,
+                   args.oracle_options.constant ? ", constant per frame" : "");
+    }
     localize::warnOnVoxelMismatch(manifest, *localizer);
   }
+  const std::optional<localize::BaselineReference> baselines =
+      localizer ? baselineReference(manifest, *localizer) : std::nullopt;
   std::filesystem::create_directories(args.out);
 
   localize::EvaluationReport report;
@@ -72,6 +124,7 @@ int runEval(const EvalArgs& args) {
     std::vector<Eigen::Isometry3d> ground_truth;
     for (const data::FrameInfo& info : selected.sequence.frames()) ground_truth.push_back(info.sensor_to_world);
     report.addSequence(spec.name, frames, ground_truth);
+    if (baselines) addBaselines(report, *baselines, spec.name, frames, ground_truth);
     localize::writeTrajectories(args.out, spec.name, frames);
     localize::writeGroundTruthTrajectories(args.out, spec.name, frames, ground_truth);
     localize::writeFrameCsv(localize::sequenceOutputPath(args.out, spec.name, ".frames.csv"), frames);
@@ -83,6 +136,12 @@ int runEval(const EvalArgs& args) {
   if (localizer) {
     json["model"] = args.model;
     json["solver"] = args.seq.solver;
+    if (args.oracle) {
+      json["oracle"] = {{"noise_sigma_m", args.oracle_options.noise_sigma_m},
+                        {"outlier_fraction", args.oracle_options.outlier_fraction},
+                        {"constant", args.oracle_options.constant},
+                        {"seed", args.oracle_options.seed}};
+    }
   } else {
     json["trajectory"] = args.trajectory;
   }
@@ -107,7 +166,26 @@ std::function<int()> setupEval(CLI::App& app) {
   app.add_option("--trajectory", args->trajectory, "Score this KITTI or TUM trajectory instead of running a model")
       ->check(CLI::ExistingFile)->excludes(model);
   app.add_option("--out", args->out, "Output folder")->required();
-  return [args] { return runEval(*args); };
+  CLI::Option* oracle = app.add_flag("--oracle", args->oracle,
+                                     "Replace the regressor's scene coordinates by the ground truth (pooled world "
+                                     "coordinates from the true pose): scores the rest of the pipeline; needs --model "
+                                     "only for its preprocessing settings");
+  app.add_option("--oracle-noise", args->oracle_options.noise_sigma_m,
+                 "With --oracle: Gaussian noise per axis on every coordinate, metres")
+      ->needs(oracle)->check(CLI::NonNegativeNumber);
+  app.add_option("--oracle-outliers", args->oracle_options.outlier_fraction,
+                 "With --oracle: this share of the voxels gets the true coordinate of another voxel of the frame")
+      ->needs(oracle)->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--oracle-constant", args->oracle_options.constant,
+               "With --oracle: every voxel gets the frame's mean true coordinate (the per-frame-constant predictor)")
+      ->needs(oracle);
+  app.footer("Beside the model every table row has two baselines on the same frames: class_centre (the predicted "
+             "cluster's centre and its training frames' mean orientation) and training_mean. Frames without a pose "
+             "are failures: counted against every share. `--split train` scores the training frames (the fit check).");
+  return [args] {
+    args->oracle_options.seed = args->seq.seed;
+    return runEval(*args);
+  };
 }
 
 }  // namespace
