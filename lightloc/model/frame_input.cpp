@@ -13,6 +13,25 @@
 
 namespace lightloc::model {
 
+EncoderInput parseEncoderInput(const std::string& name, const std::string& field) {
+  if (name == "xyz") return EncoderInput::kXyz;
+  if (name == "occupancy") return EncoderInput::kOccupancy;
+  if (name == "height") return EncoderInput::kHeight;
+  throw InputError(field + ": '" + name + "' is not an encoder input (xyz, occupancy, height)");
+}
+
+std::string encoderInputName(EncoderInput input) {
+  switch (input) {
+    case EncoderInput::kXyz:
+      return "xyz";
+    case EncoderInput::kOccupancy:
+      return "occupancy";
+    case EncoderInput::kHeight:
+      return "height";
+  }
+  return "xyz";
+}
+
 Eigen::Isometry3d Augmentation::transform() const {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -84,6 +103,14 @@ VoxelizedBatch voxelizeBatch(rt::Stream& stream, ops::sparse::CoordinateManager&
   const std::vector<uint64_t>& in_offsets = vox.map->batchOffsets();
   for (size_t f = 0; f + 1 < in_offsets.size(); ++f) out.input_voxels.push_back(in_offsets[f + 1] - in_offsets[f]);
   out.lidar = {vox.map, ops::Tensor::fromHost(context, "frame.voxel_points", n, 3, lidar)};
+  if (voxels.input != EncoderInput::kXyz) {
+    std::vector<float> input(3 * n, 0.0f);
+    for (uint64_t r = 0; r < n; ++r) {
+      input[3 * r] = 1.0f;
+      if (voxels.input == EncoderInput::kHeight) input[3 * r + 1] = lidar[3 * r + 2];
+    }
+    out.encoder_input = ops::Tensor::fromHost(context, "frame.encoder_input", n, 3, input);
+  }
   if (batch.hasWorld()) out.world = ops::Tensor::fromHost(context, "frame.voxel_world", n, 3, world);
   return out;
 }
@@ -94,7 +121,13 @@ EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& ma
   const size_t frames = voxelized.input_voxels.size();
   EncodedBatch out;
   out.input_voxels = voxelized.input_voxels;
-  out.descriptors = encoder.forward(stream, manager, input);
+  if (voxelized.encoder_input.rows() > 0) {
+    const ops::sparse::SparseTensor fed{input.map, voxelized.encoder_input};
+    out.descriptors = encoder.forward(stream, manager, fed);
+    stream.keepAlive(std::make_shared<ops::Tensor>(fed.features));
+  } else {
+    out.descriptors = encoder.forward(stream, manager, input);
+  }
   const ops::sparse::CoordinateMap& query = *out.descriptors.map;
   // The pooled map holds the same cells as the encoder's (three stride-2 floors compose to one
   // stride-8 floor) but may order them differently, hence the lookup by coordinates.

@@ -22,12 +22,28 @@
 
 namespace lightloc::model {
 
+// What the encoder is fed per stride-1 voxel (3 channels). The released encoder reads the kept
+// point's LiDAR-frame xyz; a frozen RANDOM encoder turns absolute xyz into features that change
+// wherever the sensor stands, so the same wall gives other descriptors from another frame
+// (docs/training.md, "Is the information there?"). The other inputs are translation-invariant in
+// x-y, so a cell's descriptor describes its neighbourhood's shape wherever it is seen from.
+enum class EncoderInput {
+  kXyz,        // "xyz": (x, y, z) in metres, as released (needed by imported released weights)
+  kOccupancy,  // "occupancy": (1, 0, 0): which voxels are occupied, nothing else
+  kHeight,     // "height": (1, z, 0): occupancy and the height above the sensor, metres
+};
+
+// "xyz", "occupancy", "height"; InputError naming `field` otherwise.
+EncoderInput parseEncoderInput(const std::string& name, const std::string& field);
+std::string encoderInputName(EncoderInput input);
+
 // Voxelization of a frame: 0.25 m (Oxford-like data) or 0.30 m (NCLT-like data).
 struct VoxelConfig {
   float voxel_size = 0.25f;
   // The released code negates z ("for z-axis up") because Oxford/NCLT LiDAR frames are z-down;
   // z-up data (KITTI, the simulator, BALM) needs no flip, hence the default.
   bool flip_z = false;
+  EncoderInput input = EncoderInput::kXyz;
 };
 
 // The training augmentation of the released code (3.8): yaw with probability 0.5 uniform in
@@ -88,6 +104,7 @@ struct EncodedBatch {
 // point. Split from the encoder so that callers can time the two stages apart.
 struct VoxelizedBatch {
   ops::sparse::SparseTensor lidar;     // stride 1, features = representative LiDAR xyz
+  ops::Tensor encoder_input;           // voxels x 3: what the encoder reads (VoxelConfig::input); empty = xyz
   ops::Tensor world;                   // voxels x 3: their centred world xyz (training; empty otherwise)
   std::vector<uint64_t> input_voxels;  // stride-1 voxels per frame
 };

@@ -46,6 +46,22 @@ std::vector<Eigen::Vector3d> readCentres(const nlohmann::json& meta, const char*
   return out;
 }
 
+// The "voxels" object of model and encoder files; "input" is absent in files written before it
+// existed (they all fed xyz).
+nlohmann::json voxelsJson(const VoxelConfig& voxels) {
+  return {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}, {"input", encoderInputName(voxels.input)}};
+}
+
+VoxelConfig voxelsFromJson(const nlohmann::json& vox, const std::string& source) {
+  VoxelConfig voxels;
+  voxels.voxel_size = field<float>(vox, "voxel_size", source + " voxels");
+  voxels.flip_z = field<bool>(vox, "flip_z", source + " voxels");
+  if (vox.contains("input")) {
+    voxels.input = parseEncoderInput(field<std::string>(vox, "input", source + " voxels"), source + " voxels.input");
+  }
+  return voxels;
+}
+
 const char* poolingName(ops::sparse::GlobalPoolMode mode) {
   return mode == ops::sparse::GlobalPoolMode::Max ? "max" : "average";
 }
@@ -111,7 +127,7 @@ nlohmann::json ModelConfig::toJson() const {
             {"dropout", classifier.dropout}}},
           {"regressor",
            {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
-          {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}},
+          {"voxels", voxelsJson(voxels)},
           {"pooling", poolingName(pooling)},
           {"class_guidance", class_guidance},
           {"coordinate_scale", coordinate_scale}};
@@ -141,8 +157,7 @@ ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& so
   c.regressor.hidden = field<uint64_t>(reg, "hidden", rs);
   c.regressor.head_blocks = field<uint64_t>(reg, "head_blocks", rs);
   const auto vox = field<nlohmann::json>(j, "voxels", source);
-  c.voxels.voxel_size = field<float>(vox, "voxel_size", source + " voxels");
-  c.voxels.flip_z = field<bool>(vox, "flip_z", source + " voxels");
+  c.voxels = voxelsFromJson(vox, source);
   const auto pooling = field<std::string>(j, "pooling", source);
   if (pooling == "average") {
     c.pooling = ops::sparse::GlobalPoolMode::Average;
@@ -244,7 +259,7 @@ void saveEncoder(const std::filesystem::path& path, Encoder& encoder, const Voxe
   file.metadata = {{"kind", "lightloc-encoder"},
                    {"version", kFormatVersion},
                    {"encoder", encoderConfigToJson(encoder.config())},
-                   {"voxels", {{"voxel_size", voxels.voxel_size}, {"flip_z", voxels.flip_z}}}};
+                   {"voxels", voxelsJson(voxels)}};
   if (extra.is_object()) file.metadata["training"] = extra;
   ops::appendModuleTensors(file, encoder, "encoder.");
   ops::writeTensorFile(path, file);
@@ -259,8 +274,7 @@ EncoderFileInfo readEncoderInfo(const std::filesystem::path& path) {
   if (kind == "lightloc-encoder") {
     info.config = encoderConfigFromJson(field<nlohmann::json>(file.metadata, "encoder", source), source);
     const auto vox = field<nlohmann::json>(file.metadata, "voxels", source);
-    info.voxels.voxel_size = field<float>(vox, "voxel_size", source + " voxels");
-    info.voxels.flip_z = field<bool>(vox, "flip_z", source + " voxels");
+    info.voxels = voxelsFromJson(vox, source);
   } else if (kind == "lightloc-model") {
     const ModelConfig c = ModelConfig::fromJson(field<nlohmann::json>(file.metadata, "config", source), source);
     info.config = c.encoder;

@@ -14,6 +14,7 @@ set(LIGHTLOC_TRAIN_SOURCES
   fine_classification.cpp
   backbone_trainer.cpp
   backbone_checkpoint.cpp
+  descriptor_probe.cpp
 )
 add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
 target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model lightloc_data)

@@ -39,6 +39,7 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
           {"classes", classes},
           {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
           {"flip_z", flip_z},
+          {"encoder_input", model::encoderInputName(encoder_input)},
           {"class_guidance", class_guidance},
           {"coordinate_scale", coordinate_scale ? nlohmann::json(*coordinate_scale) : nlohmann::json()},
           {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
@@ -114,6 +115,12 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   model::VoxelConfig voxels;
   voxels.voxel_size = config.voxel_size.value_or(static_cast<float>(manifest.voxel_size));
   voxels.flip_z = config.flip_z;
+  voxels.input = config.encoder_input;
+  if (!config.encoder_file.empty() && model::readEncoderInfo(config.encoder_file).voxels.input != voxels.input) {
+    throw InputError(config.encoder_file.string() + ": the encoder was made for input '" +
+                     model::encoderInputName(model::readEncoderInfo(config.encoder_file).voxels.input) +
+                     "', not '" + model::encoderInputName(voxels.input) + "' (--encoder-input)");
+  }
   model::EncoderConfig encoder_config = config.encoder_config;
   if (!config.encoder_file.empty()) encoder_config = model::readEncoderInfo(config.encoder_file).config;
   config.encoder_config = encoder_config;

@@ -30,6 +30,7 @@ struct SceneTrainingConfig {
   uint32_t classes = 25;                 // k1 K-means clusters
   std::optional<float> voxel_size;       // default: the manifest's
   bool flip_z = false;
+  model::EncoderInput encoder_input = model::EncoderInput::kXyz;  // what the encoder reads per voxel
   bool class_guidance = true;            // false: the "w/o SCG" ablation
   // Regressor output unit (ModelConfig::coordinate_scale); default: the RMS distance of the
   // training positions from their mean, rounded up to whole metres. 1 = metres as released.

@@ -3,6 +3,7 @@
 #include "lightloc/model/frame_input.h"
 
 #include "runtime/error.h"
+#include "runtime/stream.h"
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>
@@ -150,6 +151,72 @@ TEST_F(FrameInputTest, RefusesEmptyScansNaNPointsAndMixedBatches) {
   FrameBatch mixed;
   mixed.add(randomScan(10, 1), &p, Eigen::Vector3d::Zero(), {}, {}, "a");
   EXPECT_THROW(mixed.add(randomScan(10, 2), nullptr, Eigen::Vector3d::Zero(), {}, {}, "b"), InputError);
+}
+
+}  // namespace
+}  // namespace lightloc::model
+
+namespace lightloc::model {
+namespace {
+
+// The descriptors of the cells of a scan, keyed by cell coordinates relative to `shift_cells`.
+std::map<std::tuple<int, int, int>, std::vector<float>> descriptorsByCell(rt::Context& context, Encoder& encoder,
+                                                                          const std::vector<Eigen::Vector4f>& scan,
+                                                                          const VoxelConfig& voxels,
+                                                                          const Eigen::Vector3i& shift_cells) {
+  rt::Stream stream(context);
+  ops::sparse::CoordinateManager manager(context);
+  FrameBatch batch;
+  batch.add(scan, nullptr, Eigen::Vector3d::Zero(), {}, voxels, "scan");
+  const EncodedBatch encoded = encodeBatch(stream, manager, encoder, batch, voxels);
+  stream.submitAndWait();
+  const std::vector<int32_t> coords = encoded.descriptors.map->coordinates().downloadInts();
+  const std::vector<float> features = encoded.descriptors.features.download();
+  const uint64_t c = encoder.outChannels();
+  std::map<std::tuple<int, int, int>, std::vector<float>> out;
+  for (uint64_t r = 0; r < encoded.descriptors.rows(); ++r) {
+    out[{coords[4 * r + 1] - 8 * shift_cells.x(), coords[4 * r + 2] - 8 * shift_cells.y(),
+         coords[4 * r + 3] - 8 * shift_cells.z()}] = {features.begin() + long(r * c), features.begin() + long((r + 1) * c)};
+  }
+  return out;
+}
+
+// Occupancy and height inputs make a cell's descriptor independent of where the scan lies in x-y
+// (a shift by whole cells gives the same descriptors); the released xyz input does not.
+TEST_F(FrameInputTest, OccupancyAndHeightInputsAreTranslationInvariantInXY) {
+  EncoderConfig config = tinyEncoder();
+  config.init = EncoderInit::kHeNormal;
+  config.seed = 4;
+  Encoder encoder(context(), config);
+  const std::vector<Eigen::Vector4f> scan = randomScan(3000, 12);
+  std::vector<Eigen::Vector4f> shifted = scan;
+  const Eigen::Vector3i cells(2, -3, 0);  // 2 m cells at 0.25 m voxels
+  for (auto& p : shifted) p.head<3>() += 2.0f * cells.cast<float>();
+  for (const EncoderInput input : {EncoderInput::kXyz, EncoderInput::kOccupancy, EncoderInput::kHeight}) {
+    VoxelConfig voxels;
+    voxels.input = input;
+    const auto a = descriptorsByCell(context(), encoder, scan, voxels, Eigen::Vector3i::Zero());
+    const auto b = descriptorsByCell(context(), encoder, shifted, voxels, cells);
+    ASSERT_EQ(a.size(), b.size());
+    double largest = 0.0, difference = 0.0;
+    for (const auto& [cell, d] : a) {
+      const auto it = b.find(cell);
+      ASSERT_NE(it, b.end());
+      for (size_t k = 0; k < d.size(); ++k) {
+        largest = std::max(largest, double(std::abs(d[k])));
+        difference = std::max(difference, double(std::abs(d[k] - it->second[k])));
+      }
+    }
+    SCOPED_TRACE(encoderInputName(input));
+    ASSERT_GT(largest, 0.0);
+    if (input == EncoderInput::kXyz) {
+      EXPECT_GT(difference, 0.05 * largest);
+    } else {
+      EXPECT_LT(difference, 1e-4 * largest);
+    }
+  }
+  EXPECT_EQ(parseEncoderInput("height", "--encoder-input"), EncoderInput::kHeight);
+  EXPECT_THROW(parseEncoderInput("rgb", "--encoder-input"), InputError);
 }
 
 }  // namespace

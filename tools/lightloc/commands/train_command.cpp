@@ -25,6 +25,7 @@ struct TrainArgs {
   std::string encoder;
   bool random_encoder = false;
   std::string encoder_init = "minkowski";
+  std::string encoder_input = "xyz";
   std::vector<uint32_t> widths;
   train::SceneTrainingConfig config;
   std::optional<float> voxel_size;
@@ -61,6 +62,7 @@ int runTrain(TrainArgs& args) {
   config.scr.rsd.second_stage =
       args.second_stage == "released" ? train::RsdSecondStage::kReleased : train::RsdSecondStage::kIntended;
   config.pooling = args.pooling == "max" ? ops::sparse::GlobalPoolMode::Max : ops::sparse::GlobalPoolMode::Average;
+  config.encoder_input = model::parseEncoderInput(args.encoder_input, "--encoder-input");
   if (args.random_encoder) {
     config.encoder_config.init = args.encoder_init == "he" ? model::EncoderInit::kHeNormal : model::EncoderInit::kMinkowski;
     if (!args.widths.empty()) {
@@ -142,6 +144,9 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_option("--encoder-init", args->encoder_init,
                  "With --random-encoder: he (features that depend on the input) or minkowski (as released)")
       ->capture_default_str()->check(CLI::IsMember({"he", "minkowski"}));
+  app.add_option("--encoder-input", args->encoder_input,
+                 "What the encoder reads per voxel: xyz (released), occupancy, height (docs/training.md)")
+      ->capture_default_str()->check(CLI::IsMember({"xyz", "occupancy", "height"}));
   app.add_option("--calibration-frames", c.calibration_frames,
                  "With --random-encoder: frames on which its descriptors are scaled to unit RMS norm (0 = off)")
       ->capture_default_str();
