@@ -225,6 +225,18 @@ ProbeRows withContextAsDescriptor(const ProbeRows& rows) {
 
 }  // namespace
 
+std::vector<Eigen::Vector3d> nearestNeighbourTargets(const ProbeRows& train, const ProbeRows& query, uint32_t classes,
+                                                     bool use_context, bool exclude_same_frame, SearchClasses search) {
+  ProbeRows t = use_context ? withContextAsDescriptor(train) : train;
+  ProbeRows q = use_context ? withContextAsDescriptor(query) : query;
+  if (search == SearchClasses::kPredicted) q.true_class = q.predicted_class;
+  if (search == SearchClasses::kAll) {
+    std::fill(t.true_class.begin(), t.true_class.end(), 0u);
+    std::fill(q.true_class.begin(), q.true_class.end(), 0u);
+  }
+  return nearestDescriptor(t, q, classes, exclude_same_frame);
+}
+
 ProbeScore scorePredictions(const std::vector<Eigen::Vector3d>& predicted, const std::vector<Eigen::Vector3d>& target) {
   if (predicted.size() != target.size()) throw Error("scorePredictions: sizes differ");
   ProbeScore s;
@@ -269,6 +281,7 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
     const std::vector<float> lidar = encoded.lidar_points.download();
     const std::vector<float> world = encoded.world_points.download();
     const std::vector<float> predicted = prediction.coordinates.download();
+    const uint32_t predicted_class = model::classConfidence(prediction.logits.download(), 1, model.classes()).at(0).first;
     const std::size_t n = lidar.size() / 3;
     std::vector<std::size_t> order(n);
     std::iota(order.begin(), order.end(), std::size_t{0});
@@ -280,6 +293,7 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
     for (const std::size_t r : order) {
       rows.frame.push_back(static_cast<uint32_t>(f));
       rows.true_class.push_back(cls);
+      rows.predicted_class.push_back(predicted_class);
       rows.descriptor.insert(rows.descriptor.end(), descriptors.begin() + long(r * rows.channels),
                              descriptors.begin() + long((r + 1) * rows.channels));
       rows.lidar.emplace_back(lidar[3 * r], lidar[3 * r + 1], lidar[3 * r + 2]);

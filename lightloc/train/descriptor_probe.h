@@ -28,6 +28,7 @@ struct ProbeRows {
   uint64_t channels = 0;
   std::vector<uint32_t> frame;            // per row: index of its frame in the collected set
   std::vector<uint32_t> true_class;       // per row: nearest centre (x-y) of the frame's true position
+  std::vector<uint32_t> predicted_class;  // per row: the model's classifier's decision for the frame
   std::vector<float> descriptor;          // rows x channels, the frozen encoder's output
   std::vector<Eigen::Vector3d> lidar;     // the voxel's pooled LiDAR point (the solver's source)
   std::vector<Eigen::Vector3d> target;    // its pooled world point, mean-centred metres
@@ -71,6 +72,20 @@ struct ProbeResult {
 // memorisation probe; on the training set it skips the row's own frame); then the trained
 // regressor. Classes are the true ones.
 std::vector<ProbeResult> runProbes(const ProbeRows& train, const ProbeRows& test, uint32_t classes, double ridge);
+
+// Which classes the nearest-neighbour search may look in for a query row.
+enum class SearchClasses {
+  kTrue,       // the frame's true cluster (the information probe)
+  kPredicted,  // the classifier's decision (what a deployed memory would do)
+  kAll,        // every training row (no classification guidance)
+};
+
+// Each query row's prediction by the nearest training row of the same class: by descriptor, or by
+// the occupancy context when `use_context` (the memorisation probes of runProbes; a query row of
+// the training set itself skips its own frame when `exclude_same_frame`).
+std::vector<Eigen::Vector3d> nearestNeighbourTargets(const ProbeRows& train, const ProbeRows& query, uint32_t classes,
+                                                     bool use_context, bool exclude_same_frame,
+                                                     SearchClasses search = SearchClasses::kTrue);
 
 // Scores predictions against targets.
 ProbeScore scorePredictions(const std::vector<Eigen::Vector3d>& predicted, const std::vector<Eigen::Vector3d>& target);

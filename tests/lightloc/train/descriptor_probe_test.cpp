@@ -27,6 +27,7 @@ ProbeRows syntheticRows(uint32_t frames, uint32_t voxels, uint64_t seed) {
       const Eigen::Vector3d w(10.0 * k + 200.0 * c, 5.0 * (k % 3), 0.0);  // the place's world point
       rows.frame.push_back(f);
       rows.true_class.push_back(c);
+      rows.predicted_class.push_back(c);
       for (int d = 0; d < 16; ++d) rows.descriptor.push_back(d == k ? 1.0f : 0.0f);
       rows.lidar.push_back(r.transpose() * (w - t));
       rows.target.push_back(w);

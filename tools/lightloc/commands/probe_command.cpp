@@ -4,6 +4,8 @@
 #include "lightloc/data/atomic_write.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
+#include "lightloc/localize/metrics_accumulator.h"
+#include "lightloc/localize/pose_solver.h"
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/descriptor_probe.h"
 #include "runtime/context.h"
@@ -27,6 +29,8 @@ struct ProbeArgs {
   std::string model;
   std::string out;
   uint32_t voxels_per_frame = 128;
+  uint32_t test_voxels_per_frame = 0;  // 0 = voxels_per_frame
+  bool solve = false;
   uint32_t frame_step = 1;
   double ridge = 1e-3;
   uint64_t seed = 1;
@@ -52,7 +56,7 @@ ProbeFrames probeFrames(const std::vector<data::SequenceSpec>& specs, uint32_t s
 }
 
 train::ProbeRows collect(rt::Context& context, model::LightLocModel& model, const ProbeFrames& frames,
-                         const ProbeArgs& args, const std::string& label) {
+                         const ProbeArgs& args, const std::string& label, uint32_t voxels_per_frame) {
   ProgressBar bar(label, frames.poses.size(), "frames");
   const auto start = std::chrono::steady_clock::now();
   return train::collectProbeRows(
@@ -61,13 +65,60 @@ train::ProbeRows collect(rt::Context& context, model::LightLocModel& model, cons
         const auto [s, i] = frames.frames[f];
         return frames.sequences[s].loadPoints(i).points;
       },
-      frames.poses, args.voxels_per_frame, args.seed, [&](std::size_t done, std::size_t) {
+      frames.poses, voxels_per_frame, args.seed, [&](std::size_t done, std::size_t) {
         bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       });
 }
 
 nlohmann::json scoreJson(const train::ProbeScore& s) {
   return {{"l1_m", s.l1}, {"median_error_m", s.median_error}, {"within_2m", s.within_2m}};
+}
+
+// Pose errors when a predictor's scene coordinates of every test frame go through the solver
+// (SC2-PCR, its defaults): does its accuracy suffice for a pose?
+nlohmann::json solvePoses(const model::LightLocModel& model, const train::ProbeRows& train,
+                          const train::ProbeRows& test, const ProbeFrames& frames) {
+  const uint32_t classes = static_cast<uint32_t>(model.classes());
+  const std::vector<std::pair<std::string, std::vector<Eigen::Vector3d>>> predictors = {
+      {"nearest occupancy context in true class", train::nearestNeighbourTargets(train, test, classes, true, false)},
+      {"nearest descriptor in true class", train::nearestNeighbourTargets(train, test, classes, false, false)},
+      {"nearest descriptor in predicted class",
+       train::nearestNeighbourTargets(train, test, classes, false, false, train::SearchClasses::kPredicted)},
+      {"nearest descriptor, any class (no SCG)",
+       train::nearestNeighbourTargets(train, test, classes, false, false, train::SearchClasses::kAll)},
+      {"trained regressor (the model)", test.model},
+      {"ground truth (oracle)", test.target}};
+  std::printf("\nposes from the test frames' predicted scene coordinates (SC2-PCR defaults):\n");
+  std::printf("%-40s %9s %9s %9s %9s %8s\n", "predictor", "mean m", "median m", "mean deg", "med deg", "no pose");
+  nlohmann::json out = nlohmann::json::array();
+  localize::MetricsAccumulator metrics_of_all;
+  for (const auto& [name, predicted] : predictors) {
+    localize::MetricsAccumulator metrics;
+    for (std::size_t f = 0; f < frames.poses.size(); ++f) {
+      std::vector<std::size_t> rows;
+      for (std::size_t r = 0; r < test.rows(); ++r)
+        if (test.frame[r] == f) rows.push_back(r);
+      Eigen::Matrix3Xd source(3, long(rows.size())), target(3, long(rows.size()));
+      for (std::size_t i = 0; i < rows.size(); ++i) {
+        source.col(long(i)) = test.lidar[rows[i]];
+        target.col(long(i)) = predicted[rows[i]];
+      }
+      Eigen::Isometry3d truth = frames.poses[f];
+      truth.translation() -= model.mean;
+      const localize::PoseEstimate estimate =
+          rows.size() >= 3 ? localize::solvePose(source, target, localize::SolverConfig{}) : localize::PoseEstimate{};
+      if (estimate.ok) {
+        metrics.add("test", f, truth, estimate.pose);
+      } else {
+        metrics.addFailure("test");
+      }
+    }
+    const localize::ErrorStatistics s = metrics.summary().overall;
+    std::printf("%-40s %9.2f %9.2f %9.2f %9.2f %8zu\n", name.c_str(), s.mean_position_m, s.median_position_m,
+                s.mean_orientation_deg, s.median_orientation_deg, s.failures);
+    out.push_back({{"name", name}, {"statistics", localize::toJson(s)}});
+  }
+  return out;
 }
 
 int runProbe(const ProbeArgs& args) {
@@ -82,8 +133,9 @@ int runProbe(const ProbeArgs& args) {
   std::fprintf(stderr, "probe: %s on %s: %zu training and %zu test frames, %u voxels each\n", args.model.c_str(),
                context->description().name.c_str(), train_frames.poses.size(), test_frames.poses.size(),
                args.voxels_per_frame);
-  const train::ProbeRows train_rows = collect(*context, *model, train_frames, args, "train");
-  const train::ProbeRows test_rows = collect(*context, *model, test_frames, args, "test");
+  const train::ProbeRows train_rows = collect(*context, *model, train_frames, args, "train", args.voxels_per_frame);
+  const train::ProbeRows test_rows = collect(*context, *model, test_frames, args, "test",
+                                             args.test_voxels_per_frame ? args.test_voxels_per_frame : args.voxels_per_frame);
   const auto results = train::runProbes(train_rows, test_rows, static_cast<uint32_t>(model->classes()), args.ridge);
 
   std::printf("%-40s %28s   %28s\n", "", "training frames (fit)", "test frames");
@@ -99,6 +151,7 @@ int runProbe(const ProbeArgs& args) {
   }
   std::printf("classes are the frames' true clusters (the model row uses the classifier's); L1 = |dx|+|dy|+|dz| as "
               "the SCR loss; '<=2 m' = share of voxels within the solver's inlier threshold\n");
+  if (args.solve) json["poses"] = solvePoses(*model, train_rows, test_rows, test_frames);
   if (!args.out.empty()) {
     data::writeFileAtomically(args.out, json.dump(2) + "\n");
     std::printf("probe: %s\n", args.out.c_str());
@@ -119,6 +172,9 @@ std::function<int()> setupProbe(CLI::App& app) {
   app.add_option("--frame-step", args->frame_step, "Use every N-th frame")->capture_default_str()->check(CLI::Range(1, 1 << 20));
   app.add_option("--ridge", args->ridge, "Ridge penalty relative to the mean feature variance")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--test-voxels-per-frame", args->test_voxels_per_frame,
+                 "Voxels kept per test frame (default: --voxels-per-frame; use a large number for --solve)");
+  app.add_flag("--solve", args->solve, "Also solve every test frame's pose from each predictor's scene coordinates");
   app.add_option("--seed", args->seed, "Seed of the voxel sampling")->capture_default_str();
   app.add_option("--out", args->out, "Also write the results as JSON to this file");
   return [args] { return runProbe(*args); };
