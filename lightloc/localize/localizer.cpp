@@ -7,6 +7,7 @@
 #include "runtime/error.h"
 #include "runtime/stream.h"
 
+#include <algorithm>
 #include <chrono>
 #include <vector>
 
@@ -36,6 +37,15 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
     throw InputError(where + "min_correspondences must be at least 3, got " +
                      std::to_string(options.min_correspondences));
   }
+}
+
+// The `count` most probable classes, most probable first (ties to the lower index).
+std::vector<uint32_t> searchClasses(const std::vector<float>& probabilities, uint32_t count) {
+  std::vector<uint32_t> order(probabilities.size());
+  for (uint32_t c = 0; c < order.size(); ++c) order[c] = c;
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return probabilities[a] > probabilities[b]; });
+  order.resize(std::min<std::size_t>(order.size(), std::max<uint32_t>(count, 1)));
+  return order;
 }
 
 }  // namespace
@@ -129,6 +139,13 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   Clock::time_point predicted_at = Clock::now();
 
   const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
+  // A memory model searches the memory of each of its most probable classes (searchClasses).
+  std::vector<uint32_t> memory_classes;
+  std::vector<float> descriptors;
+  if (!truth && config.regressor_kind == model::RegressorKind::kMemory) {
+    memory_classes = searchClasses(model::softmaxRows(logits, 1, model.classes()), options_.memory_classes);
+    descriptors = encoded.descriptors.features.download();
+  }
   result.predicted_class = predicted_class;
   result.confidence = confidence;
   result.class_centre = model.centres.at(predicted_class) + model.mean;
@@ -155,21 +172,36 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   // unflipped poses, so the solved transform is the dataset's own sensor-to-world pose.
   Eigen::Matrix3Xd source(3, n), target(3, n);
   for (std::size_t r = 0; r < n; ++r) {
-    for (int k = 0; k < 3; ++k) {
-      source(k, r) = lidar[3 * r + k];
-      target(k, r) = coordinates[3 * r + k];
-    }
+    for (int k = 0; k < 3; ++k) source(k, r) = lidar[3 * r + k];
   }
-  if (oracle) degradeOracle(target, *oracle, frame_key);
+  auto setTarget = [&](const std::vector<float>& values) {
+    for (std::size_t r = 0; r < n; ++r)
+      for (int k = 0; k < 3; ++k) target(k, r) = values[3 * r + k];
+    if (oracle) degradeOracle(target, *oracle, frame_key);
+  };
+  if (memory_classes.empty()) setTarget(coordinates);
   if (n < options_.min_correspondences) {
     result.status = LocalizationStatus::kTooFewCorrespondences;
     result.failure = std::to_string(n) + " correspondences (stride-8 voxels), fewer than the " +
                      std::to_string(options_.min_correspondences) + " required";
-  } else if (!target.allFinite()) {
+  } else if (memory_classes.empty() && !target.allFinite()) {
     result.status = LocalizationStatus::kSolverFailed;
     result.failure = "the model predicted non-finite world coordinates";
   } else {
-    const PoseEstimate estimate = solvePose(source, target, options_.solver);
+    PoseEstimate estimate;
+    if (memory_classes.empty()) {
+      estimate = solvePose(source, target, options_.solver);
+    } else {
+      // The pose of the class whose memory supports it best (most inliers): a wrong class's
+      // coordinates agree on no pose, so its inlier count stays at chance.
+      estimate.failure = "no class's memory gave a pose";
+      for (const uint32_t c : memory_classes) {
+        setTarget(model::memoryCoordinates(model, descriptors, c));
+        const PoseEstimate candidate = solvePose(source, target, options_.solver);
+        if (candidate.ok && (!estimate.ok || candidate.inliers > estimate.inliers)) estimate = candidate;
+        if (!estimate.ok && !candidate.ok) estimate.failure = candidate.failure;
+      }
+    }
     result.inliers = estimate.inliers;
     result.inlier_ratio = estimate.inlier_ratio;
     if (estimate.ok) {

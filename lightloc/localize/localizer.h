@@ -33,6 +33,10 @@ struct LocalizerOptions {
   // Frames with fewer stride-8 correspondences than this fail before the solver runs: a handful of
   // 2 m cells cannot outvote wrong predictions.
   std::size_t min_correspondences = 10;
+  // Memory-regressor models: the memories of this many most probable classes are searched and the
+  // pose with the most inliers is kept (a misclassified frame still finds its place; cost: one
+  // lookup and one solve per class). 1 = the predicted class only.
+  uint32_t memory_classes = 5;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`

@@ -130,7 +130,8 @@ nlohmann::json ModelConfig::toJson() const {
           {"voxels", voxelsJson(voxels)},
           {"pooling", poolingName(pooling)},
           {"class_guidance", class_guidance},
-          {"coordinate_scale", coordinate_scale}};
+          {"coordinate_scale", coordinate_scale},
+          {"regressor_kind", regressor_kind == RegressorKind::kMemory ? "memory" : "mlp"}};
   if (hierarchy) {
     j["hierarchy"] = {{"in_features", hierarchy->in_features},
                       {"level1_classes", hierarchy->level1_classes},
@@ -168,6 +169,13 @@ ModelConfig ModelConfig::fromJson(const nlohmann::json& j, const std::string& so
   }
   c.class_guidance = j.contains("class_guidance") ? field<bool>(j, "class_guidance", source) : true;
   c.coordinate_scale = j.contains("coordinate_scale") ? field<float>(j, "coordinate_scale", source) : 1.0f;
+  if (j.contains("regressor_kind")) {
+    const auto kind = field<std::string>(j, "regressor_kind", source);
+    if (kind != "mlp" && kind != "memory") {
+      throw InputError(source + ": regressor_kind must be 'mlp' or 'memory', not '" + kind + "'");
+    }
+    c.regressor_kind = kind == "memory" ? RegressorKind::kMemory : RegressorKind::kMlp;
+  }
   if (j.contains("hierarchy")) {
     const auto h = field<nlohmann::json>(j, "hierarchy", source);
     const std::string hs = source + " hierarchy";
@@ -211,6 +219,10 @@ void LightLocModel::save(const std::filesystem::path& path, const nlohmann::json
                    {"mean", {mean.x(), mean.y(), mean.z()}},
                    {"centres", centres_json}};
   if (extra.is_object()) file.metadata["training"] = extra;
+  if (config_.regressor_kind == RegressorKind::kMemory) {
+    if (memory.rows() == 0) throw Error("model: a memory-regressor model cannot be saved with an empty memory");
+    memory.appendTo(file);
+  }
   ops::appendModuleTensors(file, *encoder_, "encoder.");
   ops::appendModuleTensors(file, *classifier_, "cls_heads.");
   ops::appendModuleTensors(file, *regressor_, "reg_heads.");
@@ -246,6 +258,10 @@ std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const s
   ops::loadModuleTensors(file, *model->encoder_, "encoder.", source);
   ops::loadModuleTensors(file, *model->classifier_, "cls_heads.", source);
   ops::loadModuleTensors(file, *model->regressor_, "reg_heads.", source);
+  if (model->config_.regressor_kind == RegressorKind::kMemory) {
+    model->memory = SceneMemory::read(file, source, model->encoder_->outChannels(),
+                                      static_cast<uint32_t>(model->classes()));
+  }
   if (model->fine_classifier_) {
     model->fine_centres = readCentres(meta, "fine_centres", model->fine_centres.size(), source);
     ops::loadModuleTensors(file, *model->fine_classifier_, "cls2_heads.", source);
@@ -313,9 +329,14 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   ops::Tensor gathered(context, "predict.row_class", row_frame.size(), model.classes());
   ops::Tensor input(context, "predict.regressor_input", row_frame.size(), model.config().regressor.channels);
   regressorInput(stream, p.class_feature, index, batch.descriptors.features, gathered, input);
-  const ops::Tensor& scaled = model.regressor().forward(stream, input, {false, nullptr});
-  p.coordinates = ops::Tensor(context, "predict.coordinates", scaled.rows(), 3);
-  ops::scale(stream, scaled, model.config().coordinate_scale, p.coordinates);
+  if (model.config().regressor_kind == RegressorKind::kMemory) {
+    // The memory looks up on the host (memoryCoordinates) once the class is known.
+    p.coordinates = ops::Tensor(context, "predict.coordinates", row_frame.size(), 3);
+  } else {
+    const ops::Tensor& scaled = model.regressor().forward(stream, input, {false, nullptr});
+    p.coordinates = ops::Tensor(context, "predict.coordinates", scaled.rows(), 3);
+    ops::scale(stream, scaled, model.config().coordinate_scale, p.coordinates);
+  }
   stream.keepAlive(std::make_shared<ops::Tensor>(index.index));
   stream.keepAlive(std::make_shared<ops::Tensor>(index.offsets));
   stream.keepAlive(std::make_shared<ops::Tensor>(index.sources));
@@ -335,6 +356,12 @@ const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const o
   stream.keepAlive(probabilities);
   stream.keepAlive(input);
   return head.forward(stream, *input, {false, nullptr});
+}
+
+std::vector<float> memoryCoordinates(const LightLocModel& model, const std::vector<float>& descriptors,
+                                     uint32_t predicted_class) {
+  const uint64_t channels = model.memory.channels();
+  return model.memory.lookup(descriptors, channels ? descriptors.size() / channels : 0, predicted_class);
 }
 
 std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,

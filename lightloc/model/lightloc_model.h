@@ -12,6 +12,7 @@
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/hierarchical_head.h"
 #include "lightloc/model/regressor_head.h"
+#include "lightloc/model/scene_memory.h"
 #include "ops/gather.h"
 #include "ops/sparse/sparse_pooling.h"
 
@@ -25,6 +26,10 @@
 #include <vector>
 
 namespace lightloc::model {
+
+// How the model turns a voxel's [class, descriptor] into a world coordinate: the released MLP
+// regression head, or the scene memory (nearest stored descriptor of the predicted class).
+enum class RegressorKind { kMlp, kMemory };
 
 // Everything that fixes the model's shapes and its input.
 struct ModelConfig {
@@ -41,6 +46,7 @@ struct ModelConfig {
   // The regressor predicts (world - mean) / coordinate_scale. 1 is the released code (metres);
   // a scale near the scene's extent puts targets near unit size, which trains much faster.
   float coordinate_scale = 1.0f;
+  RegressorKind regressor_kind = RegressorKind::kMlp;  // "regressor_kind" (absent in older files: mlp)
   // The level-2 classifier; absent (files written before it existed) = no hierarchy. Its
   // in_features and level1_classes must equal the classifier's.
   std::optional<HierarchicalHeadConfig> hierarchy;
@@ -77,6 +83,8 @@ class LightLocModel {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   // K-means centres of the mean-centred training positions, one per class.
   std::vector<Eigen::Vector3d> centres;
+  // Memory-regressor models only (config().regressor_kind): the stored training voxels.
+  SceneMemory memory;
   // Hierarchical models only: the k1 * k2 fine centres (mean-centred), flat index l1 * k2 + l2.
   std::vector<Eigen::Vector3d> fine_centres;
 
@@ -116,7 +124,8 @@ struct Prediction {
   ops::Tensor coordinates;   // rows x 3: predicted world coordinates, mean-centred
 };
 
-// Records the classifier and the regressor in inference mode on `batch`; valid after submit.
+// Records the classifier and the regressor in inference mode on `batch`; valid after submit. For a
+// memory-regressor model the coordinates are left to memoryCoordinates (they need the class).
 Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch& batch);
 
 // Records the regressor input [class_feature of the row's frame | descriptor] for `rows` rows
@@ -130,6 +139,11 @@ void regressorInput(rt::Stream& stream, const ops::Tensor& class_feature, const 
 // owned by the head, valid after submit). Error when the model is not hierarchical.
 const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const ops::Tensor& pooled,
                                const std::vector<float>& level1_probabilities);
+
+// A memory-regressor model's predicted coordinates (rows x 3, mean-centred metres) for one frame's
+// downloaded descriptors, searched in class `predicted_class`.
+std::vector<float> memoryCoordinates(const LightLocModel& model, const std::vector<float>& descriptors,
+                                     uint32_t predicted_class);
 
 // Softmax confidence per frame of the predicted class (host, from downloaded logits).
 std::vector<std::pair<uint32_t, double>> classConfidence(const std::vector<float>& logits, uint64_t frames,

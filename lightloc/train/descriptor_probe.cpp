@@ -280,8 +280,10 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
     const std::vector<float> descriptors = encoded.descriptors.features.download();
     const std::vector<float> lidar = encoded.lidar_points.download();
     const std::vector<float> world = encoded.world_points.download();
-    const std::vector<float> predicted = prediction.coordinates.download();
     const uint32_t predicted_class = model::classConfidence(prediction.logits.download(), 1, model.classes()).at(0).first;
+    const std::vector<float> predicted = model.config().regressor_kind == model::RegressorKind::kMemory
+                                             ? model::memoryCoordinates(model, descriptors, predicted_class)
+                                             : prediction.coordinates.download();
     const std::size_t n = lidar.size() / 3;
     std::vector<std::size_t> order(n);
     std::iota(order.begin(), order.end(), std::size_t{0});

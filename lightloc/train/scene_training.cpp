@@ -41,6 +41,7 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
           {"flip_z", flip_z},
           {"encoder_input", model::encoderInputName(encoder_input)},
           {"class_guidance", class_guidance},
+          {"regressor", regressor == model::RegressorKind::kMemory ? "memory" : "mlp"},
           {"coordinate_scale", coordinate_scale ? nlohmann::json(*coordinate_scale) : nlohmann::json()},
           {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
           {"features",
@@ -128,6 +129,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   mc.voxels = voxels;
   mc.pooling = config.pooling;
   mc.class_guidance = config.class_guidance;
+  mc.regressor_kind = config.regressor;
   if (hierarchical) {
     model::HierarchicalHeadConfig hc;
     hc.in_features = mc.classifier.in_features;
@@ -247,11 +249,32 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     checkpoint();
   }
 
-  // SCR.
-  scr.computeClassFeatures();
+  if (config.regressor == model::RegressorKind::kMemory) {
+    // The scene memory: the cached descriptors with their targets (in metres) and frames' classes.
+    const auto start_memory = std::chrono::steady_clock::now();
+    const std::vector<float> descriptors = features.descriptors->download();
+    std::vector<float> coordinates = features.targets->download();
+    for (float& v : coordinates) v *= mc.coordinate_scale;
+    std::vector<uint32_t> row_class(features.descriptors->rows(), 0);
+    for (const CachedFrame& entry : features.cached) {
+      const auto cls = static_cast<uint32_t>(config.class_guidance ? clusters.labels[entry.frame] : 0);
+      for (uint64_t r = 0; r < entry.rows; ++r) row_class[entry.first_row + r] = cls;
+    }
+    model.memory = model::SceneMemory::build(model.encoder().outChannels(), config.classes, descriptors, coordinates,
+                                             row_class);
+    const double memory_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_memory).count();
+    log["memory"] = {{"rows", model.memory.rows()}, {"seconds", memory_seconds}};
+    say("Scene memory: " + std::to_string(model.memory.rows()) + " voxels of " + std::to_string(set.frames.size()) +
+        " frames x " + std::to_string(config.features.scr_passes) + " passes");
+  }
+
+  // SCR (the MLP regressor only).
+  if (config.regressor == model::RegressorKind::kMlp) scr.computeClassFeatures();
   const uint64_t scr_total = scr.estimatedSteps(progress.scr_next_epoch);
   uint64_t scr_done = 0;
-  for (uint32_t e = progress.scr_next_epoch; e < config.scr.epochs; ++e) {
+  for (uint32_t e = progress.scr_next_epoch; config.regressor == model::RegressorKind::kMlp && e < config.scr.epochs;
+       ++e) {
     const ScrEpoch r = scr.runEpoch(e, [&](uint64_t, uint64_t, double loss) {
       ++scr_done;
       if (events.progress) events.progress("scr", std::min(scr_done, scr_total), scr_total, loss);

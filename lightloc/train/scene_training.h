@@ -32,6 +32,9 @@ struct SceneTrainingConfig {
   bool flip_z = false;
   model::EncoderInput encoder_input = model::EncoderInput::kXyz;  // what the encoder reads per voxel
   bool class_guidance = true;            // false: the "w/o SCG" ablation
+  // The regressor: the released MLP trained by SCR (+ RSD), or the scene memory built from the SCR
+  // descriptor cache (no SCR steps; docs/training.md, "The scene memory").
+  model::RegressorKind regressor = model::RegressorKind::kMlp;
   // Regressor output unit (ModelConfig::coordinate_scale); default: the RMS distance of the
   // training positions from their mean, rounded up to whole metres. 1 = metres as released.
   std::optional<float> coordinate_scale;

@@ -60,3 +60,15 @@ oracle_exact "$work/oracle_ransac/metrics.json" "ransac"
   --frames-per-step 4 --voxels-per-frame 16 --cache-voxels 64
 "$cli" eval --model "$work/flip.llt" --manifest "$work/scene/manifest.json" --oracle --out "$work/oracle_flip"
 oracle_exact "$work/oracle_flip/metrics.json" "flip-z"
+# The scene memory through the CLI: trains without SCR steps, localizes every frame it can, and
+# is scored with its baselines like any model.
+"$cli" train --manifest "$work/scene/manifest.json" --out "$work/memory.llt" --random-encoder --encoder-init he \
+  --widths 4,6,8,12,12,12,12,16,16 --classes 4 --scg-epochs 2 --scg-batch 8 --regressor memory --cache-voxels 64 \
+  | grep -q "scene memory: [0-9]* voxels"
+"$cli" eval --model "$work/memory.llt" --manifest "$work/scene/manifest.json" --out "$work/memory_eval"
+/usr/bin/python3 - "$work/memory_eval/metrics.json" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))
+assert m["metrics"]["overall"]["frames"] == m["frames"]["overall"]["frames"] > 0
+assert "class_centre" in m["baselines"]
+PY

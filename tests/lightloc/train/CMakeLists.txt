@@ -16,3 +16,8 @@ lightloc_add_test(lightloc_scene_training_tests
   SOURCES row_store_test.cpp scene_training_test.cpp ../data/sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim
   GPU)
+# A model that localizes: the scene memory trained on a small simulated street (<= 120 s).
+lightloc_add_test(lightloc_scene_memory_tests
+  SOURCES scene_memory_training_test.cpp ../data/sim/sim_test_scene.cpp
+  LIBS lightloc_train lightloc_sim lightloc_localize
+  GPU)

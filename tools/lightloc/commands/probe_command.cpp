@@ -84,8 +84,7 @@ nlohmann::json solvePoses(const model::LightLocModel& model, const train::ProbeR
       {"nearest descriptor in true class", train::nearestNeighbourTargets(train, test, classes, false, false)},
       {"nearest descriptor in predicted class",
        train::nearestNeighbourTargets(train, test, classes, false, false, train::SearchClasses::kPredicted)},
-      {"nearest descriptor, any class (no SCG)",
-       train::nearestNeighbourTargets(train, test, classes, false, false, train::SearchClasses::kAll)},
+
       {"trained regressor (the model)", test.model},
       {"ground truth (oracle)", test.target}};
   std::printf("\nposes from the test frames' predicted scene coordinates (SC2-PCR defaults):\n");

@@ -26,6 +26,7 @@ struct TrainArgs {
   bool random_encoder = false;
   std::string encoder_init = "minkowski";
   std::string encoder_input = "xyz";
+  std::string regressor = "mlp";
   std::vector<uint32_t> widths;
   train::SceneTrainingConfig config;
   std::optional<float> voxel_size;
@@ -58,6 +59,7 @@ int runTrain(TrainArgs& args) {
   config.voxel_size = args.voxel_size;
   config.resume = !args.restart;
   config.class_guidance = !args.no_scg;
+  config.regressor = args.regressor == "memory" ? model::RegressorKind::kMemory : model::RegressorKind::kMlp;
   config.scr.rsd.enabled = !args.no_rsd;
   config.scr.rsd.second_stage =
       args.second_stage == "released" ? train::RsdSecondStage::kReleased : train::RsdSecondStage::kIntended;
@@ -125,6 +127,11 @@ int runTrain(TrainArgs& args) {
                 100.0 * log["scg"].back().value("accuracy", 0.0));
   }
   if (!log["scr"].empty()) std::printf("SCR: final L1 %.3f m\n", log["scr"].back().value("loss", 0.0));
+  if (log.contains("memory")) {
+    std::printf("scene memory: %llu voxels (built in %.1f s)\n",
+                static_cast<unsigned long long>(log["memory"].value("rows", uint64_t{0})),
+                log["memory"].value("seconds", 0.0));
+  }
   std::printf("model: %s\nlog:   %s\n", config.output.string().c_str(),
               (config.log.empty() ? config.output.string() + ".log.json" : config.log.string()).c_str());
   return 0;
@@ -147,6 +154,10 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_option("--encoder-input", args->encoder_input,
                  "What the encoder reads per voxel: xyz (released), occupancy, height (docs/training.md)")
       ->capture_default_str()->check(CLI::IsMember({"xyz", "occupancy", "height"}));
+  app.add_option("--regressor", args->regressor,
+                 "mlp: the released regression head trained by SCR; memory: the scene memory (nearest stored "
+                 "descriptor of the predicted class, no SCR steps; --cache-voxels per frame and pass are stored)")
+      ->capture_default_str()->check(CLI::IsMember({"mlp", "memory"}));
   app.add_option("--calibration-frames", c.calibration_frames,
                  "With --random-encoder: frames on which its descriptors are scaled to unit RMS norm (0 = off)")
       ->capture_default_str();

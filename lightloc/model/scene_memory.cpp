@@ -1,0 +1,112 @@
+// Nearest-descriptor lookup of the scene memory, on the host (Eigen blocks).
+#include "lightloc/model/scene_memory.h"
+
+#include "runtime/error.h"
+
+#include <cmath>
+#include <limits>
+
+namespace lightloc::model {
+
+SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<const float> descriptors,
+                               std::span<const float> coordinates, std::span<const uint32_t> row_class) {
+  const uint64_t rows = row_class.size();
+  if (channels == 0 || classes == 0) throw InputError("scene memory: channels and classes must be positive");
+  if (descriptors.size() != rows * channels || coordinates.size() != rows * 3) {
+    throw InputError("scene memory: " + std::to_string(rows) + " rows need " + std::to_string(rows * channels) +
+                     " descriptor and " + std::to_string(rows * 3) + " coordinate values");
+  }
+  SceneMemory m;
+  m.channels_ = channels;
+  m.classes_ = classes;
+  m.class_offsets_.assign(classes + 1, 0);
+  for (uint64_t r = 0; r < rows; ++r) {
+    if (row_class[r] >= classes) {
+      throw InputError("scene memory: row " + std::to_string(r) + " has class " + std::to_string(row_class[r]) +
+                       " of " + std::to_string(classes));
+    }
+    ++m.class_offsets_[row_class[r] + 1];
+  }
+  for (uint32_t c = 0; c < classes; ++c) m.class_offsets_[c + 1] += m.class_offsets_[c];
+  std::vector<uint64_t> next(m.class_offsets_.begin(), m.class_offsets_.end() - 1);
+  m.descriptors_.resize(static_cast<Eigen::Index>(channels), static_cast<Eigen::Index>(rows));
+  m.coordinates_.resize(3, static_cast<Eigen::Index>(rows));
+  for (uint64_t r = 0; r < rows; ++r) {
+    const auto at = static_cast<Eigen::Index>(next[row_class[r]]++);
+    for (uint64_t k = 0; k < channels; ++k) m.descriptors_(static_cast<Eigen::Index>(k), at) = descriptors[r * channels + k];
+    for (int k = 0; k < 3; ++k) m.coordinates_(k, at) = coordinates[3 * r + static_cast<uint64_t>(k)];
+  }
+  if (!m.descriptors_.allFinite() || !m.coordinates_.allFinite()) {
+    throw InputError("scene memory: a descriptor or coordinate is not finite");
+  }
+  m.norms_ = m.descriptors_.colwise().squaredNorm().transpose();
+  return m;
+}
+
+std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint64_t rows, uint32_t search_class) const {
+  if (this->rows() == 0) throw Error("scene memory: lookup in an empty memory");
+  if (descriptors.size() != rows * channels_) throw Error("scene memory: query size does not match its channels");
+  uint64_t first = 0, last = this->rows();
+  if (search_class < classes_ && class_offsets_[search_class + 1] > class_offsets_[search_class]) {
+    first = class_offsets_[search_class];
+    last = class_offsets_[search_class + 1];
+  }
+  const auto candidates = static_cast<Eigen::Index>(last - first);
+  const auto stored = descriptors_.middleCols(static_cast<Eigen::Index>(first), candidates);
+  const auto norms = norms_.segment(static_cast<Eigen::Index>(first), candidates);
+  const Eigen::Map<const Eigen::MatrixXf> query(descriptors.data(), static_cast<Eigen::Index>(channels_),
+                                                static_cast<Eigen::Index>(rows));
+  std::vector<float> out(3 * rows);
+  constexpr Eigen::Index kBlock = 256;  // queries per block: bounds the distance matrix
+  for (Eigen::Index b = 0; b < query.cols(); b += kBlock) {
+    const Eigen::Index n = std::min(kBlock, query.cols() - b);
+    // |s|^2 - 2 s.q per (stored, query); |q|^2 is the same for every candidate of a query.
+    const Eigen::MatrixXf d = (-2.0f * (stored.transpose() * query.middleCols(b, n))).colwise() + norms;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      Eigen::Index best = 0;
+      d.col(j).minCoeff(&best);  // the first minimum: the lowest row wins ties
+      for (int k = 0; k < 3; ++k) out[3 * static_cast<uint64_t>(b + j) + static_cast<uint64_t>(k)] =
+          coordinates_(k, static_cast<Eigen::Index>(first) + best);
+    }
+  }
+  return out;
+}
+
+void SceneMemory::appendTo(ops::TensorFile& file) const {
+  std::vector<float> d(descriptors_.data(), descriptors_.data() + descriptors_.size());
+  std::vector<float> c(coordinates_.data(), coordinates_.data() + coordinates_.size());
+  file.tensors.push_back(ops::makeNamedTensor("memory.descriptors", {rows(), channels_}, d));
+  file.tensors.push_back(ops::makeNamedTensor("memory.coordinates", {rows(), 3}, c));
+  file.metadata["memory"] = {{"rows", rows()}, {"class_offsets", class_offsets_}};
+}
+
+SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& source, uint64_t channels,
+                              uint32_t classes) {
+  if (!file.metadata.contains("memory") || !file.metadata["memory"].is_object()) {
+    throw InputError(source + ": a memory-regressor model needs the metadata field 'memory'");
+  }
+  std::vector<uint64_t> offsets;
+  uint64_t rows = 0;
+  try {
+    offsets = file.metadata["memory"].at("class_offsets").get<std::vector<uint64_t>>();
+    rows = file.metadata["memory"].at("rows").get<uint64_t>();
+  } catch (const std::exception&) {
+    throw InputError(source + ": field 'memory' needs 'rows' and 'class_offsets' (whole numbers)");
+  }
+  const ops::NamedTensor& d = file.get("memory.descriptors", source);
+  const ops::NamedTensor& c = file.get("memory.coordinates", source);
+  if (d.shape != std::vector<uint64_t>{rows, channels} || c.shape != std::vector<uint64_t>{rows, 3}) {
+    throw InputError(source + ": memory tensors must be " + std::to_string(rows) + " x " + std::to_string(channels) +
+                     " and " + std::to_string(rows) + " x 3 (the model's encoder width)");
+  }
+  bool ordered = offsets.size() == classes + 1 && offsets.front() == 0 && offsets.back() == rows;
+  for (size_t i = 1; ordered && i < offsets.size(); ++i) ordered = offsets[i] >= offsets[i - 1];
+  if (!ordered) throw InputError(source + ": memory.class_offsets must rise from 0 to the row count over the classes");
+  std::vector<uint32_t> row_class(rows);
+  for (uint32_t k = 0; k < classes; ++k)
+    for (uint64_t r = offsets[k]; r < offsets[k + 1]; ++r) row_class[r] = k;
+  // Stored column-major (channels x rows) = row-major rows x channels, as build() takes it.
+  return build(channels, classes, d.floats(), c.floats(), row_class);
+}
+
+}  // namespace lightloc::model

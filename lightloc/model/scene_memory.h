@@ -1,0 +1,57 @@
+// The scene memory: a non-parametric scene coordinate regressor. It keeps the frozen encoder's
+// descriptors of the training voxels with their world coordinates, grouped by SCG class, and
+// predicts a voxel's world coordinate as that of the stored voxel of the predicted class with the
+// nearest descriptor (L2). Measured (docs/training.md, "Is the information there?"): on frozen
+// random descriptors this memorises in seconds what the MLP regressor does not learn in a CPU
+// budget; the solver copes with its wrong matches (their errors are independent). Saved in the
+// model file: tensors "memory.descriptors" (rows x C) and "memory.coordinates" (rows x 3,
+// mean-centred metres), metadata "memory": {"rows", "class_offsets"}.
+#pragma once
+
+#include "ops/tensor_file.h"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace lightloc::model {
+
+class SceneMemory {
+ public:
+  SceneMemory() = default;
+
+  // Builds from `rows` stored voxels: descriptors (rows x channels), world coordinates (rows x 3,
+  // mean-centred metres) and each row's class (< classes); rows are regrouped by class, keeping
+  // their order within a class. InputError for mismatched sizes, a bad class or a non-finite value.
+  static SceneMemory build(uint64_t channels, uint32_t classes, std::span<const float> descriptors,
+                           std::span<const float> coordinates, std::span<const uint32_t> row_class);
+
+  // For each of the `rows` query descriptors (rows x channels), the coordinate (rows x 3) of the
+  // stored row of class `search_class` with the nearest descriptor; all rows are searched when
+  // that class has none. Ties go to the lowest stored row. Error for an empty memory.
+  std::vector<float> lookup(std::span<const float> descriptors, uint64_t rows, uint32_t search_class) const;
+
+  uint64_t rows() const { return static_cast<uint64_t>(coordinates_.cols()); }
+  uint64_t channels() const { return channels_; }
+  uint32_t classes() const { return classes_; }
+  // Stored rows of class c: [classOffset(c), classOffset(c + 1)).
+  uint64_t classOffset(uint32_t c) const { return class_offsets_.at(c); }
+
+  // Appends the tensors and the metadata entry to `file`.
+  void appendTo(ops::TensorFile& file) const;
+  // Reads what appendTo wrote; InputError naming `source` for a missing or inconsistent part.
+  static SceneMemory read(const ops::TensorFile& file, const std::string& source, uint64_t channels, uint32_t classes);
+
+ private:
+  uint64_t channels_ = 0;
+  uint32_t classes_ = 0;
+  Eigen::MatrixXf descriptors_;  // channels x rows, grouped by class
+  Eigen::VectorXf norms_;        // squared L2 norm of each stored descriptor
+  Eigen::Matrix3Xf coordinates_;
+  std::vector<uint64_t> class_offsets_;  // classes + 1
+};
+
+}  // namespace lightloc::model
