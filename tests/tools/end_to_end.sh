@@ -59,7 +59,9 @@ oracle_exact "$work/oracle_ransac/metrics.json" "ransac"
   --widths 4,6,8,12,12,12,12,16,16 --classes 4 --scg-epochs 1 --scg-batch 8 --scr-epochs 1 --no-rsd \
   --frames-per-step 4 --voxels-per-frame 16 --cache-voxels 64
 "$cli" eval --model "$work/flip.llt" --manifest "$work/scene/manifest.json" --oracle --out "$work/oracle_flip"
-oracle_exact "$work/oracle_flip/metrics.json" "flip-z"
+oracle_exact "$work/oracle_flip/metrics.json" "flip-z sc2pcr"
+"$cli" eval --model "$work/flip.llt" --manifest "$work/scene/manifest.json" --oracle --solver ransac --out "$work/oracle_flip_ransac"
+oracle_exact "$work/oracle_flip_ransac/metrics.json" "flip-z ransac"
 # The scene memory through the CLI: trains without SCR steps, localizes every frame it can, and
 # is scored with its baselines like any model.
 "$cli" train --manifest "$work/scene/manifest.json" --out "$work/memory.llt" --random-encoder --encoder-init he \
