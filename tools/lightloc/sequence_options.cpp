@@ -12,10 +12,19 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
   if (with_frames) {
     app.add_option("--frames", options.frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
   }
+  app.add_option("--memory-classes", options.memory_classes,
+                 "Scene-memory models: search the memories of this many most probable classes (one solve each)")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
   app.add_option("--seed", options.seed, "Solver seed (RANSAC sampling)")->capture_default_str();
+}
+
+localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
+  localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
+  out.memory_classes = options.memory_classes;
+  return out;
 }
 
 }  // namespace lightloc::cli

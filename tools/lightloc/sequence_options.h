@@ -2,6 +2,8 @@
 // eval, fuse), declared once so that their names, defaults and checks never drift apart.
 #pragma once
 
+#include "lightloc/localize/localizer.h"
+
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
@@ -17,10 +19,14 @@ struct SequenceOptions {
   std::optional<std::string> frames;  // inclusive a:b, only where the command takes --frames
   std::string solver = "sc2pcr";
   uint64_t seed = 0;
+  uint32_t memory_classes = 5;  // scene-memory models: classes searched (LocalizerOptions::memory_classes)
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,
 // --frames to `app`, bound to `options` (which must outlive the app's parse).
 void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frames);
+
+// The localizer options these settings ask for (solver, seed, memory classes).
+localize::LocalizerOptions localizerOptions(const SequenceOptions& options);
 
 }  // namespace lightloc::cli

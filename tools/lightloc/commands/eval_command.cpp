@@ -101,7 +101,7 @@ int runEval(const EvalArgs& args) {
   std::unique_ptr<localize::Localizer> localizer;
   if (!args.model.empty()) {
     localizer = std::make_unique<localize::Localizer>(rt::ContextOptions::fromEnvironment(), args.model,
-                                                      localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
+                                                      localizerOptions(args.seq));
     std::fprintf(stderr, "eval: model %s on %s, solver %s\n", args.model.c_str(),
                  localizer->context().description().name.c_str(), args.seq.solver.c_str());
     if (args.oracle) {

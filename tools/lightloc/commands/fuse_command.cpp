@@ -154,7 +154,7 @@ int runFuse(const FuseArgs& args) {
   const data::Manifest manifest = data::readManifest(args.seq.manifest);
   const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
   localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
+                                localizerOptions(args.seq));
   const bool hierarchical = localizer.model().hierarchical();
   std::fprintf(stderr, "fuse: model %s (%s classification) on %s\n", args.model.c_str(),
                hierarchical ? "hierarchical" : "level-1 only", localizer.context().description().name.c_str());

@@ -33,7 +33,7 @@ int runLocalize(const LocalizeArgs& args) {
   const localize::FrameRange range =
       args.seq.frames ? localize::parseFrameRange(*args.seq.frames, "--frames") : localize::FrameRange{};
   localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localize::makeLocalizerOptions(args.seq.solver, args.seq.seed));
+                                localizerOptions(args.seq));
   std::fprintf(stderr, "localize: model %s (%llu classes, voxel %.2f m) on %s, solver %s\n", args.model.c_str(),
                static_cast<unsigned long long>(localizer.model().classes()),
                localizer.model().config().voxels.voxel_size, localizer.context().description().name.c_str(),
