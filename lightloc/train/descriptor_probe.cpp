@@ -2,6 +2,7 @@
 #include "lightloc/train/descriptor_probe.h"
 
 #include "lightloc/model/frame_input.h"
+#include "lightloc/train/kmeans.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "runtime/error.h"
@@ -21,19 +22,6 @@
 namespace lightloc::train {
 
 namespace {
-
-uint32_t nearestCentreXY(const std::vector<Eigen::Vector3d>& centres, const Eigen::Vector3d& p) {
-  uint32_t best = 0;
-  double best_d = std::numeric_limits<double>::infinity();
-  for (uint32_t c = 0; c < centres.size(); ++c) {
-    const double d = (p.head<2>() - centres[c].head<2>()).squaredNorm();
-    if (d < best_d) {
-      best_d = d;
-      best = c;
-    }
-  }
-  return best;
-}
 
 // The feature vector of one row for a probe: an intercept, then optionally the LiDAR point and the
 // descriptor.
@@ -268,6 +256,8 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
   const float scale = model.config().coordinate_scale;
   rt::Stream stream(context);
   std::mt19937_64 rng(seed);
+  Eigen::MatrixX3d centres(static_cast<Eigen::Index>(model.centres.size()), 3);
+  for (std::size_t c = 0; c < model.centres.size(); ++c) centres.row(static_cast<Eigen::Index>(c)) = model.centres[c].transpose();
   for (std::size_t f = 0; f < poses.size(); ++f) {
     const std::vector<Eigen::Vector4f> points = load(f);
     model::FrameBatch batch;
@@ -289,7 +279,7 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
     std::iota(order.begin(), order.end(), std::size_t{0});
     std::shuffle(order.begin(), order.end(), rng);
     order.resize(std::min<std::size_t>(n, voxels_per_frame));
-    const uint32_t cls = nearestCentreXY(model.centres, poses[f].translation() - model.mean);
+    const auto cls = static_cast<uint32_t>(nearestCentre(centres, poses[f].translation() - model.mean));
     const std::map<std::array<int64_t, 3>, float> occupancy = cellOccupancy(points, model.config().voxels);
     const double cell_m = 8.0 * model.config().voxels.voxel_size;
     for (const std::size_t r : order) {

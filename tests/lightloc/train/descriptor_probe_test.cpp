@@ -14,7 +14,6 @@ namespace {
 // each voxel's descriptor is a one-hot code of its world cell (so it identifies the place).
 ProbeRows syntheticRows(uint32_t frames, uint32_t voxels, uint64_t seed) {
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-30.0, 30.0);
   std::uniform_int_distribution<int> place(0, 15);
   ProbeRows rows;
   rows.channels = 16;
@@ -34,7 +33,6 @@ ProbeRows syntheticRows(uint32_t frames, uint32_t voxels, uint64_t seed) {
       rows.model.push_back(w + Eigen::Vector3d(3.0, 0.0, 0.0));  // a regressor 3 m off in x
       for (uint64_t k2 = 0; k2 < ProbeRows::kContextChannels; ++k2) rows.context.push_back(float(k2 == uint64_t(k)));
     }
-    (void)u;
   }
   return rows;
 }
