@@ -20,6 +20,20 @@ Eigen::Matrix3d meanRotation(std::span<const Eigen::Matrix3d> rotations) {
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
+uint32_t nearestClassXY(const std::vector<Eigen::Vector3d>& centres, const Eigen::Vector3d& position) {
+  if (centres.empty()) throw InputError("baselines: the model has no class centre");
+  uint32_t best = 0;
+  double best_distance = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < centres.size(); ++c) {
+    const double d = (position.head<2>() - centres[c].head<2>()).squaredNorm();
+    if (d < best_distance) {  // strict: the lowest index wins ties, as train::nearestCentre
+      best_distance = d;
+      best = static_cast<uint32_t>(c);
+    }
+  }
+  return best;
+}
+
 BaselineReference makeBaselineReference(const Eigen::Vector3d& mean, const std::vector<Eigen::Vector3d>& centres,
                                         const std::vector<Eigen::Isometry3d>& training_poses) {
   if (centres.empty()) throw InputError("baselines: the model has no class centre");
@@ -29,17 +43,7 @@ BaselineReference makeBaselineReference(const Eigen::Vector3d& mean, const std::
   std::vector<std::vector<Eigen::Matrix3d>> per_class(centres.size());
   std::vector<Eigen::Matrix3d> all;
   for (const Eigen::Isometry3d& pose : training_poses) {
-    const Eigen::Vector3d p = pose.translation() - mean;
-    std::size_t best = 0;
-    double best_distance = std::numeric_limits<double>::infinity();
-    for (std::size_t c = 0; c < centres.size(); ++c) {
-      const double d = (p.head<2>() - centres[c].head<2>()).squaredNorm();
-      if (d < best_distance) {  // strict: the lowest index wins ties, as train::nearestCentre
-        best_distance = d;
-        best = c;
-      }
-    }
-    per_class[best].push_back(pose.linear());
+    per_class[nearestClassXY(centres, pose.translation() - mean)].push_back(pose.linear());
     all.push_back(pose.linear());
   }
   reference.mean_rotation = meanRotation(all);

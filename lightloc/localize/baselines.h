@@ -32,6 +32,10 @@ struct BaselineReference {
 // mean, by SVD); identity for an empty set.
 Eigen::Matrix3d meanRotation(std::span<const Eigen::Matrix3d> rotations);
 
+// The index of the centre nearest `position` in x-y (both in the same frame), the lowest index on
+// ties, as the training labels are made (train::nearestCentre, kXY). InputError without centres.
+uint32_t nearestClassXY(const std::vector<Eigen::Vector3d>& centres, const Eigen::Vector3d& position);
+
 // Labels each training pose by its nearest centre in x-y (as the training labels are made,
 // train::LabelMetric::kXY) and averages orientations per class; a class without a training frame
 // takes the overall mean. `centres` are mean-centred, as the model stores them. InputError when

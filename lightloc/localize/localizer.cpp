@@ -140,13 +140,15 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
 
   const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
   // A memory model searches the memory of each of its most probable classes (searchClasses).
+  result.class_probabilities = model::softmaxRows(logits, 1, model.classes());
   std::vector<uint32_t> memory_classes;
   std::vector<float> descriptors;
   if (!truth && config.regressor_kind == model::RegressorKind::kMemory) {
-    memory_classes = searchClasses(model::softmaxRows(logits, 1, model.classes()), options_.memory_classes);
+    memory_classes = searchClasses(result.class_probabilities, options_.memory_classes);
     descriptors = encoded.descriptors.features.download();
   }
   result.predicted_class = predicted_class;
+  result.searched_class = predicted_class;
   result.confidence = confidence;
   result.class_centre = model.centres.at(predicted_class) + model.mean;
   if (model.hierarchical()) {
@@ -198,7 +200,10 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
       for (const uint32_t c : memory_classes) {
         setTarget(model::memoryCoordinates(model, descriptors, c));
         const PoseEstimate candidate = solvePose(source, target, options_.solver);
-        if (candidate.ok && (!estimate.ok || candidate.inliers > estimate.inliers)) estimate = candidate;
+        if (candidate.ok && (!estimate.ok || candidate.inliers > estimate.inliers)) {
+          estimate = candidate;
+          result.searched_class = c;
+        }
         if (!estimate.ok && !candidate.ok) estimate.failure = candidate.failure;
       }
     }

@@ -17,6 +17,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace lightloc::rt {
 class Stream;
@@ -71,6 +72,9 @@ struct LocalizationResult {
   std::size_t input_voxels = 0;     // stride-1 voxels of the scan
   uint32_t predicted_class = 0;     // the classifier's region
   double confidence = 0.0;          // softmax probability of predicted_class
+  std::vector<float> class_probabilities;  // the classifier's softmax over all classes
+  // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
+  uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
   // Hierarchical models only (paper Sec. 3.2): the level-2 decision inside predicted_class.
   bool hierarchical = false;

@@ -14,7 +14,7 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -30,6 +30,13 @@ std::string csvQuoted(const std::string& text) {
 void appendNumber(std::string& row, double value) {
   row += ',';
   row += data::formatDouble(value);
+}
+
+// 1 for the classifier's most probable class: one more than the classes strictly more probable.
+std::size_t classRank(const std::vector<float>& probabilities, uint32_t c) {
+  std::size_t above = 0;
+  for (float p : probabilities) above += p > probabilities[c] ? 1 : 0;
+  return above + 1;
 }
 
 void appendEmpty(std::string& row, int count) { row.append(static_cast<size_t>(count), ','); }
@@ -51,12 +58,20 @@ std::string csvRow(const TrajectoryFrame& f) {
     appendNumber(row, r.inlier_ratio);
     row += ',' + std::to_string(r.inliers) + ',' + std::to_string(r.correspondences) + ',' +
            std::to_string(r.input_voxels) + ',' + std::to_string(r.predicted_class);
-    for (double v : {r.confidence, r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
+    appendNumber(row, r.confidence);
+    row += ',' + std::to_string(r.searched_class) + ',';
+    if (f.true_class) {
+      row += std::to_string(*f.true_class) + ',';
+      if (*f.true_class < r.class_probabilities.size()) row += std::to_string(classRank(r.class_probabilities, *f.true_class));
+    } else {
+      row += ',';
+    }
+    for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
                      r.times.total()}) {
       appendNumber(row, v);
     }
   } else {
-    appendEmpty(row, 11);
+    appendEmpty(row, 14);
   }
   if (f.error) {
     appendNumber(row, f.error->position_m);

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -22,6 +23,8 @@ struct TrajectoryFrame {
   std::optional<Eigen::Isometry3d> sensor_to_world;  // absent: failed (localizer) or missing (file)
   std::optional<LocalizationResult> localization;    // the localizer's result, when it ran
   std::optional<PoseError> error;                    // against the ground truth, when evaluated
+  // eval only: the class whose centre is nearest the true position in x-y (how labels are made).
+  std::optional<uint32_t> true_class;
 };
 
 // "ok", a localizer status name, or "missing" for a frame a scored trajectory file lacks.

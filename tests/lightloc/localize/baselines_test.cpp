@@ -62,6 +62,10 @@ TEST(BaselineReference, LabelsByXYDistanceAsTraining) {
   const BaselineReference reference =
       makeBaselineReference(Eigen::Vector3d::Zero(), centres, {poseAt(12, 0, 0)});
   EXPECT_EQ(reference.class_frames, (std::vector<std::size_t>{0, 1}));
+  EXPECT_EQ(nearestClassXY(centres, {12, 0, 0}), 1u);
+  EXPECT_EQ(nearestClassXY(centres, {9, 0, 0}), 0u);
+  EXPECT_EQ(nearestClassXY(centres, {10, 0, 5}), 0u);  // a tie goes to the lowest index
+  EXPECT_THROW(nearestClassXY({}, {0, 0, 0}), InputError);
 }
 
 }  // namespace

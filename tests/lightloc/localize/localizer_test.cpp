@@ -240,11 +240,20 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   ASSERT_EQ(tum.size(), 2u);
   EXPECT_DOUBLE_EQ(tum[1].timestamp, 10.3);
   EXPECT_LT((tum[1].pose.translation() - frames[2].sensor_to_world->translation()).norm(), 1e-9);
-  writeFrameCsv(dir / "drive.frames.csv", frames);
+  // The eval columns: the true class and its rank among the classifier's probabilities.
+  std::vector<TrajectoryFrame> ranked = frames;
+  ranked[0].localization->class_probabilities = {0.2f, 0.5f, 0.3f};
+  ranked[0].localization->predicted_class = 1;
+  ranked[0].localization->confidence = 0.5;
+  ranked[0].localization->searched_class = 2;
+  ranked[0].true_class = 0;
+  writeFrameCsv(dir / "drive.frames.csv", ranked);
   std::ifstream csv(dir / "drive.frames.csv");
   std::stringstream text;
   text << csv.rdbuf();
   EXPECT_THAT(text.str(), HasSubstr("\n2,10.2,too_few_correspondences,"));
+  EXPECT_THAT(text.str(), HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,"));
+  EXPECT_THAT(text.str(), HasSubstr(",1,0.5,2,0,3,"));  // class 0 is the third most probable
   EXPECT_THAT(text.str(), HasSubstr("\"1 correspondences (stride-8 voxels), fewer than the 3 required\"\n"));
 
   // Scoring files: the TUM file matches by timestamp (frame 2 missing), a KITTI file must cover every frame.

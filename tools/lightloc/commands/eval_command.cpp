@@ -124,7 +124,12 @@ int runEval(const EvalArgs& args) {
     std::vector<Eigen::Isometry3d> ground_truth;
     for (const data::FrameInfo& info : selected.sequence.frames()) ground_truth.push_back(info.sensor_to_world);
     report.addSequence(spec.name, frames, ground_truth);
-    if (baselines) addBaselines(report, *baselines, spec.name, frames, ground_truth);
+    if (baselines) {
+      addBaselines(report, *baselines, spec.name, frames, ground_truth);
+      for (size_t i = 0; i < frames.size(); ++i) {
+        frames[i].true_class = localize::nearestClassXY(baselines->class_centres, ground_truth[i].translation());
+      }
+    }
     localize::writeTrajectories(args.out, spec.name, frames);
     localize::writeGroundTruthTrajectories(args.out, spec.name, frames, ground_truth);
     localize::writeFrameCsv(localize::sequenceOutputPath(args.out, spec.name, ".frames.csv"), frames);
