@@ -39,6 +39,10 @@ class SceneMemory {
   uint32_t classes() const { return classes_; }
   // Stored rows of class c: [classOffset(c), classOffset(c + 1)).
   uint64_t classOffset(uint32_t c) const { return class_offsets_.at(c); }
+  // The stored descriptors, channels x rows (column r = stored row r), grouped by class.
+  const Eigen::MatrixXf& descriptors() const { return descriptors_; }
+  // The world coordinate (mean-centred metres) of stored row r.
+  Eigen::Vector3f coordinate(uint64_t row) const { return coordinates_.col(static_cast<Eigen::Index>(row)); }
 
   // Appends the tensors and the metadata entry to `file`.
   void appendTo(ops::TensorFile& file) const;
