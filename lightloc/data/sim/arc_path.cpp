@@ -115,6 +115,29 @@ PathProjection ArcPath::project(const Eigen::Vector2d& xy) const {
   size_t nearest = 0;
   double squared = 0.0;
   index_->tree.knnSearch(xy.data(), 1, &nearest, &squared);
+  return refine(xy, nearest);
+}
+
+std::vector<PathProjection> ArcPath::projectAll(const Eigen::Vector2d& xy, double radius_m) const {
+  std::vector<std::pair<size_t, double>> hits;
+  index_->tree.radiusSearch(xy.data(), radius_m * radius_m, hits, nanoflann::SearchParams(32, 0.0f, false));
+  std::sort(hits.begin(), hits.end());
+  // A pass shows as a local minimum of the distance along the path; a neighbour outside the
+  // radius counts as farther.
+  std::vector<PathProjection> passes;
+  constexpr double kOutside = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < hits.size(); ++k) {
+    const size_t i = hits[k].first;
+    const double before = k > 0 && hits[k - 1].first + 1 == i ? hits[k - 1].second : kOutside;
+    const double after = k + 1 < hits.size() && hits[k + 1].first == i + 1 ? hits[k + 1].second : kOutside;
+    if (hits[k].second > before || hits[k].second >= after) continue;
+    const PathProjection p = refine(xy, i);
+    if (p.distance <= radius_m) passes.push_back(p);
+  }
+  return passes;
+}
+
+PathProjection ArcPath::refine(const Eigen::Vector2d& xy, size_t nearest) const {
   // Refine on the two segments around the nearest sample.
   PathProjection best;
   best.distance = std::numeric_limits<double>::infinity();

@@ -35,11 +35,18 @@ class ArcPath {
   double time(double s) const;
   // The closest point of the path to `xy` in the horizontal plane.
   PathProjection project(const Eigen::Vector2d& xy) const;
+  // The closest point of every pass of the path within `radius_m` of `xy`, by increasing arc
+  // length: where a route comes back to a place, the globally closest pass may not be the one a
+  // caller is following.
+  std::vector<PathProjection> projectAll(const Eigen::Vector2d& xy, double radius_m) const;
   // Horizontal distance from `xy` to the path.
   double distance(const Eigen::Vector2d& xy) const { return project(xy).distance; }
 
  private:
   struct Index;
+  // The closest point to `xy` on the two segments around sample `nearest`.
+  PathProjection refine(const Eigen::Vector2d& xy, size_t nearest) const;
+
   double step_ = 0.5;
   std::vector<Eigen::Vector3d> positions_;
   std::vector<double> times_;

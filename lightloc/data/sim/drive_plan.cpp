@@ -1,9 +1,15 @@
 // Drive sampling by distance, so that standstills (traffic lights) do not pile up frames.
+// Samples are matched to the reference route pass by pass rather than by the globally nearest
+// point: where a route comes back to a place (a loop closing, a figure eight, an out-and-back), a
+// sample shifted sideways can lie closer to the other visit than to its own, and a global match
+// would jump there, out of the stretch, and cut the drive.
 #include "lightloc/data/sim/drive_plan.h"
 
 #include "runtime/error.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace lightloc::data::sim {
 
@@ -12,6 +18,9 @@ namespace {
 // A sample farther than this from the reference route is on another street.
 constexpr double kMaxOffRouteM = 15.0;
 constexpr double kMinFrameGapS = 1e-3;
+// How far a pass's station may move back (jitter) or beyond two frame spacings forward between
+// consecutive samples; visits of one place are hundreds of metres apart in station.
+constexpr double kStationSlackM = 2.0;
 
 Eigen::Isometry3d levelPose(const Eigen::Vector3d& position, const Eigen::Vector3d& forward) {
   const Eigen::Vector3d x = forward.normalized();
@@ -22,32 +31,89 @@ Eigen::Isometry3d levelPose(const Eigen::Vector3d& position, const Eigen::Vector
   return pose;
 }
 
+// One sample of the drive matched to one place of the reference.
+struct Match {
+  double u = 0.0;  // arc length on the drive's path
+  PathProjection on_reference;
+};
+
+// Consecutive samples of the drive following one pass of the reference.
+struct Pass {
+  size_t first_sample = 0;
+  std::vector<Match> matches;
+  size_t endSample() const { return first_sample + matches.size(); }
+};
+
+// Every pass of the drive along the reference, in the reference's direction of travel.
+std::vector<Pass> tracePasses(const DriveConfig& config, const ArcPath& path, const ArcPath& reference) {
+  std::vector<Pass> passes;
+  std::vector<size_t> open;  // passes that matched the previous sample
+  size_t sample = 0;
+  for (double u = 0.0; u <= path.length(); u += config.frame_spacing_m, ++sample) {
+    const Eigen::Vector3d p = path.position(u) + config.lateral_offset_m * path.left(u);
+    const Eigen::Vector2d heading = path.tangent(u).head<2>();
+    std::vector<size_t> next_open;
+    for (const PathProjection& candidate : reference.projectAll(p.head<2>(), kMaxOffRouteM)) {
+      if (reference.tangent(candidate.s).head<2>().dot(heading) <= 0.0) continue;  // driven the other way
+      size_t best = passes.size();
+      double best_gap = std::numeric_limits<double>::infinity();
+      for (const size_t k : open) {
+        if (passes[k].endSample() != sample) continue;  // already took a candidate of this sample
+        const double ds = candidate.s - passes[k].matches.back().on_reference.s;
+        if (ds < -kStationSlackM || ds > 2.0 * config.frame_spacing_m + kStationSlackM) continue;
+        if (std::abs(ds - config.frame_spacing_m) < best_gap) best_gap = std::abs(ds - config.frame_spacing_m), best = k;
+      }
+      if (best == passes.size()) passes.push_back({sample, {}});
+      passes[best].matches.push_back({u, candidate});
+      next_open.push_back(best);
+    }
+    open = std::move(next_open);
+  }
+  return passes;
+}
+
 }  // namespace
 
 DrivePlan planDrive(const DriveConfig& config, const ArcPath& path, const StreetLayout& layout, double s_first,
                     double s_last, double sensor_height_m, size_t max_frames, const std::string& where) {
-  DrivePlan plan{config, {}};
-  bool started = false;
-  for (double u = 0.0; u <= path.length() && plan.frames.size() < max_frames; u += config.frame_spacing_m) {
-    Eigen::Vector3d p = path.position(u) + config.lateral_offset_m * path.left(u);
-    const PathProjection on_reference = layout.reference().project(p.head<2>());
-    const bool inside = on_reference.s >= s_first && on_reference.s <= s_last && on_reference.distance < kMaxOffRouteM;
-    if (!inside) {
-      if (started) break;
-      continue;
+  // The longest run of matches inside the stretch over all passes; the earliest of equal runs.
+  const std::vector<Pass> passes = tracePasses(config, path, layout.reference());
+  const Match* run = nullptr;
+  size_t run_length = 0, run_sample = 0;
+  for (const Pass& pass : passes) {
+    for (size_t i = 0; i < pass.matches.size();) {
+      const auto inside = [&](size_t k) {
+        const double s = pass.matches[k].on_reference.s;
+        return s >= s_first && s <= s_last;
+      };
+      if (!inside(i)) {
+        ++i;
+        continue;
+      }
+      size_t end = i;
+      while (end < pass.matches.size() && inside(end)) ++end;
+      const size_t sample = pass.first_sample + i;
+      if (end - i > run_length || (end - i == run_length && sample < run_sample)) {
+        run = &pass.matches[i], run_length = end - i, run_sample = sample;
+      }
+      i = end;
     }
-    started = true;
-    p.z() = layout.groundHeight(p.head<2>()) + sensor_height_m;
-    PlannedFrame frame;
-    frame.sensor_to_world = levelPose(p, path.tangent(u));
-    frame.time_s = path.time(u);
-    frame.station_m = on_reference.s;
-    plan.frames.push_back(frame);
   }
-  if (plan.frames.empty()) {
+  if (!run || max_frames == 0) {
     throw InputError(where + ": drive \"" + config.name + "\" (" + config.route.file.string() +
                      ") never passes the stretch " + std::to_string(s_first) + ".." + std::to_string(s_last) +
-                     " m of the first drive's route");
+                     " m of the first drive's route in its direction of travel");
+  }
+  DrivePlan plan{config, {}};
+  for (size_t k = 0; k < std::min(run_length, max_frames); ++k) {
+    const Match& match = run[k];
+    Eigen::Vector3d p = path.position(match.u) + config.lateral_offset_m * path.left(match.u);
+    p.z() = layout.groundHeight(p.head<2>(), match.on_reference) + sensor_height_m;
+    PlannedFrame frame;
+    frame.sensor_to_world = levelPose(p, path.tangent(match.u));
+    frame.time_s = path.time(match.u);
+    frame.station_m = match.on_reference.s;
+    plan.frames.push_back(frame);
   }
   const double t0 = plan.frames.front().time_s;
   for (size_t i = 0; i < plan.frames.size(); ++i) {

@@ -25,10 +25,12 @@ struct DrivePlan {
 };
 
 // Samples `path` (the drive's own route, shifted like the world) every config.frame_spacing_m,
-// shifted config.lateral_offset_m to the left, and keeps the first continuous run of samples
-// whose projection on the reference route lies in [s_first, s_last]; at most `max_frames`.
-// The sensor looks along the path, `sensor_height_m` above the simulated ground. Throws
-// InputError naming `where` when the drive never passes the stretch.
+// shifted config.lateral_offset_m to the left, follows each pass of those samples along the
+// reference route (in its direction of travel, station by station, so that a place the route
+// visits twice is not confused with the other visit) and keeps the longest continuous run whose
+// stations lie in [s_first, s_last]; at most `max_frames` of it. The sensor looks along the path,
+// `sensor_height_m` above the simulated ground. Throws InputError naming `where` when the drive
+// never passes the stretch.
 DrivePlan planDrive(const DriveConfig& config, const ArcPath& path, const StreetLayout& layout, double s_first,
                     double s_last, double sensor_height_m, size_t max_frames, const std::string& where);
 

@@ -63,8 +63,7 @@ double StreetLayout::terrainRelief(const Eigen::Vector2d& xy, double distance_fr
   return smoothstep(ramp) * street_.ground_roughness_m * noise;
 }
 
-double StreetLayout::groundHeight(const Eigen::Vector2d& xy) const {
-  const PathProjection p = reference_.project(xy);
+double StreetLayout::groundHeight(const Eigen::Vector2d& xy, const PathProjection& p) const {
   const double d = std::abs(p.lateral - centre_offset_);
   if (d < curbEdge()) return roadHeight(p.s) - kRoadCamber * d;
   return sidewalkHeight(p.s) + terrainRelief(xy, d);

@@ -35,7 +35,10 @@ class StreetLayout {
   // A world point at arc length `s`, `lateral` metres left of the reference route, `z` above the road.
   Eigen::Vector3d at(double s, double lateral, double z) const;
   // Height of the ground (road, sidewalk or terrain) at a horizontal position.
-  double groundHeight(const Eigen::Vector2d& xy) const;
+  double groundHeight(const Eigen::Vector2d& xy) const { return groundHeight(xy, reference_.project(xy)); }
+  // The same, measured from a chosen pass of the reference (`on_reference`, xy's projection on it),
+  // for a place the route passes more than once.
+  double groundHeight(const Eigen::Vector2d& xy, const PathProjection& on_reference) const;
   // The uneven terrain offset (metres) at a horizontal position, zero next to the sidewalk.
   double terrainRelief(const Eigen::Vector2d& xy, double distance_from_centre) const;
   // Distance from the road centre line of `xy`, allowing for folds on the inside of bends.
