@@ -10,6 +10,7 @@ add_library(lightloc_sim STATIC
   lidar_scanner.cpp
   object_meshes.cpp
   roadside_layout.cpp
+  route_check.cpp
   route_file.cpp
   scene_config.cpp
   sensor_model.cpp

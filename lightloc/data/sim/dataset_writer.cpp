@@ -52,11 +52,14 @@ nlohmann::json provenance(const Simulation& simulation, const SurveySummary& sum
   const SceneConfig& scene = simulation.scene();
   const SensorModel& sensor = simulation.sensor();
   nlohmann::json drives = nlohmann::json::array();
-  for (const DrivePlan& d : simulation.drives()) {
+  for (size_t i = 0; i < simulation.drives().size(); ++i) {
+    const DrivePlan& d = simulation.drives()[i];
     drives.push_back({{"name", d.config.name},
                       {"role", d.config.role},
                       {"route", d.config.route.file.string()},
                       {"frames", d.frames.size()},
+                      {"stations_m", {d.frames.front().station_m, d.frames.back().station_m}},
+                      {"stretch_covered", simulation.coveredFraction(i)},
                       {"frame_spacing_m", d.config.frame_spacing_m},
                       {"lateral_offset_m", d.config.lateral_offset_m}});
   }
@@ -75,6 +78,7 @@ nlohmann::json provenance(const Simulation& simulation, const SurveySummary& sum
             {"height_m", scene.sensor.height_m}}},
           {"world_origin", {simulation.origin().x(), simulation.origin().y(), simulation.origin().z()}},
           {"drives", drives},
+          {"warnings", simulation.warnings()},
           {"points", summary.points}};
 }
 

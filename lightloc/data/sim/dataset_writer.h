@@ -3,7 +3,8 @@
 //   <out>/<drive>/poses.txt          3x4 row-major sensor-to-world per frame, route frame, double
 //   <out>/<drive>/times.txt          seconds since the drive's first frame
 //   <out>/manifest.json              train/test drives by role, sensor name, voxel size 0.25
-//   <out>/simulation.json            how the data was made (scene, seed, sensor, world origin)
+//   <out>/simulation.json            how the data was made (scene, seed, sensor, world origin,
+//                                    frames and covered stations per drive, warnings)
 #pragma once
 
 #include "lightloc/data/sim/simulation.h"

@@ -21,6 +21,8 @@ constexpr double kMinFrameGapS = 1e-3;
 // How far a pass's station may move back (jitter) or beyond two frame spacings forward between
 // consecutive samples; visits of one place are hundreds of metres apart in station.
 constexpr double kStationSlackM = 2.0;
+// Runs of the drive along the stretch at least this fraction of the longest count as whole passes.
+constexpr double kNearlyLongest = 0.9;
 
 Eigen::Isometry3d levelPose(const Eigen::Vector3d& position, const Eigen::Vector3d& forward) {
   const Eigen::Vector3d x = forward.normalized();
@@ -76,28 +78,39 @@ std::vector<Pass> tracePasses(const DriveConfig& config, const ArcPath& path, co
 
 DrivePlan planDrive(const DriveConfig& config, const ArcPath& path, const StreetLayout& layout, double s_first,
                     double s_last, double sensor_height_m, size_t max_frames, const std::string& where) {
-  // The longest run of matches inside the stretch over all passes; the earliest of equal runs.
+  // Runs of matches inside the stretch. A route that comes back over the whole stretch gives runs
+  // as long as the drive's own (its first lap matched to the second, say); of the runs that are
+  // nearly the longest, the one whose sideways offset is closest to the drive's own wins.
+  struct Run {
+    const Match* first;
+    size_t length;
+    double deviation;  // mean |lateral - lateral_offset_m|
+  };
+  std::vector<Run> runs;
   const std::vector<Pass> passes = tracePasses(config, path, layout.reference());
-  const Match* run = nullptr;
-  size_t run_length = 0, run_sample = 0;
+  size_t longest = 0;
   for (const Pass& pass : passes) {
-    for (size_t i = 0; i < pass.matches.size();) {
-      const auto inside = [&](size_t k) {
-        const double s = pass.matches[k].on_reference.s;
-        return s >= s_first && s <= s_last;
-      };
-      if (!inside(i)) {
-        ++i;
-        continue;
+    const auto inside = [&](size_t k) {
+      const double s = pass.matches[k].on_reference.s;
+      return s >= s_first && s <= s_last;
+    };
+    for (size_t i = 0; i < pass.matches.size(); ++i) {
+      if (!inside(i)) continue;
+      Run run{&pass.matches[i], 0, 0.0};
+      for (; i < pass.matches.size() && inside(i); ++i, ++run.length) {
+        run.deviation += std::abs(pass.matches[i].on_reference.lateral - config.lateral_offset_m);
       }
-      size_t end = i;
-      while (end < pass.matches.size() && inside(end)) ++end;
-      const size_t sample = pass.first_sample + i;
-      if (end - i > run_length || (end - i == run_length && sample < run_sample)) {
-        run = &pass.matches[i], run_length = end - i, run_sample = sample;
-      }
-      i = end;
+      run.deviation /= static_cast<double>(run.length);
+      longest = std::max(longest, run.length);
+      runs.push_back(run);
     }
+  }
+  const Match* run = nullptr;
+  size_t run_length = 0;
+  double run_deviation = std::numeric_limits<double>::infinity();
+  for (const Run& r : runs) {  // in order of the passes' first samples: the earliest of equals wins
+    if (static_cast<double>(r.length) < kNearlyLongest * static_cast<double>(longest)) continue;
+    if (r.deviation < run_deviation) run = r.first, run_length = r.length, run_deviation = r.deviation;
   }
   if (!run || max_frames == 0) {
     throw InputError(where + ": drive \"" + config.name + "\" (" + config.route.file.string() +

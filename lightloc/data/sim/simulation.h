@@ -13,6 +13,7 @@
 
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace lightloc::data::sim {
@@ -25,7 +26,8 @@ struct SimulationOptions {
 class Simulation {
  public:
   // Reads the routes, picks the stretch, builds the world and plans the drives. Throws InputError
-  // naming the scene file and the field for a stretch outside the route or a drive that misses it.
+  // naming the scene file and the field for a stretch outside the route, a drive that misses it,
+  // or a test drive of fewer than 10 frames (unless options.max_frames asked for fewer).
   Simulation(const SceneConfig& scene, const SimulationOptions& options);
 
   const SceneConfig& scene() const { return scene_; }
@@ -33,6 +35,12 @@ class Simulation {
   const StreetLayout& layout() const { return *layout_; }
   const World& world() const { return *world_; }
   const std::vector<DrivePlan>& drives() const { return drives_; }
+  // What looked wrong but was simulated (an implausible up axis, a drive covering under half the
+  // stretch); each was also reported through data::warn.
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  // The simulated stretch as arc length on the first drive's route (the end clipped to the route).
+  double stretchFirst() const { return s_first_; }
+  double stretchLast() const { return s_last_; }
   const EmbreeDevice& device() const { return *device_; }
   int threads() const { return options_.threads; }
   // The route-frame position of the simulation frame's origin (the world is built around it so
@@ -43,13 +51,21 @@ class Simulation {
   // The arc-length range of the reference route the world covers.
   double worldBegin() const { return world_begin_; }
   double worldEnd() const { return world_end_; }
+  // The part of the stretch drive `drive` covers, from its first to its last frame (0..1).
+  double coveredFraction(size_t drive) const;
 
  private:
+  void build(const std::vector<std::vector<RoutePoint>>& routes, const std::string& where);
+  void checkDrives(const std::string& where);
+  void addWarning(const std::string& message);
+
   SceneConfig scene_;
   SimulationOptions options_;
   SensorModel sensor_;
   Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   double world_begin_ = 0.0, world_end_ = 0.0;
+  double s_first_ = 0.0, s_last_ = 0.0;
+  std::vector<std::string> warnings_;
   std::unique_ptr<StreetLayout> layout_;
   std::unique_ptr<World> world_;
   std::vector<DrivePlan> drives_;

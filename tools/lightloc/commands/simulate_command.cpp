@@ -43,6 +43,13 @@ int runSimulate(const SimulateArgs& args) {
                simulation.sensor().name.c_str(), simulation.sensor().rate_hz,
                simulation.sensor().elevations_deg.size() * simulation.sensor().azimuth_steps,
                simulation.drives().size());
+  for (size_t i = 0; i < simulation.drives().size(); ++i) {
+    const data::sim::DrivePlan& d = simulation.drives()[i];
+    std::fprintf(stderr, "simulate: %s (%s): %zu frames, stations %.1f..%.1f m, %.0f %% of the stretch %.1f..%.1f m\n",
+                 d.config.name.c_str(), d.config.role.c_str(), d.frames.size(), d.frames.front().station_m,
+                 d.frames.back().station_m, 100.0 * simulation.coveredFraction(i), simulation.stretchFirst(),
+                 simulation.stretchLast());
+  }
   std::unique_ptr<ProgressBar> bar;  // one progress line per drive
   std::string bar_drive;
   auto progress = [&](const data::sim::SurveyProgress& p) {
