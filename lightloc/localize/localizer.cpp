@@ -1,6 +1,8 @@
 // One scan -> one pose: voxelize, encode, predict world coordinates, solve the rigid transform.
 #include "lightloc/localize/localizer.h"
 
+#include "lightloc/model/memory_search.h"
+
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
@@ -40,12 +42,25 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
 }
 
 // The `count` most probable classes, most probable first (ties to the lower index).
-std::vector<uint32_t> searchClasses(const std::vector<float>& probabilities, uint32_t count) {
-  std::vector<uint32_t> order(probabilities.size());
+// The `count` highest-ranked classes by `score` (ties: the lower class first).
+template <typename T>
+std::vector<uint32_t> topClasses(const std::vector<T>& score, uint32_t count) {
+  std::vector<uint32_t> order(score.size());
   for (uint32_t c = 0; c < order.size(); ++c) order[c] = c;
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return probabilities[a] > probabilities[b]; });
-  order.resize(std::min<std::size_t>(order.size(), std::max<uint32_t>(count, 1)));
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return score[a] > score[b]; });
+  order.resize(std::min<std::size_t>(order.size(), count));
   return order;
+}
+
+// The classes whose memories a memory model searches: the `by_class` most probable (at least
+// one), then the `by_match` best-matching ones not already chosen.
+std::vector<uint32_t> searchClasses(const std::vector<float>& probabilities, uint32_t by_class,
+                                    const std::vector<double>& match_scores, uint32_t by_match) {
+  std::vector<uint32_t> out = topClasses(probabilities, std::max<uint32_t>(by_class, 1));
+  for (const uint32_t c : topClasses(match_scores, by_match)) {
+    if (std::find(out.begin(), out.end(), c) == out.end()) out.push_back(c);
+  }
+  return out;
 }
 
 }  // namespace
@@ -75,6 +90,9 @@ Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_fi
   validateOptions(options_, model_file_);
   model_ = model::LightLocModel::load(context_, model_file_);
   stream_ = std::make_unique<rt::Stream>(context_);
+  if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
+    memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
+  }
 }
 
 Localizer::Localizer(const rt::ContextOptions& context_options, const std::filesystem::path& model_file,
@@ -86,6 +104,9 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
   validateOptions(options_, model_file_);
   model_ = model::LightLocModel::load(context_, model_file_);
   stream_ = std::make_unique<rt::Stream>(context_);
+  if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
+    memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
+  }
 }
 
 Localizer::~Localizer() = default;
@@ -142,10 +163,13 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   // A memory model searches the memory of each of its most probable classes (searchClasses).
   result.class_probabilities = model::softmaxRows(logits, 1, model.classes());
   std::vector<uint32_t> memory_classes;
-  std::vector<float> descriptors;
-  if (!truth && config.regressor_kind == model::RegressorKind::kMemory) {
-    memory_classes = searchClasses(result.class_probabilities, options_.memory_classes);
-    descriptors = encoded.descriptors.features.download();
+  model::MemoryMatches matches;
+  if (!truth && memory_search_) {
+    const std::vector<float> descriptors = encoded.descriptors.features.download();
+    matches = memory_search_->match(*stream_, descriptors, encoded.descriptors.features.rows());
+    result.class_match_scores = model::classMatchScores(matches);
+    memory_classes = searchClasses(result.class_probabilities, options_.memory_classes, result.class_match_scores,
+                                   options_.memory_matches);
   }
   result.predicted_class = predicted_class;
   result.searched_class = predicted_class;
@@ -198,7 +222,7 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
       // coordinates agree on no pose, so its inlier count stays at chance.
       estimate.failure = "no class's memory gave a pose";
       for (const uint32_t c : memory_classes) {
-        setTarget(model::memoryCoordinates(model, descriptors, c));
+        setTarget(model::matchedCoordinates(model.memory, matches, c));
         const PoseEstimate candidate = solvePose(source, target, options_.solver);
         if (candidate.ok && (!estimate.ok || candidate.inliers > estimate.inliers)) {
           estimate = candidate;

@@ -26,6 +26,10 @@ namespace lightloc::model {
 class LightLocModel;
 }
 
+namespace lightloc::model {
+class MemorySearch;
+}
+
 namespace lightloc::localize {
 
 // How a localizer turns correspondences into a pose.
@@ -38,6 +42,10 @@ struct LocalizerOptions {
   // pose with the most inliers is kept (a misclassified frame still finds its place; cost: one
   // lookup and one solve per class). 1 = the predicted class only.
   uint32_t memory_classes = 5;
+  // Memory-regressor models: also search the memories of this many classes that best match the
+  // scan's descriptors as a whole (model::classMatchScores over every class, one device search),
+  // whatever the classifier says; 0 = the classifier's choice only.
+  uint32_t memory_matches = 0;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
@@ -73,6 +81,7 @@ struct LocalizationResult {
   uint32_t predicted_class = 0;     // the classifier's region
   double confidence = 0.0;          // softmax probability of predicted_class
   std::vector<float> class_probabilities;  // the classifier's softmax over all classes
+  std::vector<double> class_match_scores;  // memory models: model::classMatchScores of every class
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -131,6 +140,7 @@ class Localizer {
   std::filesystem::path model_file_;
   LocalizerOptions options_;
   std::unique_ptr<model::LightLocModel> model_;
+  std::unique_ptr<model::MemorySearch> memory_search_;  // memory-regressor models only
   std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };

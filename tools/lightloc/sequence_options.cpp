@@ -15,6 +15,10 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
   app.add_option("--memory-classes", options.memory_classes,
                  "Scene-memory models: search the memories of this many most probable classes (one solve each)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+  app.add_option("--memory-matches", options.memory_matches,
+                 "Scene-memory models: also search this many classes whose memories best match the scan's "
+                 "descriptors, whatever the classifier says (0 = off)")
+      ->capture_default_str()->check(CLI::Range(0, 1 << 20));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -24,6 +28,7 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
 localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
   out.memory_classes = options.memory_classes;
+  out.memory_matches = options.memory_matches;
   return out;
 }
 

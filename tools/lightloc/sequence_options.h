@@ -20,6 +20,7 @@ struct SequenceOptions {
   std::string solver = "sc2pcr";
   uint64_t seed = 0;
   uint32_t memory_classes = 5;  // scene-memory models: classes searched (LocalizerOptions::memory_classes)
+  uint32_t memory_matches = 0;  // scene-memory models: best-matching classes searched too
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,
