@@ -10,10 +10,14 @@
 namespace lightloc::model {
 
 MemorySearch::MemorySearch(rt::Context& context, const SceneMemory& memory, uint64_t group_rows)
-    : context_(&context), channels_(memory.channels()), classes_(memory.classes()) {
+    : context_(&context),
+      channels_(memory.channels()),
+      dims_(memory.dims()),
+      projection_(memory.projection()),
+      classes_(memory.classes()) {
   if (group_rows == 0) throw Error("memory search: group_rows must be positive");
   const Eigen::MatrixXf& d = memory.descriptors();
-  const uint64_t width = channels_ + 1;
+  const uint64_t width = dims_ + 1;
   uint32_t c = 0;
   while (c < classes_) {
     Group g;
@@ -30,8 +34,8 @@ MemorySearch::MemorySearch(rt::Context& context, const SceneMemory& memory, uint
       std::vector<float> augmented(rows * width);
       for (uint64_t r = 0; r < rows; ++r) {
         const auto column = d.col(static_cast<Eigen::Index>(g.first_row + r));
-        for (uint64_t k = 0; k < channels_; ++k) augmented[r * width + k] = column(static_cast<Eigen::Index>(k));
-        augmented[r * width + channels_] = -0.5f * column.squaredNorm();
+        for (uint64_t k = 0; k < dims_; ++k) augmented[r * width + k] = column(static_cast<Eigen::Index>(k));
+        augmented[r * width + dims_] = -0.5f * column.squaredNorm();
       }
       g.memory = ops::Tensor::fromHost(context, "memory_search.memory", rows, width, augmented);
     }
@@ -53,12 +57,19 @@ MemoryMatches MemorySearch::match(rt::Stream& stream, std::span<const float> que
   m.rows.assign(classes_ * rows, -1);
   m.scores.assign(classes_ * rows, -std::numeric_limits<float>::infinity());
   if (rows == 0) return m;
-  const uint64_t width = channels_ + 1;
+  const uint64_t width = dims_ + 1;
   std::vector<float> augmented(rows * width);
-  for (uint64_t q = 0; q < rows; ++q) {
-    for (uint64_t k = 0; k < channels_; ++k) augmented[q * width + k] = queries[q * channels_ + k];
-    augmented[q * width + channels_] = 1.0f;
+  if (projection_.size() > 0) {
+    const Eigen::Map<const Eigen::MatrixXf> q(queries.data(), static_cast<Eigen::Index>(channels_),
+                                              static_cast<Eigen::Index>(rows));
+    const Eigen::MatrixXf projected = projection_.transpose() * q;  // dims x rows
+    for (uint64_t r = 0; r < rows; ++r)
+      for (uint64_t k = 0; k < dims_; ++k) augmented[r * width + k] = projected(Eigen::Index(k), Eigen::Index(r));
+  } else {
+    for (uint64_t r = 0; r < rows; ++r)
+      for (uint64_t k = 0; k < dims_; ++k) augmented[r * width + k] = queries[r * channels_ + k];
   }
+  for (uint64_t r = 0; r < rows; ++r) augmented[r * width + dims_] = 1.0f;
   const ops::Tensor query = ops::Tensor::fromHost(*context_, "memory_search.queries", rows, width, augmented);
   for (const Group& g : groups_) {
     if (!g.memory.defined()) continue;  // only empty classes: their -1 / -inf stay

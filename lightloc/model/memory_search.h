@@ -11,6 +11,8 @@
 #include "ops/tensor.h"
 #include "runtime/stream.h"
 
+#include <Eigen/Core>
+
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -31,7 +33,8 @@ class MemorySearch {
   explicit MemorySearch(rt::Context& context, const SceneMemory& memory, uint64_t group_rows = 32768);
 
   // Records and runs (synchronously, on `stream`) the search of `rows` query descriptors
-  // (rows x channels, row-major) against every class. Error for a channel mismatch.
+  // (rows x the encoder's channels, row-major; projected here as the memory is) against every
+  // class. Error for a channel mismatch.
   MemoryMatches match(rt::Stream& stream, std::span<const float> queries, uint64_t rows) const;
 
   uint32_t classes() const { return classes_; }
@@ -44,7 +47,9 @@ class MemorySearch {
     ops::Tensor offsets;  // I32 1 x (classes + 1), relative to first_row
   };
   rt::Context* context_ = nullptr;
-  uint64_t channels_ = 0;
+  uint64_t channels_ = 0;  // of the queries (the encoder's)
+  uint64_t dims_ = 0;      // of the stored rows
+  Eigen::MatrixXf projection_;  // SceneMemory::projection()
   uint32_t classes_ = 0;
   std::vector<Group> groups_;
 };

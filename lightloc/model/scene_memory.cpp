@@ -3,13 +3,46 @@
 
 #include "runtime/error.h"
 
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace lightloc::model {
 
+namespace {
+
+// The `dims` principal axes (channels x dims, by falling variance) of the descriptors' columns,
+// from at most 20,000 evenly spaced rows (the covariance of more adds nothing but time). Each
+// axis's largest component is positive, so the basis does not depend on the solver's signs.
+Eigen::MatrixXf principalAxes(const Eigen::MatrixXf& descriptors, uint64_t dims) {
+  const Eigen::Index rows = descriptors.cols();
+  const Eigen::Index step = std::max<Eigen::Index>(1, rows / 20000);
+  const Eigen::Index used = (rows + step - 1) / step;
+  Eigen::MatrixXd sample(descriptors.rows(), used);
+  for (Eigen::Index i = 0; i < used; ++i) sample.col(i) = descriptors.col(i * step).cast<double>();
+  const Eigen::VectorXd mean = sample.rowwise().mean();
+  sample.colwise() -= mean;
+  const Eigen::MatrixXd covariance = sample * sample.transpose() / double(std::max<Eigen::Index>(1, used - 1));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(covariance);
+  if (eigen.info() != Eigen::Success) throw Error("scene memory: the PCA of the descriptors did not converge");
+  Eigen::MatrixXf axes(descriptors.rows(), static_cast<Eigen::Index>(dims));
+  for (Eigen::Index k = 0; k < axes.cols(); ++k) {
+    Eigen::VectorXd axis = eigen.eigenvectors().col(descriptors.rows() - 1 - k);  // ascending eigenvalues
+    Eigen::Index largest = 0;
+    axis.cwiseAbs().maxCoeff(&largest);
+    if (axis(largest) < 0) axis = -axis;
+    axes.col(k) = axis.cast<float>();
+  }
+  return axes;
+}
+
+}  // namespace
+
 SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<const float> descriptors,
-                               std::span<const float> coordinates, std::span<const uint32_t> row_class) {
+                               std::span<const float> coordinates, std::span<const uint32_t> row_class,
+                               uint64_t dims) {
   const uint64_t rows = row_class.size();
   if (channels == 0 || classes == 0) throw InputError("scene memory: channels and classes must be positive");
   if (descriptors.size() != rows * channels || coordinates.size() != rows * 3) {
@@ -39,13 +72,26 @@ SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<co
   if (!m.descriptors_.allFinite() || !m.coordinates_.allFinite()) {
     throw InputError("scene memory: a descriptor or coordinate is not finite");
   }
+  if (dims > 0 && dims < channels && rows > 0) {
+    m.projection_ = principalAxes(m.descriptors_, dims);
+    m.descriptors_ = (m.projection_.transpose() * m.descriptors_).eval();
+  }
   m.norms_ = m.descriptors_.colwise().squaredNorm().transpose();
   return m;
 }
 
+std::vector<float> SceneMemory::project(std::span<const float> descriptors, uint64_t rows) const {
+  if (descriptors.size() != rows * channels_) throw Error("scene memory: query size does not match its channels");
+  if (projection_.size() == 0) return {descriptors.begin(), descriptors.end()};
+  const Eigen::Map<const Eigen::MatrixXf> query(descriptors.data(), static_cast<Eigen::Index>(channels_),
+                                                static_cast<Eigen::Index>(rows));
+  const Eigen::MatrixXf projected = projection_.transpose() * query;  // dims x rows = rows x dims row-major
+  return {projected.data(), projected.data() + projected.size()};
+}
+
 std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint64_t rows, uint32_t search_class) const {
   if (this->rows() == 0) throw Error("scene memory: lookup in an empty memory");
-  if (descriptors.size() != rows * channels_) throw Error("scene memory: query size does not match its channels");
+  const std::vector<float> projected = project(descriptors, rows);
   uint64_t first = 0, last = this->rows();
   if (search_class < classes_ && class_offsets_[search_class + 1] > class_offsets_[search_class]) {
     first = class_offsets_[search_class];
@@ -54,7 +100,7 @@ std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint6
   const auto candidates = static_cast<Eigen::Index>(last - first);
   const auto stored = descriptors_.middleCols(static_cast<Eigen::Index>(first), candidates);
   const auto norms = norms_.segment(static_cast<Eigen::Index>(first), candidates);
-  const Eigen::Map<const Eigen::MatrixXf> query(descriptors.data(), static_cast<Eigen::Index>(channels_),
+  const Eigen::Map<const Eigen::MatrixXf> query(projected.data(), static_cast<Eigen::Index>(dims()),
                                                 static_cast<Eigen::Index>(rows));
   std::vector<float> out(3 * rows);
   constexpr Eigen::Index kBlock = 256;  // queries per block: bounds the distance matrix
@@ -75,9 +121,15 @@ std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint6
 void SceneMemory::appendTo(ops::TensorFile& file) const {
   std::vector<float> d(descriptors_.data(), descriptors_.data() + descriptors_.size());
   std::vector<float> c(coordinates_.data(), coordinates_.data() + coordinates_.size());
-  file.tensors.push_back(ops::makeNamedTensor("memory.descriptors", {rows(), channels_}, d));
+  file.tensors.push_back(ops::makeNamedTensor("memory.descriptors", {rows(), dims()}, d));
   file.tensors.push_back(ops::makeNamedTensor("memory.coordinates", {rows(), 3}, c));
-  file.metadata["memory"] = {{"rows", rows()}, {"class_offsets", class_offsets_}};
+  if (projection_.size() > 0) {
+    // Row-major channels x dims = column-major dims x channels: stored transposed.
+    const Eigen::MatrixXf t = projection_.transpose();
+    file.tensors.push_back(ops::makeNamedTensor("memory.projection", {channels_, dims()},
+                                                std::vector<float>(t.data(), t.data() + t.size())));
+  }
+  file.metadata["memory"] = {{"rows", rows()}, {"class_offsets", class_offsets_}, {"dims", dims()}};
 }
 
 SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& source, uint64_t channels,
@@ -93,11 +145,34 @@ SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& so
   } catch (const std::exception&) {
     throw InputError(source + ": field 'memory' needs 'rows' and 'class_offsets' (whole numbers)");
   }
+  uint64_t dims = channels;
+  if (file.metadata["memory"].contains("dims")) {
+    try {
+      dims = file.metadata["memory"].at("dims").get<uint64_t>();
+    } catch (const std::exception&) {
+      throw InputError(source + ": field 'memory.dims' must be a whole number");
+    }
+    if (dims == 0 || dims > channels) {
+      throw InputError(source + ": field 'memory.dims' is " + std::to_string(dims) + "; it must be 1 to the encoder's " +
+                       std::to_string(channels) + " channels");
+    }
+  }
   const ops::NamedTensor& d = file.get("memory.descriptors", source);
   const ops::NamedTensor& c = file.get("memory.coordinates", source);
-  if (d.shape != std::vector<uint64_t>{rows, channels} || c.shape != std::vector<uint64_t>{rows, 3}) {
-    throw InputError(source + ": memory tensors must be " + std::to_string(rows) + " x " + std::to_string(channels) +
-                     " and " + std::to_string(rows) + " x 3 (the model's encoder width)");
+  if (d.shape != std::vector<uint64_t>{rows, dims} || c.shape != std::vector<uint64_t>{rows, 3}) {
+    throw InputError(source + ": memory tensors must be " + std::to_string(rows) + " x " + std::to_string(dims) +
+                     " and " + std::to_string(rows) + " x 3 (memory.dims of the model's encoder width)");
+  }
+  Eigen::MatrixXf projection;
+  if (dims < channels) {
+    const ops::NamedTensor& p = file.get("memory.projection", source);
+    if (p.shape != std::vector<uint64_t>{channels, dims}) {
+      throw InputError(source + ": memory.projection must be " + std::to_string(channels) + " x " + std::to_string(dims));
+    }
+    const std::vector<float> values = p.floats();
+    projection = Eigen::Map<const Eigen::MatrixXf>(values.data(), static_cast<Eigen::Index>(dims),
+                                                   static_cast<Eigen::Index>(channels)).transpose();
+    if (!projection.allFinite()) throw InputError(source + ": memory.projection has a non-finite value");
   }
   bool ordered = offsets.size() == classes + 1 && offsets.front() == 0 && offsets.back() == rows;
   for (size_t i = 1; ordered && i < offsets.size(); ++i) ordered = offsets[i] >= offsets[i - 1];
@@ -105,8 +180,12 @@ SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& so
   std::vector<uint32_t> row_class(rows);
   for (uint32_t k = 0; k < classes; ++k)
     for (uint64_t r = offsets[k]; r < offsets[k + 1]; ++r) row_class[r] = k;
-  // Stored column-major (channels x rows) = row-major rows x channels, as build() takes it.
-  return build(channels, classes, d.floats(), c.floats(), row_class);
+  // Stored column-major (dims x rows) = row-major rows x dims, as build() takes it; a projected
+  // memory is rebuilt unprojected at its dims and given back its projection.
+  SceneMemory m = build(dims, classes, d.floats(), c.floats(), row_class);
+  m.channels_ = channels;
+  m.projection_ = std::move(projection);
+  return m;
 }
 
 }  // namespace lightloc::model

@@ -61,6 +61,7 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
             {"max_grad_norm", scr.max_grad_norm},
             {"rsd", rsdJson(scr.rsd)},
             {"seed", scr.seed}}}};
+  if (memory_dims > 0) j["memory_dims"] = memory_dims;  // absent by default: older checkpoints still resume
   // Only hierarchical runs carry the key, so checkpoints of flat runs keep their fingerprint.
   if (hierarchical_k2 > 0) {
     j["hierarchy"] = {{"k2", hierarchical_k2},
@@ -261,12 +262,13 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
       for (uint64_t r = 0; r < entry.rows; ++r) row_class[entry.first_row + r] = cls;
     }
     model.memory = model::SceneMemory::build(model.encoder().outChannels(), config.classes, descriptors, coordinates,
-                                             row_class);
+                                             row_class, config.memory_dims);
     const double memory_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start_memory).count();
-    log["memory"] = {{"rows", model.memory.rows()}, {"seconds", memory_seconds}};
+    log["memory"] = {{"rows", model.memory.rows()}, {"dims", model.memory.dims()}, {"seconds", memory_seconds}};
     say("Scene memory: " + std::to_string(model.memory.rows()) + " voxels of " + std::to_string(set.frames.size()) +
-        " frames x " + std::to_string(config.features.scr_passes) + " passes");
+        " frames x " + std::to_string(config.features.scr_passes) + " passes, " + std::to_string(model.memory.dims()) +
+        " dims");
   }
 
   // SCR (the MLP regressor only).

@@ -35,6 +35,8 @@ struct SceneTrainingConfig {
   // The regressor: the released MLP trained by SCR (+ RSD), or the scene memory built from the SCR
   // descriptor cache (no SCR steps; docs/training.md, "The scene memory").
   model::RegressorKind regressor = model::RegressorKind::kMlp;
+  // The scene memory's stored dims: its descriptors' principal axes (0 = all channels, unprojected).
+  uint64_t memory_dims = 0;
   // Regressor output unit (ModelConfig::coordinate_scale); default: the RMS distance of the
   // training positions from their mean, rounded up to whole metres. 1 = metres as released.
   std::optional<float> coordinate_scale;

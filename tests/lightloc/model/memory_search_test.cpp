@@ -36,17 +36,19 @@ Stored randomStored(uint64_t rows, uint64_t channels, uint32_t classes, uint32_t
   return s;
 }
 
-// Squared distance from query q to stored row r of the memory, in double.
+// Squared distance from (projected) query q to stored row r of the memory, in double.
 double distance(const SceneMemory& memory, const std::vector<float>& queries, uint64_t q, uint64_t r) {
   double d = 0.0;
-  for (uint64_t k = 0; k < memory.channels(); ++k) {
-    const double x = double(memory.descriptors()(Eigen::Index(k), Eigen::Index(r))) - double(queries[q * memory.channels() + k]);
+  for (uint64_t k = 0; k < memory.dims(); ++k) {
+    const double x = double(memory.descriptors()(Eigen::Index(k), Eigen::Index(r))) - double(queries[q * memory.dims() + k]);
     d += x * x;
   }
   return d;
 }
 
-void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, const std::vector<float>& queries) {
+// `raw` queries have the encoder's channels; they are compared as the memory stores rows (projected).
+void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, const std::vector<float>& raw) {
+  const std::vector<float> queries = memory.project(raw, m.queries);
   for (uint32_t c = 0; c < memory.classes(); ++c) {
     const uint64_t first = memory.classOffset(c), last = memory.classOffset(c + 1);
     for (uint64_t q = 0; q < m.queries; ++q) {
@@ -63,7 +65,7 @@ void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, co
       const double got = distance(memory, queries, q, uint64_t(row));
       EXPECT_LE(got - best, 1e-4 * (1.0 + best)) << "class " << c << " query " << q;
       double q2 = 0.0;
-      for (uint64_t k = 0; k < memory.channels(); ++k) q2 += double(queries[q * memory.channels() + k]) * queries[q * memory.channels() + k];
+      for (uint64_t k = 0; k < memory.dims(); ++k) q2 += double(queries[q * memory.dims() + k]) * queries[q * memory.dims() + k];
       EXPECT_NEAR(m.scores[c * m.queries + q], 0.5 * (q2 - got), 1e-4 * (1.0 + q2 + got));
     }
   }
@@ -74,13 +76,17 @@ TEST_F(MemorySearchTest, NearestRowOfEveryClassMatchesBruteForceOnAwkwardShapes)
     uint64_t rows, queries, channels;
     uint32_t classes, empty_class;
     uint64_t group_rows;
+    uint64_t dims;  // PCA dims of the stored rows (0 = unprojected)
   };
-  for (const Case k : {Case{1, 1, 3, 1, 99, 32768}, Case{9, 0, 5, 2, 99, 32768}, Case{300, 257, 17, 5, 2, 64},
-                       Case{200, 33, 256, 3, 99, 50}, Case{64, 7, 9, 7, 0, 1}}) {
+  for (const Case k : {Case{1, 1, 3, 1, 99, 32768, 0}, Case{9, 0, 5, 2, 99, 32768, 0}, Case{300, 257, 17, 5, 2, 64, 0},
+                       Case{200, 33, 256, 3, 99, 50, 0}, Case{64, 7, 9, 7, 0, 1, 0}, Case{300, 41, 17, 5, 99, 100, 5},
+                       Case{150, 19, 64, 2, 99, 32768, 63}}) {
     SCOPED_TRACE(::testing::Message() << k.rows << " rows, " << k.queries << " queries, " << k.channels
-                                      << " channels, groups of " << k.group_rows);
+                                      << " channels, groups of " << k.group_rows << ", dims " << k.dims);
     const Stored s = randomStored(k.rows, k.channels, k.classes, k.empty_class, k.rows + k.channels);
-    const SceneMemory memory = SceneMemory::build(k.channels, k.classes, s.descriptors, s.coordinates, s.classes);
+    const SceneMemory memory =
+        SceneMemory::build(k.channels, k.classes, s.descriptors, s.coordinates, s.classes, k.dims);
+    ASSERT_EQ(memory.dims(), k.dims ? k.dims : k.channels);
     const MemorySearch search(context(), memory, k.group_rows);
     const std::vector<float> queries = test::randomFloats(k.queries * k.channels, 7, -2.0f, 2.0f);
     rt::Stream st = stream();

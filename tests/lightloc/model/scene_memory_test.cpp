@@ -82,6 +82,42 @@ TEST(SceneMemory, EmptyClassSearchesEverythingAndTiesGoToTheFirstRow) {
   EXPECT_EQ(memory.lookup(q, 1, 2), memory.lookup(q, 1, 2));  // deterministic
 }
 
+TEST(SceneMemory, ProjectionKeepsTheNearestRowOfDescriptorsInASubspace) {
+  // Descriptors in a 3-D subspace of 16 channels (plus a constant offset): their 3 principal axes
+  // span it, so projected distances equal the full ones and every lookup agrees.
+  const uint64_t channels = 16, rows = 400, queries = 97;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  Eigen::MatrixXf basis(channels, 3);
+  for (Eigen::Index i = 0; i < basis.size(); ++i) basis.data()[i] = n(rng);
+  auto inSubspace = [&](uint64_t count) {
+    std::vector<float> out;
+    for (uint64_t r = 0; r < count; ++r) {
+      const Eigen::VectorXf v = basis * Eigen::Vector3f(n(rng), n(rng), n(rng)) + Eigen::VectorXf::Constant(channels, 0.7f);
+      out.insert(out.end(), v.data(), v.data() + channels);
+    }
+    return out;
+  };
+  Rows stored = randomRows(rows, channels, 3, 4);
+  stored.descriptors = inSubspace(rows);
+  const std::vector<float> q = inSubspace(queries);
+  const SceneMemory full = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes);
+  const SceneMemory projected = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 3);
+  ASSERT_EQ(projected.dims(), 3u);
+  ASSERT_EQ(projected.channels(), channels);
+  const Eigen::MatrixXf gram = projected.projection().transpose() * projected.projection();
+  EXPECT_TRUE(gram.isApprox(Eigen::MatrixXf::Identity(3, 3), 1e-5f));  // orthonormal axes
+  for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(projected.lookup(q, queries, c), full.lookup(q, queries, c)) << c;
+  // Deterministic, and 0 or dims >= channels store the descriptors as given.
+  const SceneMemory again = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 3);
+  EXPECT_EQ(again.projection(), projected.projection());
+  EXPECT_EQ(SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 16).dims(), 16u);
+  EXPECT_EQ(SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 0).projection().size(), 0);
+  // A subspace of too few dims loses the nearest row somewhere (the test can fail).
+  const SceneMemory flat = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 1);
+  EXPECT_NE(flat.lookup(q, queries, 0), full.lookup(q, queries, 0));
+}
+
 TEST(SceneMemory, RefusesBadInput) {
   const std::vector<float> d = {1, 2}, c = {1, 2, 3};
   EXPECT_THROW(SceneMemory::build(2, 1, d, c, std::vector<uint32_t>{1}), InputError);  // class 1 of 1
@@ -109,6 +145,18 @@ TEST_F(SceneMemoryModelTest, MemoryModelsRoundTripAndRefuseInconsistentMemories)
   ASSERT_EQ(loaded->memory.rows(), 40u);
   const Rows query = randomRows(11, 9, 1, 6);
   for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(loaded->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
+
+  // A projected memory round-trips with its axes.
+  model.memory = SceneMemory::build(9, 3, stored.descriptors, stored.coordinates, stored.classes, 4);
+  model.save(dir / "p.llt");
+  const auto projected = LightLocModel::load(context(), dir / "p.llt");
+  EXPECT_EQ(projected->memory.dims(), 4u);
+  EXPECT_EQ(projected->memory.projection(), model.memory.projection());
+  for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(projected->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
+  ops::TensorFile wide = ops::readTensorFile(dir / "p.llt");
+  wide.metadata["memory"]["dims"] = 10;  // more than the encoder's 9 channels
+  ops::writeTensorFile(dir / "wide.llt", wide);
+  EXPECT_THROW(LightLocModel::load(context(), dir / "wide.llt"), InputError);
 
   // Class offsets that do not rise from 0 to the row count are refused.
   ops::TensorFile file = ops::readTensorFile(dir / "m.llt");

@@ -158,6 +158,10 @@ std::function<int()> setupTrain(CLI::App& app) {
                  "mlp: the released regression head trained by SCR; memory: the scene memory (nearest stored "
                  "descriptor of the predicted class, no SCR steps; --cache-voxels per frame and pass are stored)")
       ->capture_default_str()->check(CLI::IsMember({"mlp", "memory"}));
+  app.add_option("--memory-dims", c.memory_dims,
+                 "With --regressor memory: store the descriptors on this many principal axes (PCA), a search that "
+                 "costs dims/channels as much (0 = all channels)")
+      ->capture_default_str()->check(CLI::Range(0, 1 << 16));
   app.add_option("--calibration-frames", c.calibration_frames,
                  "With --random-encoder: frames on which its descriptors are scaled to unit RMS norm (0 = off)")
       ->capture_default_str();
