@@ -17,6 +17,7 @@ add_library(lightloc_localize STATIC
   sequence_localization.cpp
   evaluation_report.cpp
   oracle.cpp
-  baselines.cpp)
+  baselines.cpp
+  point_map.cpp)
 target_link_libraries(lightloc_localize PUBLIC lightloc_model lightloc_data lightloc_headers)
 target_link_libraries(lightloc INTERFACE lightloc_localize)

@@ -10,6 +10,7 @@
 #include "runtime/stream.h"
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <vector>
 
@@ -39,9 +40,11 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
     throw InputError(where + "min_correspondences must be at least 3, got " +
                      std::to_string(options.min_correspondences));
   }
+  if (!(options.map_radius_m >= 0.0) || !std::isfinite(options.map_radius_m)) {
+    throw InputError(where + "the map radius must be 0 (off) or a positive number of metres");
+  }
 }
 
-// The `count` most probable classes, most probable first (ties to the lower index).
 // The `count` highest-ranked classes by `score` (ties: the lower class first).
 template <typename T>
 std::vector<uint32_t> topClasses(const std::vector<T>& score, uint32_t count) {
@@ -92,6 +95,7 @@ Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_fi
   stream_ = std::make_unique<rt::Stream>(context_);
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
     memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
+    if (options_.map_radius_m > 0) point_map_ = std::make_unique<PointMap>(model_->memory.coordinates(), options_.map_radius_m);
   }
 }
 
@@ -106,6 +110,7 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
   stream_ = std::make_unique<rt::Stream>(context_);
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
     memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
+    if (options_.map_radius_m > 0) point_map_ = std::make_unique<PointMap>(model_->memory.coordinates(), options_.map_radius_m);
   }
 }
 
@@ -218,18 +223,29 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
     if (memory_classes.empty()) {
       estimate = solvePose(source, target, options_.solver);
     } else {
-      // The pose of the class whose memory supports it best (most inliers): a wrong class's
-      // coordinates agree on no pose, so its inlier count stays at chance.
+      // The pose that lays the most of the scan onto the mapped scene (PointMap), or without a
+      // map the one with the most inliers: a wrong class's coordinates agree on no pose, so its
+      // inlier count stays at chance, but the chance maximum over many classes nears a true
+      // pose's count; the map overlap of a wrong place's pose does not.
       estimate.failure = "no class's memory gave a pose";
+      double best_overlap = -1.0;
       for (const uint32_t c : memory_classes) {
         setTarget(model::matchedCoordinates(model.memory, matches, c));
         const PoseEstimate candidate = solvePose(source, target, options_.solver);
-        if (candidate.ok && (!estimate.ok || candidate.inliers > estimate.inliers)) {
+        if (!candidate.ok) {
+          if (!estimate.ok) estimate.failure = candidate.failure;
+          continue;
+        }
+        const double overlap = point_map_ ? point_map_->overlap(source, candidate.pose) : -1.0;
+        const bool better = !estimate.ok || overlap > best_overlap ||
+                            (overlap == best_overlap && candidate.inliers > estimate.inliers);
+        if (better) {
           estimate = candidate;
+          best_overlap = overlap;
           result.searched_class = c;
         }
-        if (!estimate.ok && !candidate.ok) estimate.failure = candidate.failure;
       }
+      result.map_overlap = best_overlap;
     }
     result.inliers = estimate.inliers;
     result.inlier_ratio = estimate.inlier_ratio;

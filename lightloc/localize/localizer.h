@@ -3,6 +3,7 @@
 #pragma once
 
 #include "lightloc/localize/oracle.h"
+#include "lightloc/localize/point_map.h"
 #include "lightloc/localize/pose_solver.h"
 #include "runtime/context.h"
 
@@ -46,6 +47,10 @@ struct LocalizerOptions {
   // scan's descriptors as a whole (model::classMatchScores over every class, one device search),
   // whatever the classifier says; 0 = the classifier's choice only.
   uint32_t memory_matches = 0;
+  // Memory-regressor models: of the poses solved from several classes' memories, the one that lays
+  // the most of the scan within this many metres of the memory's stored points (PointMap) wins;
+  // 0 = the one with the most solver inliers.
+  double map_radius_m = 1.0;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
@@ -82,6 +87,9 @@ struct LocalizationResult {
   double confidence = 0.0;          // softmax probability of predicted_class
   std::vector<float> class_probabilities;  // the classifier's softmax over all classes
   std::vector<double> class_match_scores;  // memory models: model::classMatchScores of every class
+  // Memory models: the share of the scan's stride-8 points the pose lays within map_radius_m of a
+  // stored point (PointMap::overlap; -1 when not computed). A measure of how sure the pose is.
+  double map_overlap = -1.0;
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -141,6 +149,7 @@ class Localizer {
   LocalizerOptions options_;
   std::unique_ptr<model::LightLocModel> model_;
   std::unique_ptr<model::MemorySearch> memory_search_;  // memory-regressor models only
+  std::unique_ptr<PointMap> point_map_;                 // memory models with map_radius_m > 0
   std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };

@@ -14,7 +14,7 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,searched_class,true_class,true_class_rank,true_class_match_rank,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,true_class_match_rank,map_overlap,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -69,12 +69,14 @@ std::string csvRow(const TrajectoryFrame& f) {
     } else {
       row += ",,";
     }
+    row += ',';
+    if (r.map_overlap >= 0) row += data::formatDouble(r.map_overlap);
     for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
                      r.times.total()}) {
       appendNumber(row, v);
     }
   } else {
-    appendEmpty(row, 15);
+    appendEmpty(row, 16);
   }
   if (f.error) {
     appendNumber(row, f.error->position_m);

@@ -57,26 +57,28 @@ MemoryMatches MemorySearch::match(rt::Stream& stream, std::span<const float> que
   m.rows.assign(classes_ * rows, -1);
   m.scores.assign(classes_ * rows, -std::numeric_limits<float>::infinity());
   if (rows == 0) return m;
+  // Queries go up transposed, (dims + 1) x rows: the NN kernel is the fast one on CPU devices
+  // (measured on lavapipe: 11 GFLOP/s NT against about twice that NN at these shapes).
   const uint64_t width = dims_ + 1;
-  std::vector<float> augmented(rows * width);
+  std::vector<float> augmented(width * rows);
   if (projection_.size() > 0) {
     const Eigen::Map<const Eigen::MatrixXf> q(queries.data(), static_cast<Eigen::Index>(channels_),
                                               static_cast<Eigen::Index>(rows));
     const Eigen::MatrixXf projected = projection_.transpose() * q;  // dims x rows
-    for (uint64_t r = 0; r < rows; ++r)
-      for (uint64_t k = 0; k < dims_; ++k) augmented[r * width + k] = projected(Eigen::Index(k), Eigen::Index(r));
+    for (uint64_t k = 0; k < dims_; ++k)
+      for (uint64_t r = 0; r < rows; ++r) augmented[k * rows + r] = projected(Eigen::Index(k), Eigen::Index(r));
   } else {
-    for (uint64_t r = 0; r < rows; ++r)
-      for (uint64_t k = 0; k < dims_; ++k) augmented[r * width + k] = queries[r * channels_ + k];
+    for (uint64_t k = 0; k < dims_; ++k)
+      for (uint64_t r = 0; r < rows; ++r) augmented[k * rows + r] = queries[r * channels_ + k];
   }
-  for (uint64_t r = 0; r < rows; ++r) augmented[r * width + dims_] = 1.0f;
-  const ops::Tensor query = ops::Tensor::fromHost(*context_, "memory_search.queries", rows, width, augmented);
+  for (uint64_t r = 0; r < rows; ++r) augmented[dims_ * rows + r] = 1.0f;
+  const ops::Tensor query = ops::Tensor::fromHost(*context_, "memory_search.queries", width, rows, augmented);
   for (const Group& g : groups_) {
     if (!g.memory.defined()) continue;  // only empty classes: their -1 / -inf stay
     ops::Tensor scores(*context_, "memory_search.scores", g.memory.rows(), rows);
     ops::Tensor best(*context_, "memory_search.best", g.classes, rows);
     ops::Tensor argmax(*context_, "memory_search.argmax", g.classes, rows, ops::DType::I32);
-    ops::gemm(stream, ops::Transpose::NT, g.memory, query, scores);
+    ops::gemm(stream, ops::Transpose::NN, g.memory, query, scores);
     ops::segmentPool(stream, ops::SegmentReduce::Max, scores, g.offsets, best, &argmax);
     stream.submitAndWait();
     const std::vector<float> b = best.download();

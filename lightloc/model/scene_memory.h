@@ -51,6 +51,8 @@ class SceneMemory {
   const Eigen::MatrixXf& descriptors() const { return descriptors_; }
   // The principal axes the descriptors are projected on (channels x dims); empty: not projected.
   const Eigen::MatrixXf& projection() const { return projection_; }
+  // The world coordinates (3 x rows, mean-centred metres) of the stored rows.
+  const Eigen::Matrix3Xf& coordinates() const { return coordinates_; }
   // The world coordinate (mean-centred metres) of stored row r.
   Eigen::Vector3f coordinate(uint64_t row) const { return coordinates_.col(static_cast<Eigen::Index>(row)); }
 

@@ -19,6 +19,10 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
                  "Scene-memory models: also search this many classes whose memories best match the scan's "
                  "descriptors, whatever the classifier says (0 = off)")
       ->capture_default_str()->check(CLI::Range(0, 1 << 20));
+  app.add_option("--map-radius", options.map_radius_m,
+                 "Scene-memory models: of the poses of the searched classes keep the one that lays the most of "
+                 "the scan within this many metres of the memory's points (0 = the most solver inliers)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -29,6 +33,7 @@ localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
   out.memory_classes = options.memory_classes;
   out.memory_matches = options.memory_matches;
+  out.map_radius_m = options.map_radius_m;
   return out;
 }
 
