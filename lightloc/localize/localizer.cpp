@@ -1,7 +1,6 @@
 // One scan -> one pose: voxelize, encode, predict world coordinates, solve the rigid transform.
 #include "lightloc/localize/localizer.h"
 
-#include "lightloc/model/memory_search.h"
 
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/lightloc_model.h"
@@ -40,30 +39,11 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
     throw InputError(where + "min_correspondences must be at least 3, got " +
                      std::to_string(options.min_correspondences));
   }
-  if (!(options.map_radius_m >= 0.0) || !std::isfinite(options.map_radius_m)) {
-    throw InputError(where + "the map radius must be 0 (off) or a positive number of metres");
+  try {
+    validateMemoryPoseOptions(options.memory);
+  } catch (const InputError& e) {
+    throw InputError(where + e.what());
   }
-}
-
-// The `count` highest-ranked classes by `score` (ties: the lower class first).
-template <typename T>
-std::vector<uint32_t> topClasses(const std::vector<T>& score, uint32_t count) {
-  std::vector<uint32_t> order(score.size());
-  for (uint32_t c = 0; c < order.size(); ++c) order[c] = c;
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return score[a] > score[b]; });
-  order.resize(std::min<std::size_t>(order.size(), count));
-  return order;
-}
-
-// The classes whose memories a memory model searches: the `by_class` most probable (at least
-// one), then the `by_match` best-matching ones not already chosen.
-std::vector<uint32_t> searchClasses(const std::vector<float>& probabilities, uint32_t by_class,
-                                    const std::vector<double>& match_scores, uint32_t by_match) {
-  std::vector<uint32_t> out = topClasses(probabilities, std::max<uint32_t>(by_class, 1));
-  for (const uint32_t c : topClasses(match_scores, by_match)) {
-    if (std::find(out.begin(), out.end(), c) == out.end()) out.push_back(c);
-  }
-  return out;
 }
 
 }  // namespace
@@ -94,8 +74,7 @@ Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_fi
   model_ = model::LightLocModel::load(context_, model_file_);
   stream_ = std::make_unique<rt::Stream>(context_);
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
-    memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
-    if (options_.map_radius_m > 0) point_map_ = std::make_unique<PointMap>(model_->memory.coordinates(), options_.map_radius_m);
+    memory_search_ = std::make_unique<MemoryPoseSearch>(context_, model_->memory, options_.memory);
   }
 }
 
@@ -109,8 +88,7 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
   model_ = model::LightLocModel::load(context_, model_file_);
   stream_ = std::make_unique<rt::Stream>(context_);
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
-    memory_search_ = std::make_unique<model::MemorySearch>(context_, model_->memory);
-    if (options_.map_radius_m > 0) point_map_ = std::make_unique<PointMap>(model_->memory.coordinates(), options_.map_radius_m);
+    memory_search_ = std::make_unique<MemoryPoseSearch>(context_, model_->memory, options_.memory);
   }
 }
 
@@ -167,15 +145,9 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   const auto [predicted_class, confidence] = model::classConfidence(logits, 1, model.classes()).at(0);
   // A memory model searches the memory of each of its most probable classes (searchClasses).
   result.class_probabilities = model::softmaxRows(logits, 1, model.classes());
-  std::vector<uint32_t> memory_classes;
-  model::MemoryMatches matches;
-  if (!truth && memory_search_) {
-    const std::vector<float> descriptors = encoded.descriptors.features.download();
-    matches = memory_search_->match(*stream_, descriptors, encoded.descriptors.features.rows());
-    result.class_match_scores = model::classMatchScores(matches);
-    memory_classes = searchClasses(result.class_probabilities, options_.memory_classes, result.class_match_scores,
-                                   options_.memory_matches);
-  }
+  const bool memory = !truth && memory_search_;
+  std::vector<float> descriptors;
+  if (memory) descriptors = encoded.descriptors.features.download();
   result.predicted_class = predicted_class;
   result.searched_class = predicted_class;
   result.confidence = confidence;
@@ -210,42 +182,25 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
       for (int k = 0; k < 3; ++k) target(k, r) = values[3 * r + k];
     if (oracle) degradeOracle(target, *oracle, frame_key);
   };
-  if (memory_classes.empty()) setTarget(coordinates);
+  if (!memory) setTarget(coordinates);
   if (n < options_.min_correspondences) {
     result.status = LocalizationStatus::kTooFewCorrespondences;
     result.failure = std::to_string(n) + " correspondences (stride-8 voxels), fewer than the " +
                      std::to_string(options_.min_correspondences) + " required";
-  } else if (memory_classes.empty() && !target.allFinite()) {
+  } else if (!memory && !target.allFinite()) {
     result.status = LocalizationStatus::kSolverFailed;
     result.failure = "the model predicted non-finite world coordinates";
   } else {
     PoseEstimate estimate;
-    if (memory_classes.empty()) {
+    if (!memory) {
       estimate = solvePose(source, target, options_.solver);
     } else {
-      // The pose that lays the most of the scan onto the mapped scene (PointMap), or without a
-      // map the one with the most inliers: a wrong class's coordinates agree on no pose, so its
-      // inlier count stays at chance, but the chance maximum over many classes nears a true
-      // pose's count; the map overlap of a wrong place's pose does not.
-      estimate.failure = "no class's memory gave a pose";
-      double best_overlap = -1.0;
-      for (const uint32_t c : memory_classes) {
-        setTarget(model::matchedCoordinates(model.memory, matches, c));
-        const PoseEstimate candidate = solvePose(source, target, options_.solver);
-        if (!candidate.ok) {
-          if (!estimate.ok) estimate.failure = candidate.failure;
-          continue;
-        }
-        const double overlap = point_map_ ? point_map_->overlap(source, candidate.pose) : -1.0;
-        const bool better = !estimate.ok || overlap > best_overlap ||
-                            (overlap == best_overlap && candidate.inliers > estimate.inliers);
-        if (better) {
-          estimate = candidate;
-          best_overlap = overlap;
-          result.searched_class = c;
-        }
-      }
-      result.map_overlap = best_overlap;
+      const MemoryPose found =
+          memory_search_->solve(*stream_, descriptors, source, result.class_probabilities, options_.solver);
+      estimate = found.estimate;
+      result.searched_class = found.searched_class;
+      result.map_overlap = found.map_overlap;
+      result.classes_searched = found.classes_searched;
     }
     result.inliers = estimate.inliers;
     result.inlier_ratio = estimate.inlier_ratio;

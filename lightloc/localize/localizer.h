@@ -3,7 +3,7 @@
 #pragma once
 
 #include "lightloc/localize/oracle.h"
-#include "lightloc/localize/point_map.h"
+#include "lightloc/localize/memory_pose_search.h"
 #include "lightloc/localize/pose_solver.h"
 #include "runtime/context.h"
 
@@ -27,10 +27,6 @@ namespace lightloc::model {
 class LightLocModel;
 }
 
-namespace lightloc::model {
-class MemorySearch;
-}
-
 namespace lightloc::localize {
 
 // How a localizer turns correspondences into a pose.
@@ -39,18 +35,8 @@ struct LocalizerOptions {
   // Frames with fewer stride-8 correspondences than this fail before the solver runs: a handful of
   // 2 m cells cannot outvote wrong predictions.
   std::size_t min_correspondences = 10;
-  // Memory-regressor models: the memories of this many most probable classes are searched and the
-  // pose with the most inliers is kept (a misclassified frame still finds its place; cost: one
-  // lookup and one solve per class). 1 = the predicted class only.
-  uint32_t memory_classes = 5;
-  // Memory-regressor models: also search the memories of this many classes that best match the
-  // scan's descriptors as a whole (model::classMatchScores over every class, one device search),
-  // whatever the classifier says; 0 = the classifier's choice only.
-  uint32_t memory_matches = 0;
-  // Memory-regressor models: of the poses solved from several classes' memories, the one that lays
-  // the most of the scan within this many metres of the memory's stored points (PointMap) wins;
-  // 0 = the one with the most solver inliers.
-  double map_radius_m = 1.0;
+  // Memory-regressor models: which classes' memories are searched and how a pose is chosen.
+  MemoryPoseOptions memory;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
@@ -86,10 +72,11 @@ struct LocalizationResult {
   uint32_t predicted_class = 0;     // the classifier's region
   double confidence = 0.0;          // softmax probability of predicted_class
   std::vector<float> class_probabilities;  // the classifier's softmax over all classes
-  std::vector<double> class_match_scores;  // memory models: model::classMatchScores of every class
   // Memory models: the share of the scan's stride-8 points the pose lays within map_radius_m of a
-  // stored point (PointMap::overlap; -1 when not computed). A measure of how sure the pose is.
+  // stored point (PointMap::overlap; -1 when not computed), a measure of how sure the pose is, and
+  // how many classes' memories were searched.
   double map_overlap = -1.0;
+  uint32_t classes_searched = 0;
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -148,8 +135,7 @@ class Localizer {
   std::filesystem::path model_file_;
   LocalizerOptions options_;
   std::unique_ptr<model::LightLocModel> model_;
-  std::unique_ptr<model::MemorySearch> memory_search_;  // memory-regressor models only
-  std::unique_ptr<PointMap> point_map_;                 // memory models with map_radius_m > 0
+  std::unique_ptr<MemoryPoseSearch> memory_search_;  // memory-regressor models only
   std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };

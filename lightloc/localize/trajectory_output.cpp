@@ -14,7 +14,7 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,searched_class,true_class,true_class_rank,true_class_match_rank,map_overlap,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -32,11 +32,10 @@ void appendNumber(std::string& row, double value) {
   row += data::formatDouble(value);
 }
 
-// 1 for the highest-scoring class (most probable, best matching): one more than the classes scoring higher.
-template <typename T>
-std::size_t classRank(const std::vector<T>& score, uint32_t c) {
+// 1 for the most probable class: one more than the classes strictly more probable.
+std::size_t classRank(const std::vector<float>& score, uint32_t c) {
   std::size_t above = 0;
-  for (T p : score) above += p > score[c] ? 1 : 0;
+  for (float p : score) above += p > score[c] ? 1 : 0;
   return above + 1;
 }
 
@@ -64,13 +63,13 @@ std::string csvRow(const TrajectoryFrame& f) {
     if (f.true_class) {
       row += std::to_string(*f.true_class) + ',';
       if (*f.true_class < r.class_probabilities.size()) row += std::to_string(classRank(r.class_probabilities, *f.true_class));
-      row += ',';
-      if (*f.true_class < r.class_match_scores.size()) row += std::to_string(classRank(r.class_match_scores, *f.true_class));
     } else {
-      row += ",,";
+      row += ',';
     }
     row += ',';
     if (r.map_overlap >= 0) row += data::formatDouble(r.map_overlap);
+    row += ',';
+    if (r.classes_searched > 0) row += std::to_string(r.classes_searched);
     for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
                      r.times.total()}) {
       appendNumber(row, v);

@@ -12,16 +12,16 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
   if (with_frames) {
     app.add_option("--frames", options.frames, "Inclusive frame range a:b within each sequence (a: or :b allowed)");
   }
-  app.add_option("--memory-classes", options.memory_classes,
-                 "Scene-memory models: search the memories of this many most probable classes (one solve each)")
+  app.add_option("--memory-classes", options.memory.classes,
+                 "Scene-memory models: search the memories of this many most probable classes first (one solve each)")
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));
-  app.add_option("--memory-matches", options.memory_matches,
-                 "Scene-memory models: also search this many classes whose memories best match the scan's "
-                 "descriptors, whatever the classifier says (0 = off)")
-      ->capture_default_str()->check(CLI::Range(0, 1 << 20));
-  app.add_option("--map-radius", options.map_radius_m,
-                 "Scene-memory models: of the poses of the searched classes keep the one that lays the most of "
-                 "the scan within this many metres of the memory's points (0 = the most solver inliers)")
+  app.add_option("--memory-fallback", options.memory.fallback_overlap,
+                 "Scene-memory models: search every class when the best pose lays less than this share of the scan "
+                 "onto the memory's points (0 = never)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  app.add_option("--map-radius", options.memory.map_radius_m,
+                 "Scene-memory models: choose between the classes' poses by the share of the scan they lay within this "
+                 "many metres of the memory's points (0 = by solver inliers, no fallback)")
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
@@ -31,9 +31,7 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
 
 localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
-  out.memory_classes = options.memory_classes;
-  out.memory_matches = options.memory_matches;
-  out.map_radius_m = options.map_radius_m;
+  out.memory = options.memory;
   return out;
 }
 

@@ -19,9 +19,7 @@ struct SequenceOptions {
   std::optional<std::string> frames;  // inclusive a:b, only where the command takes --frames
   std::string solver = "sc2pcr";
   uint64_t seed = 0;
-  uint32_t memory_classes = 5;  // scene-memory models: classes searched (LocalizerOptions::memory_classes)
-  uint32_t memory_matches = 0;  // scene-memory models: best-matching classes searched too
-  double map_radius_m = 1.0;    // scene-memory models: pose choice by map overlap (0 = by inliers)
+  localize::MemoryPoseOptions memory;  // scene-memory models: classes searched, pose choice, fallback
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,

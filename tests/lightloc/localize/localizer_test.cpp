@@ -252,7 +252,7 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   std::stringstream text;
   text << csv.rdbuf();
   EXPECT_THAT(text.str(), HasSubstr("\n2,10.2,too_few_correspondences,"));
-  EXPECT_THAT(text.str(), HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,true_class_match_rank,map_overlap,"));
+  EXPECT_THAT(text.str(), HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,"));
   EXPECT_THAT(text.str(), HasSubstr(",1,0.5,2,0,3,,,"));  // class 0 is the third most probable
   EXPECT_THAT(text.str(), HasSubstr("\"1 correspondences (stride-8 voxels), fewer than the 3 required\"\n"));
 

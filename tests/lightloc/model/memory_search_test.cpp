@@ -1,6 +1,6 @@
 // The device memory search against a double-precision brute force per class, on awkward shapes
-// (no query, one query, odd channels, an empty class, groups that split the classes, a class
-// larger than a group, over 65,535 workgroups of queries), and its determinism.
+// (no query, one query, odd channels, an empty class, projected memories, a subset of the classes,
+// over 65,535 workgroups of queries), and its determinism.
 #include "lightloc/model/memory_search.h"
 
 #include "runtime/error.h"
@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -47,12 +48,19 @@ double distance(const SceneMemory& memory, const std::vector<float>& queries, ui
 }
 
 // `raw` queries have the encoder's channels; they are compared as the memory stores rows (projected).
-void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, const std::vector<float>& raw) {
+void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, const std::vector<float>& raw,
+                           const std::vector<uint32_t>& searched) {
   const std::vector<float> queries = memory.project(raw, m.queries);
   for (uint32_t c = 0; c < memory.classes(); ++c) {
     const uint64_t first = memory.classOffset(c), last = memory.classOffset(c + 1);
+    const bool was_searched = std::find(searched.begin(), searched.end(), c) != searched.end();
     for (uint64_t q = 0; q < m.queries; ++q) {
       const int32_t row = m.rows[c * m.queries + q];
+      if (!was_searched) {
+        EXPECT_EQ(row, -1) << "class " << c << " was not searched";
+        EXPECT_TRUE(std::isinf(m.scores[c * m.queries + q]));
+        continue;
+      }
       if (first == last) {
         EXPECT_EQ(row, -1) << "empty class " << c;
         continue;
@@ -75,26 +83,30 @@ TEST_F(MemorySearchTest, NearestRowOfEveryClassMatchesBruteForceOnAwkwardShapes)
   struct Case {
     uint64_t rows, queries, channels;
     uint32_t classes, empty_class;
-    uint64_t group_rows;
-    uint64_t dims;  // PCA dims of the stored rows (0 = unprojected)
+    uint64_t dims;        // PCA dims of the stored rows (0 = unprojected)
+    uint32_t every = 1;   // search every `every`-th class only
   };
-  for (const Case k : {Case{1, 1, 3, 1, 99, 32768, 0}, Case{9, 0, 5, 2, 99, 32768, 0}, Case{300, 257, 17, 5, 2, 64, 0},
-                       Case{200, 33, 256, 3, 99, 50, 0}, Case{64, 7, 9, 7, 0, 1, 0}, Case{300, 41, 17, 5, 99, 100, 5},
-                       Case{150, 19, 64, 2, 99, 32768, 63}}) {
+  for (const Case k : {Case{1, 1, 3, 1, 99, 0}, Case{9, 0, 5, 2, 99, 0}, Case{300, 257, 17, 5, 2, 0},
+                       Case{200, 33, 256, 3, 99, 0}, Case{64, 7, 9, 7, 0, 0, 2}, Case{300, 41, 17, 5, 99, 5, 3},
+                       Case{150, 19, 64, 2, 99, 63}}) {
     SCOPED_TRACE(::testing::Message() << k.rows << " rows, " << k.queries << " queries, " << k.channels
-                                      << " channels, groups of " << k.group_rows << ", dims " << k.dims);
+                                      << " channels, dims " << k.dims << ", every " << k.every << " class");
     const Stored s = randomStored(k.rows, k.channels, k.classes, k.empty_class, k.rows + k.channels);
     const SceneMemory memory =
         SceneMemory::build(k.channels, k.classes, s.descriptors, s.coordinates, s.classes, k.dims);
     ASSERT_EQ(memory.dims(), k.dims ? k.dims : k.channels);
-    const MemorySearch search(context(), memory, k.group_rows);
+    const MemorySearch search(context(), memory);
     const std::vector<float> queries = test::randomFloats(k.queries * k.channels, 7, -2.0f, 2.0f);
+    std::vector<uint32_t> searched;
+    for (uint32_t c = k.classes; c-- > 0;) {  // in falling order: the order must not matter
+      if (c % k.every == 0) searched.push_back(c);
+    }
     rt::Stream st = stream();
-    const MemoryMatches m = search.match(st, queries, k.queries);
+    const MemoryMatches m = search.match(st, queries, k.queries, searched);
     ASSERT_EQ(m.rows.size(), k.classes * k.queries);
-    expectNearestPerClass(memory, m, queries);
+    expectNearestPerClass(memory, m, queries, searched);
     // Deterministic: the same input gives the same rows and scores, bit for bit.
-    const MemoryMatches again = search.match(st, queries, k.queries);
+    const MemoryMatches again = search.match(st, queries, k.queries, searched);
     EXPECT_EQ(again.rows, m.rows);
     EXPECT_EQ(again.scores, m.scores);
   }
@@ -108,8 +120,9 @@ TEST_F(MemorySearchTest, ManyQueriesPassTheWorkgroupLimit) {
   const uint64_t queries = 70000;
   const std::vector<float> q = test::randomFloats(queries * 3, 11, -2.0f, 2.0f);
   rt::Stream st = stream();
-  const MemoryMatches m = search.match(st, q, queries);
-  expectNearestPerClass(memory, m, q);
+  const std::vector<uint32_t> both = {0, 1};
+  const MemoryMatches m = search.match(st, q, queries, both);
+  expectNearestPerClass(memory, m, q, both);
 }
 
 TEST_F(MemorySearchTest, CoordinatesScoresAndRefusals) {
@@ -120,15 +133,16 @@ TEST_F(MemorySearchTest, CoordinatesScoresAndRefusals) {
   const MemorySearch search(context(), memory);
   rt::Stream st = stream();
   const std::vector<float> q = {0, 1, 1, 0};
-  const MemoryMatches m = search.match(st, q, 2);
+  const std::vector<uint32_t> all = {0, 1, 2};
+  const MemoryMatches m = search.match(st, q, 2, all);
   EXPECT_EQ(matchedCoordinates(memory, m, 0), (std::vector<float>{3, 3, 3, 1, 1, 1}));
   EXPECT_EQ(matchedCoordinates(memory, m, 1), (std::vector<float>{2, 2, 2, 2, 2, 2}));
   EXPECT_TRUE(std::isnan(matchedCoordinates(memory, m, 2)[0]));
-  const std::vector<double> scores = classMatchScores(m);
-  EXPECT_NEAR(scores[0], 0.5, 1e-6);   // exact matches: (|q|^2 - 0) / 2
-  EXPECT_NEAR(scores[1], -20.0, 1e-5);  // 5 - 25
-  EXPECT_TRUE(std::isinf(scores[2]) && scores[2] < 0);
-  EXPECT_THROW(search.match(st, q, 3), Error);
+  EXPECT_NEAR(m.scores[0], 0.5, 1e-6);   // an exact match: (|q|^2 - 0) / 2
+  EXPECT_NEAR(m.scores[2], -20.0, 1e-5);  // class 1 for query 0: 5 - 25
+  EXPECT_THROW(search.match(st, q, 3, all), Error);
+  const std::vector<uint32_t> missing = {3};
+  EXPECT_THROW(search.match(st, q, 2, missing), Error);
   EXPECT_THROW(matchedCoordinates(memory, m, 3), Error);
 }
 
