@@ -24,7 +24,7 @@ echo "== 3. Training on drive 1 (model: $out/model.llt)"
 "$lightloc" train --manifest "$out/scene/manifest.json" --out "$out/model.llt" \
   --random-encoder --widths 16,32,64,128,128,128,128,256,256 --encoder-init he --calibration-frames 16 \
   --classes 25 --passes 1 --scr-passes 1 --scg-epochs 50 --scg-batch 64 \
-  --regressor memory --cache-voxels 256 --restart
+  --regressor memory --memory-dims 64 --cache-voxels 256 --restart
 echo
 echo "== 4. Localizing drive 2 and scoring it against the ground truth"
 "$lightloc" eval --model "$out/model.llt" --manifest "$out/scene/manifest.json" --split test --out "$out/eval"

@@ -16,6 +16,6 @@ lightloc_add_test(lightloc_localize_test
   LIBS lightloc_localize)
 # The Localizer and the sequence runner on a small random-weight model (lavapipe).
 lightloc_add_test(lightloc_localizer_tests
-  SOURCES localizer_test.cpp localizer_oracle_test.cpp synthetic_scan.cpp
+  SOURCES localizer_test.cpp localizer_oracle_test.cpp synthetic_scan.cpp memory_pose_search_test.cpp
   LIBS lightloc_localize
   GPU)
