@@ -38,12 +38,13 @@ void MemoryPoseSearch::searchRound(rt::Stream& stream, const std::vector<float>&
   if (device_) matches = device_->match(stream, descriptors, rows, classes);
   Eigen::Matrix3Xd target(3, source.cols());
   for (const uint32_t c : classes) {
+    // An empty class has nothing to match (the host lookup would search every row for it).
+    if (memory_.classOffset(c + 1) == memory_.classOffset(c)) continue;
     const std::vector<float> coordinates =
         device_ ? model::matchedCoordinates(memory_, matches, c) : memory_.lookup(descriptors, rows, c);
     for (Eigen::Index r = 0; r < source.cols(); ++r)
       for (int k = 0; k < 3; ++k) target(k, r) = coordinates[3 * static_cast<uint64_t>(r) + static_cast<uint64_t>(k)];
     ++best.classes_searched;
-    if (!target.allFinite()) continue;  // an empty class (device search): nothing to solve
     const PoseEstimate candidate = solvePose(source, target, solver);
     if (!candidate.ok) {
       if (!best.estimate.ok) best.estimate.failure = candidate.failure;

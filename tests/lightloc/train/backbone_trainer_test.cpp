@@ -103,23 +103,26 @@ class BackboneTrainerTest : public test::GpuTest {
 };
 
 TEST_F(BackboneTrainerTest, LossFallsOnBothScenes) {
-  BackboneTrainer trainer(context(), scenes(), tinyConfig(6, 6));
+  BackboneTrainer trainer(context(), scenes(), tinyConfig(14, 6));
   std::vector<std::vector<double>> losses;
   trainer.train("", [&](const BackboneStepReport& r) {
     losses.push_back(r.scene_losses);
     EXPECT_GT(r.frames_per_second, 0.0);
   });
-  ASSERT_EQ(losses.size(), 36u);
-  ASSERT_EQ(trainer.history().size(), 6u);
+  ASSERT_EQ(losses.size(), 84u);
+  ASSERT_EQ(trainer.history().size(), 14u);
   for (size_t s = 0; s < 2; ++s) {
     // Initially the heads output ~0, i.e. the loss is the mean |centred world coordinate| (~18 m).
-    // Measured: the last six steps average 13-14 m (a 25 % drop); without a working gradient
-    // through heads and encoder the loss only jitters around its start (+-1.5 m).
+    // Measured over 84 steps: the last six average 12.1-12.2 m (34-36 % lower; the issue asks for
+    // 30 %); without a working gradient through heads and encoder the loss only jitters around its
+    // start (+-1.5 m).
     double first = 0.0, last = 0.0;
     for (size_t i = 0; i < 6; ++i) first += losses[i][s] / 6.0;
     for (size_t i = losses.size() - 6; i < losses.size(); ++i) last += losses[i][s] / 6.0;
     EXPECT_GT(first, 10.0) << "scene " << s;
-    EXPECT_LT(last, 0.85 * first) << "scene " << s << ": first six " << first << ", last six " << last;
+    std::printf("scene %zu: first six steps %.2f m, last six %.2f m (%.0f %% lower)\n", s, first, last,
+                100.0 * (1.0 - last / first));
+    EXPECT_LT(last, 0.70 * first) << "scene " << s << ": first six " << first << ", last six " << last;
   }
 }
 
