@@ -37,6 +37,7 @@ struct FuseArgs {
   std::string model, odometry, out, drift;
   double gate = 0.0;
   double process_per_metre = 0.05;
+  std::string measurements = "centre";  // what the filter fuses: cluster centres (the paper) or poses
 };
 
 // "--drift YAW[,SCALE]": heading bias [rad per metre] and relative step-length error.
@@ -188,9 +189,16 @@ int runFuse(const FuseArgs& args) {
     std::vector<double> centre_error(frames.size());
     for (size_t i = 0; i < frames.size(); ++i) {
       const localize::LocalizationResult& r = *frames[i].localization;
-      measurements[i].centre = r.hierarchical ? r.fine_centre : r.class_centre;
-      measurements[i].confidence = r.hierarchical ? r.hierarchical_confidence : r.confidence;
-      measurements[i].valid = true;
+      if (args.measurements == "pose") {
+        // The localized position; its confidence the map overlap (memory models) or the classifier's.
+        measurements[i].centre = r.sensor_to_world.translation();
+        measurements[i].confidence = r.map_overlap >= 0 ? r.map_overlap : r.confidence;
+        measurements[i].valid = r.ok();
+      } else {
+        measurements[i].centre = r.hierarchical ? r.fine_centre : r.class_centre;
+        measurements[i].confidence = r.hierarchical ? r.hierarchical_confidence : r.confidence;
+        measurements[i].valid = true;
+      }
       centre_error[i] = (measurements[i].centre - truth[i].translation()).norm();
     }
     const std::vector<Eigen::Isometry3d> fused = slam::fuseTrajectory(odometry, measurements, fusion);
@@ -261,6 +269,10 @@ std::function<int()> setupFuse(CLI::App& app) {
       ->required();
   app.add_option("--drift", args->drift,
                  "Add artificial drift to the odometry (demonstrations): YAW_PER_METRE[,SCALE_ERROR], e.g. 0.002,0.05");
+  app.add_option("--measurements", args->measurements,
+                 "What the filter fuses with the odometry: centre (the classifier's cluster centre and confidence, the "
+                 "paper's Sec. 3.2) or pose (the localized position, confidence = its map overlap for memory models)")
+      ->capture_default_str()->check(CLI::IsMember({"centre", "pose"}));
   app.add_option("--gate", args->gate, "Skip measurements with a confidence below this")->capture_default_str();
   app.add_option("--process-noise", args->process_per_metre, "Process variance per metre of motion [m^2/m]")
       ->capture_default_str();
