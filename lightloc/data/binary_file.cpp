@@ -14,6 +14,7 @@ namespace lightloc::data {
 static_assert(std::endian::native == std::endian::little, "the binary readers assume a little-endian host");
 
 std::string readFileBytes(const std::filesystem::path& file) {
+  if (std::filesystem::is_directory(file)) throw InputError(file.string() + ": is a folder, not a file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot open file: " + std::strerror(errno));
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

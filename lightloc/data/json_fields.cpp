@@ -1,6 +1,7 @@
 // Typed JSON field access: every failure names the file and the field.
 #include "lightloc/data/json_fields.h"
 
+#include "lightloc/data/text_lines.h"
 #include "runtime/error.h"
 
 #include <cmath>
@@ -16,6 +17,7 @@ std::string field(const std::string& where, const char* key) { return where + ".
 }  // namespace
 
 nlohmann::json readJsonFile(const std::filesystem::path& file) {
+  if (std::filesystem::is_directory(file)) throw InputError(file.string() + ": is a folder, not a JSON file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot open JSON file");
   try {
@@ -34,7 +36,7 @@ void checkKnownKeys(const nlohmann::json& object, std::initializer_list<const ch
     if (!known) {
       std::string list;
       for (const char* name : allowed) list += (list.empty() ? "" : ", ") + std::string(name);
-      throw InputError(where + ": unknown field \"" + key + "\" (allowed: " + list + ")");
+      throw InputError(where + ": unknown field " + quoteForMessage(key) + " (allowed: " + list + ")");
     }
   }
 }

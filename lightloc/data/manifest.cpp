@@ -3,6 +3,7 @@
 
 #include "lightloc/data/atomic_write.h"
 #include "lightloc/data/json_fields.h"
+#include "lightloc/data/text_lines.h"
 #include "runtime/error.h"
 
 #include <algorithm>
@@ -24,6 +25,13 @@ std::vector<SequenceSpec> readSequenceList(const nlohmann::json& root, const cha
   std::vector<SequenceSpec> specs;
   for (size_t i = 0; i < list.size(); ++i) {
     specs.push_back(sequenceSpecFromJson(list[i], base_dir, file + ": " + key + "[" + std::to_string(i) + "]"));
+    // Outputs are named after the sequences: a repeated name is found here, not after the first is written.
+    for (size_t k = 0; k < i; ++k) {
+      if (specs[k].name == specs[i].name) {
+        throw InputError(file + ": " + key + "[" + std::to_string(i) + "].name: \"" + specs[i].name +
+                         "\" is also the name of " + key + "[" + std::to_string(k) + "]; names must be unique");
+      }
+    }
   }
   return specs;
 }
@@ -49,7 +57,7 @@ SequenceSpec sequenceSpecFromJson(const nlohmann::json& j, const std::filesystem
   if (std::find(formats.begin(), formats.end(), spec.format) == formats.end()) {
     std::string list;
     for (const auto& f : formats) list += (list.empty() ? "" : ", ") + f;
-    throw InputError(where + ".format: unknown format \"" + spec.format + "\" (known: " + list + ")");
+    throw InputError(where + ".format: unknown format " + quoteForMessage(spec.format) + " (known: " + list + ")");
   }
   spec.first_frame = optionalIndex(j, "first_frame", where);
   spec.last_frame = optionalIndex(j, "last_frame", where);

@@ -3,6 +3,7 @@
 #include "lightloc/data/binary_file.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
+#include "lightloc/data/warnings.h"
 #include "runtime/error.h"
 
 #include <optional>
@@ -38,19 +39,11 @@ std::vector<std::string> words(const std::string& line) {
   return out;
 }
 
-size_t parseCount(const std::string& text, const std::string& where) {
-  size_t value = 0;
-  try {
-    size_t used = 0;
-    value = std::stoul(text, &used);
-    if (used != text.size()) throw std::invalid_argument(text);
-  } catch (const std::exception&) {
-    throw InputError(where + ": not a non-negative integer: '" + text + "'");
-  }
-  return value;
-}
-
 PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& file) {
+  // No count can exceed the file's size (every point, value and byte of it is in the file).
+  auto parseCount = [&bytes](const std::string& text, const std::string& where) {
+    return parseHeaderCount(text, bytes.size(), where);
+  };
   PcdHeader header;
   std::vector<std::string> sizes, types, counts;
   std::optional<size_t> width, height, points;
@@ -84,12 +77,13 @@ PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
       header.data_start = pos;
       break;
     } else if (w[0] != "VERSION" && w[0] != "VIEWPOINT") {
-      throw InputError(where + ": unknown PCD header line '" + line + "'");
+      throw InputError(where + ": unknown PCD header line " + quoteForMessage(line));
     }
   }
   if (header.data.empty()) throw InputError(file.string() + ": PCD header has no DATA line");
   if (header.data != "ascii" && header.data != "binary") {
-    throw InputError(file.string() + ": PCD DATA " + header.data + " is not supported (use ascii or binary)");
+    throw InputError(file.string() + ": PCD DATA " + quoteForMessage(header.data) +
+                     " is not supported (use ascii or binary)");
   }
   const size_t n = header.fields.size();
   if (n == 0 || sizes.size() != n || types.size() != n || (!counts.empty() && counts.size() != n)) {
@@ -101,7 +95,8 @@ PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
     f.type.size = parseCount(sizes[i], file.string() + ": SIZE of " + f.name);
     f.count = counts.empty() ? 1 : parseCount(counts[i], file.string() + ": COUNT of " + f.name);
     if (!isSupportedScalar(f.type)) {
-      throw InputError(file.string() + ": field " + f.name + ": unsupported TYPE " + types[i] + " SIZE " + sizes[i]);
+      throw InputError(file.string() + ": field " + quoteForMessage(f.name) + ": unsupported TYPE " +
+                       quoteForMessage(types[i]) + " SIZE " + quoteForMessage(sizes[i]));
     }
     f.offset = header.record_bytes;
     f.first_value = header.record_values;
@@ -111,6 +106,9 @@ PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
   if (points) {
     header.points = *points;
   } else if (width && height) {
+    if (*height != 0 && *width > bytes.size() / *height) {
+      throw InputError(file.string() + ": PCD WIDTH x HEIGHT is more points than the file's size allows");
+    }
     header.points = *width * *height;
   } else {
     throw InputError(file.string() + ": PCD header has neither POINTS nor WIDTH and HEIGHT");
@@ -139,10 +137,15 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
   cloud.points.reserve(header.points);
   if (header.data == "binary") {
     const size_t available = bytes.size() - header.data_start;
-    if (available < header.points * header.record_bytes) {
+    // Overflow-safe: points * record_bytes may not fit in 64 bits for a hostile header.
+    if (header.record_bytes != 0 && header.points > available / header.record_bytes) {
       throw InputError(file.string() + ": binary data holds " + std::to_string(available) + " bytes, but " +
                        std::to_string(header.points) + " points of " + std::to_string(header.record_bytes) +
                        " bytes need " + std::to_string(header.points * header.record_bytes));
+    }
+    if (available > header.points * header.record_bytes) {
+      warn(file.string() + ": " + std::to_string(available - header.points * header.record_bytes) +
+           " bytes of binary data after the " + std::to_string(header.points) + " points of POINTS ignored");
     }
     for (size_t i = 0; i < header.points; ++i) {
       const char* record = bytes.data() + header.data_start + i * header.record_bytes;
@@ -152,7 +155,7 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
   } else {
     size_t line_no = 0;
     size_t pos = header.data_start;
-    while (pos < bytes.size() && cloud.points.size() + cloud.dropped_nonfinite < header.points) {
+    while (pos < bytes.size() && cloud.read() < header.points) {
       size_t end = bytes.find('\n', pos);
       if (end == std::string::npos) end = bytes.size();
       const std::string_view line(bytes.data() + pos, end - pos);
@@ -168,9 +171,9 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
       addPoint(cloud, static_cast<float>(values[fx->first_value]), static_cast<float>(values[fy->first_value]),
                static_cast<float>(values[fz->first_value]), fi ? static_cast<float>(values[fi->first_value]) : 0.0f);
     }
-    if (cloud.points.size() + cloud.dropped_nonfinite != header.points) {
+    if (cloud.read() != header.points) {
       throw InputError(file.string() + ": header says " + std::to_string(header.points) + " points, data has " +
-                       std::to_string(cloud.points.size() + cloud.dropped_nonfinite));
+                       std::to_string(cloud.read()));
     }
   }
   return finishScan(std::move(cloud), file);

@@ -34,7 +34,7 @@ ScalarType plyType(const std::string& name, bool big_endian, const std::string& 
   for (const auto& t : kTypes) {
     if (name == t.name) return {t.kind, t.size, big_endian};
   }
-  throw InputError(where + ": unknown PLY type '" + name + "'");
+  throw InputError(where + ": unknown PLY type " + quoteForMessage(name));
 }
 
 struct PlyHeader {
@@ -63,12 +63,16 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
       in >> header.format;
       if (header.format != "ascii" && header.format != "binary_little_endian" &&
           header.format != "binary_big_endian") {
-        throw InputError(where + ": unknown PLY format '" + header.format + "'");
+        throw InputError(where + ": unknown PLY format " + quoteForMessage(header.format));
       }
     } else if (keyword == "element") {
       PlyElement element;
-      in >> element.name >> element.count;
-      if (!in) throw InputError(where + ": malformed element line '" + line + "'");
+      std::string count;
+      in >> element.name >> count;
+      if (!in) throw InputError(where + ": malformed element line " + quoteForMessage(line));
+      // Every record takes at least a byte of the file: no count may exceed its size.
+      element.count =
+          parseHeaderCount(count, bytes.size(), where + ": element " + quoteForMessage(element.name) + " count");
       header.elements.push_back(element);
     } else if (keyword == "property") {
       if (header.elements.empty()) throw InputError(where + ": property before any element");
@@ -84,13 +88,13 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
         property.count_type = plyType(count_type, big, where);
       }
       in >> property.name;
-      if (!in) throw InputError(where + ": malformed property line '" + line + "'");
+      if (!in) throw InputError(where + ": malformed property line " + quoteForMessage(line));
       property.type = plyType(type, big, where);
       header.elements.back().properties.push_back(property);
     } else if (keyword == "end_header") {
       ended = true;
     } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
-      throw InputError(where + ": unknown PLY header line '" + line + "'");
+      throw InputError(where + ": unknown PLY header line " + quoteForMessage(line));
     }
   }
   if (!ended) throw InputError(file.string() + ": PLY header has no end_header");

@@ -60,6 +60,7 @@ std::vector<StampedPose> readTumPoses(const std::filesystem::path& file) {
     stamped.timestamp = v[0];
     stamped.pose.linear() = q.normalized().toRotationMatrix();
     stamped.pose.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
+    checkTranslation(stamped.pose.translation(), where);
     poses.push_back(stamped);
     times.push_back(v[0]);
   }

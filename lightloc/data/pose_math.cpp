@@ -5,7 +5,18 @@
 
 #include <Eigen/SVD>
 
+#include <cstdio>
+
 namespace lightloc::data {
+
+void checkTranslation(const Eigen::Vector3d& t, const std::string& where) {
+  if (!t.allFinite()) throw InputError(where + ": translation has NaN or infinite entries");
+  if (t.cwiseAbs().maxCoeff() > kMaxPoseCoordinate) {
+    char text[96];
+    std::snprintf(text, sizeof text, "(%.3g, %.3g, %.3g)", t.x(), t.y(), t.z());
+    throw InputError(where + ": translation " + text + " is beyond +-1e8 m on an axis (a corrupt number?)");
+  }
+}
 
 Eigen::Isometry3d poseFromXyzRpy(double x, double y, double z, double roll, double pitch, double yaw) {
   const Eigen::Matrix3d r = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
@@ -36,7 +47,7 @@ Eigen::Isometry3d poseFromRowMajor3x4(const double* values, const std::string& w
     for (int col = 0; col < 3; ++col) r(row, col) = values[row * 4 + col];
     t(row) = values[row * 4 + 3];
   }
-  if (!t.allFinite()) throw InputError(where + ": translation has NaN or infinite entries");
+  checkTranslation(t, where);
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.linear() = nearestRotation(r, where);
   pose.translation() = t;
@@ -49,7 +60,7 @@ Eigen::Isometry3d poseFromRotationThenTranslation(const double* values, const st
     for (int col = 0; col < 3; ++col) r(row, col) = values[row * 3 + col];
   }
   const Eigen::Vector3d t(values[9], values[10], values[11]);
-  if (!t.allFinite()) throw InputError(where + ": translation has NaN or infinite entries");
+  checkTranslation(t, where);
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.linear() = nearestRotation(r, where);
   pose.translation() = t;

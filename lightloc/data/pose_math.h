@@ -8,6 +8,13 @@
 
 namespace lightloc::data {
 
+// The largest |x|, |y| or |z| of a pose's translation, in metres: beyond any map frame's coordinates
+// (UTM, ECEF and local frames are all within 1e7 m), so a larger value is a corrupt number.
+constexpr double kMaxPoseCoordinate = 1e8;
+
+// Throws InputError "<where>: translation ... beyond ..." for a NaN, infinite or |t_i| > kMaxPoseCoordinate.
+void checkTranslation(const Eigen::Vector3d& t, const std::string& where);
+
 // The Robotcar SDK / NCLT convention (build_se3_transform): R = Rz(yaw) * Ry(pitch) * Rx(roll), radians.
 Eigen::Isometry3d poseFromXyzRpy(double x, double y, double z, double roll, double pitch, double yaw);
 

@@ -26,12 +26,22 @@ std::vector<std::filesystem::path> listScanFiles(const std::filesystem::path& di
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) throw InputError(dir.string() + ": scan folder does not exist");
   std::vector<std::filesystem::path> files;
+  size_t skipped = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
-    if (entry.is_regular_file() && name.size() > suffix.size() &&
-        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
-      files.push_back(entry.path());
+    if (name.size() <= suffix.size() || name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0) {
+      continue;
     }
+    if (entry.is_regular_file()) {
+      files.push_back(entry.path());
+    } else {
+      ++skipped;
+    }
+  }
+  // A folder (or device) named like a scan is not one: say so rather than drop a frame unseen.
+  if (skipped > 0) {
+    warn(dir.string() + ": skipped " + std::to_string(skipped) + " entries named *" + suffix +
+         " that are not regular files");
   }
   if (files.empty()) throw InputError(dir.string() + ": no *" + suffix + " scan files");
   const bool all_numeric = std::all_of(files.begin(), files.end(), [&](const auto& f) { return integerStem(f, suffix); });

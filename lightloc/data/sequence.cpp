@@ -2,6 +2,7 @@
 #include "lightloc/data/sequence.h"
 
 #include "lightloc/data/pose_io.h"
+#include "lightloc/data/pose_math.h"
 #include "lightloc/data/reader_support.h"
 #include "runtime/error.h"
 
@@ -13,6 +14,11 @@ Sequence::Sequence(std::string name, std::vector<FrameInfo> frames, PointLoader 
     : name_(std::move(name)), frames_(std::move(frames)), loader_(std::move(loader)) {
   if (frames_.empty()) throw InputError("sequence " + name_ + ": no frames");
   if (!loader_) throw Error("sequence " + name_ + ": no point loader");
+  // The readers check their own poses with file and line; this catches the formats that cannot.
+  for (size_t i = 0; i < frames_.size(); ++i) {
+    checkTranslation(frames_[i].sensor_to_world.translation(),
+                     frames_[i].file.string() + ": pose of frame " + std::to_string(i) + " of sequence " + name_);
+  }
   for (size_t i = 1; i < frames_.size(); ++i) {
     if (!(frames_[i].timestamp > frames_[i - 1].timestamp)) {
       throw InputError(frames_[i].file.string() + ": non-monotonic timestamps: frame " + std::to_string(i) +

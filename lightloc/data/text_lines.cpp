@@ -4,11 +4,13 @@
 #include "runtime/error.h"
 
 #include <charconv>
+#include <cstdio>
 #include <fstream>
 
 namespace lightloc::data {
 
 std::vector<TextLine> readTextLines(const std::filesystem::path& file, char comment) {
+  if (std::filesystem::is_directory(file)) throw InputError(file.string() + ": is a folder, not a file");
   std::ifstream in(file);
   if (!in) throw InputError(file.string() + ": cannot open file");
   std::vector<TextLine> lines;
@@ -24,6 +26,39 @@ std::vector<TextLine> readTextLines(const std::filesystem::path& file, char comm
   return lines;
 }
 
+std::string quoteForMessage(std::string_view text, size_t max_chars) {
+  std::string out = "\"";
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (i == max_chars) return out + "\"...";
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += static_cast<char>(c);
+    } else if (c < 0x20 || c >= 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out + "\"";
+}
+
+size_t parseHeaderCount(std::string_view text, size_t limit, const std::string& where) {
+  size_t value = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || text.front() == '-' || text.front() == '+' || ec == std::errc::invalid_argument ||
+      ptr != text.data() + text.size()) {
+    throw InputError(where + ": " + quoteForMessage(text) + " is not a count (decimal digits)");
+  }
+  if (ec == std::errc::result_out_of_range || value > limit) {
+    throw InputError(where + ": " + quoteForMessage(text) + " is more than the file's size allows (at most " +
+                     std::to_string(limit) + ")");
+  }
+  return value;
+}
+
 std::vector<double> parseNumbers(std::string_view text, const std::string& where) {
   std::vector<double> numbers;
   size_t pos = 0;
@@ -37,8 +72,8 @@ std::vector<double> parseNumbers(std::string_view text, const std::string& where
     double value = 0.0;
     const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
     if (ec != std::errc() || ptr != token.data() + token.size()) {
-      throw InputError(where + ": field " + std::to_string(numbers.size() + 1) + ": not a number: '" +
-                       std::string(text.substr(begin, end - begin)) + "'");
+      throw InputError(where + ": field " + std::to_string(numbers.size() + 1) + ": not a number: " +
+                       quoteForMessage(text.substr(begin, end - begin)));
     }
     numbers.push_back(value);
     pos = end;

@@ -28,6 +28,14 @@ std::vector<std::string> splitFields(std::string_view text, char separator);
 // Formats a double as the shortest text that reads back to the same value.
 std::string formatDouble(double value);
 
+// `text` for an error message: in double quotes, non-printable bytes and quotes escaped (\xNN,
+// \"), cut after `max_chars` characters with "..." so that garbage bytes never reach a terminal raw.
+std::string quoteForMessage(std::string_view text, size_t max_chars = 40);
+
+// A count in a file header (PCD POINTS, PLY element): decimal digits only and at most `limit`
+// (what the file's size allows); InputError "<where>: ..." naming the value (quoted) otherwise.
+size_t parseHeaderCount(std::string_view text, size_t limit, const std::string& where);
+
 // "file:line" for error messages.
 std::string lineLocation(const std::filesystem::path& file, size_t line);
 

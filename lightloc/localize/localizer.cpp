@@ -81,6 +81,8 @@ std::string statusName(LocalizationStatus status) {
       return "too_few_correspondences";
     case LocalizationStatus::kSolverFailed:
       return "solver_failed";
+    case LocalizationStatus::kUnreadable:
+      return "unreadable";
   }
   return "unknown";
 }

@@ -58,6 +58,7 @@ enum class LocalizationStatus {
   kOk,
   kTooFewCorrespondences,  // the scan covers too few voxels
   kSolverFailed,           // the solver found no supported pose
+  kUnreadable,             // the scan could not be read or processed (the reason names file and cause)
 };
 
 // Wall-clock milliseconds of each stage of one localize() call (each stage ends with a submit).
@@ -94,7 +95,8 @@ struct LocalizationResult {
   bool ok() const { return status == LocalizationStatus::kOk; }
 };
 
-// The name of `status` as written to CSV files ("ok", "too_few_correspondences", "solver_failed").
+// The name of `status` as written to CSV files ("ok", "too_few_correspondences", "solver_failed",
+// "unreadable").
 std::string statusName(LocalizationStatus status);
 
 // Owns one loaded model and the GPU objects it reuses from call to call. localize() serialises

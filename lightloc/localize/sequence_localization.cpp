@@ -116,12 +116,22 @@ std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const Select
   auto load = [&sequence](std::size_t i) { return sequence.loadPoints(i); };
   std::future<data::PointCloud> next = std::async(std::launch::async, load, std::size_t{0});
   for (std::size_t i = 0; i < sequence.size(); ++i) {
-    const data::PointCloud cloud = next.get();
+    std::future<data::PointCloud> current = std::move(next);
     if (i + 1 < sequence.size()) next = std::async(std::launch::async, load, i + 1);
     TrajectoryFrame f{selected.first_index + i, sequence.frame(i).timestamp, {}, {}, {}};
-    f.localization = oracle ? localizer.localizeOracle(cloud.points, sequence.frame(i).sensor_to_world, *oracle,
-                                                       selected.first_index + i)
-                            : localizer.localize(cloud.points);
+    // A frame that cannot be read or voxelised is a failed frame, not the end of the run.
+    try {
+      const data::PointCloud cloud = current.get();
+      f.localization = oracle ? localizer.localizeOracle(cloud.points, sequence.frame(i).sensor_to_world, *oracle,
+                                                         selected.first_index + i)
+                              : localizer.localize(cloud.points);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "warning: sequence %s frame %zu: %s (counted as a failure)\n", sequence.name().c_str(),
+                   selected.first_index + i, e.what());
+      f.localization = LocalizationResult{};
+      f.localization->status = LocalizationStatus::kUnreadable;
+      f.localization->failure = e.what();
+    }
     if (f.localization->ok()) f.sensor_to_world = f.localization->sensor_to_world;
     frames.push_back(std::move(f));
     if (progress) progress(i + 1, sequence.size());

@@ -64,6 +64,27 @@ TEST(KittiReader, FrameRangeAndDefaultPeriodWithoutTimes) {
   expectInputError([&] { openSequence(spec); }, {dir.string(), "outside the sequence's frames 0..4"});
 }
 
+// Issue 18: a folder named like a scan (velodyne/000003.bin/) was skipped without a word.
+TEST(KittiReader, FolderNamedLikeAScanIsWarnedAbout) {
+  const auto dir = lightloc::test::makeTempDir();
+  SequenceSpec spec = writeKitti(dir, 3);
+  std::filesystem::create_directories(dir / "velodyne" / "000003.bin");
+  test::WarningCapture warnings;
+  EXPECT_EQ(openSequence(spec).size(), 3u);
+  ASSERT_EQ(warnings.messages().size(), 1u);
+  EXPECT_NE(warnings.messages()[0].find("skipped 1 entries named *.bin that are not regular files"), std::string::npos)
+      << warnings.messages()[0];
+}
+
+// Issue 18: a pose with a 1e300 translation is refused by the reader with file and line, not
+// reported later as a bad coordinate_scale.
+TEST(KittiReader, HugeTranslationIsRefusedWithFileAndLine) {
+  const auto dir = lightloc::test::makeTempDir();
+  SequenceSpec spec = writeKitti(dir, 3);
+  writeText(dir / "poses.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1e300 0 1 0 0 0 0 1 0\n1 0 0 2 0 1 0 0 0 0 1 0\n");
+  expectInputError([&] { openSequence(spec); }, {"poses.txt:2", "translation", "beyond +-1e8 m"});
+}
+
 TEST(KittiReader, CameraFramePosesAreConvertedWithTr) {
   const auto dir = lightloc::test::makeTempDir();
   SequenceSpec spec = writeKitti(dir, 2);

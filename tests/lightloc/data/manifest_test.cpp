@@ -2,6 +2,7 @@
 // for every malformed manifest.
 #include "lightloc/data/manifest.h"
 
+#include "runtime/error.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 
@@ -105,6 +106,39 @@ TEST(Manifest, EveryMalformedManifestNamesTheFileAndField) {
     expectInputError([&] { readManifest(file); }, {file.string(), c.expected});
   }
   expectInputError([&] { readManifest(dir / "missing.json"); }, {(dir / "missing.json").string(), "cannot open"});
+}
+
+// Issue 18: repeated sequence names are refused when the manifest is read, before any output
+// named after them is written.
+TEST(Manifest, RepeatedSequenceNamesAreRefusedWhole) {
+  const auto dir = lightloc::test::makeTempDir();
+  writeText(dir / "dup.json", R"({"name": "d", "sensor": "s", "voxel_size": 0.3, "train": [],
+    "test": [{"name": "a", "path": "x", "format": "kitti"}, {"name": "b", "path": "y", "format": "kitti"},
+             {"name": "a", "path": "z", "format": "kitti"}]})");
+  expectInputError([&] { readManifest(dir / "dup.json"); }, {"dup.json", "test[2].name", "\"a\"", "test[0]"});
+}
+
+// Issue 18: a manifest that is a folder gave exit 1 "basic_filebuf::underflow".
+TEST(Manifest, AFolderIsRefusedByName) {
+  const auto dir = lightloc::test::makeTempDir();
+  std::filesystem::create_directories(dir / "m.json");
+  expectInputError([&] { readManifest(dir / "m.json"); }, {"m.json", "is a folder"});
+}
+
+// Issue 18: garbage bytes in a manifest reached messages raw; they are escaped and cut.
+TEST(Manifest, GarbageKeysAreQuotedEscapedAndCut) {
+  const auto dir = lightloc::test::makeTempDir();
+  writeText(dir / "g.json", "{\"name\": \"n\", \"sensor\": \"x\", \"voxel_size\": 0.25, \"train\": [], \"test\": [],"
+                            " \"\\u001b[31m" + std::string(100, 'k') + "\": 1}");
+  try {
+    readManifest(dir / "g.json");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("unknown field \"\\x1b[31mkkk"), std::string::npos) << m;
+    EXPECT_EQ(m.find('\x1b'), std::string::npos) << "raw escape byte in: " << m;
+    EXPECT_EQ(m.find(std::string(50, 'k')), std::string::npos) << "not cut: " << m;
+  }
 }
 
 TEST(Manifest, ShippedBalmManifestSplitsTheSample) {

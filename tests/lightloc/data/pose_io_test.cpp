@@ -61,7 +61,7 @@ TEST(PoseIo, BadPoseFilesNameFileAndLine) {
   writeText(dir / "short.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1\n");
   expectInputError([&] { readKittiPoses(dir / "short.txt"); }, {(dir / "short.txt").string() + ":2", "expected 12"});
   writeText(dir / "word.txt", "1 0 0 x 0 1 0 0 0 0 1 0\n");
-  expectInputError([&] { readKittiPoses(dir / "word.txt"); }, {"word.txt:1", "not a number: 'x'"});
+  expectInputError([&] { readKittiPoses(dir / "word.txt"); }, {"word.txt:1", "not a number: \"x\""});
   writeText(dir / "scaled.txt", "2 0 0 0 0 2 0 0 0 0 2 0\n");
   expectInputError([&] { readKittiPoses(dir / "scaled.txt"); }, {"scaled.txt:1", "not a rotation"});
   writeText(dir / "nan.txt", "1 0 0 nan 0 1 0 0 0 0 1 0\n");
@@ -110,6 +110,17 @@ TEST(PoseTrack, InterpolatesLinearlyAndSlerpsAndRefusesOutsideRange) {
   EXPECT_FALSE(track.interpolate(999).has_value());
   EXPECT_FALSE(track.nearest(2001).has_value());
   expectInputError([&] { PoseTrack({2, 1}, poses, "bad.csv"); }, {"bad.csv", "non-monotonic"});
+}
+
+// Issue 18: TUM and KITTI pose files refuse translations beyond +-1e8 m with file and line.
+TEST(PoseIo, HugeTranslationsAreRefusedWithFileAndLine) {
+  const auto dir = lightloc::test::makeTempDir();
+  writeText(dir / "huge.tum", "1.0 0 0 0 0 0 0 1\n2.0 0 -1e300 0 0 0 0 1\n");
+  expectInputError([&] { readTumPoses(dir / "huge.tum"); }, {"huge.tum:2", "beyond +-1e8 m"});
+  writeText(dir / "huge.txt", "1 0 0 2e8 0 1 0 0 0 0 1 0\n");
+  expectInputError([&] { readKittiPoses(dir / "huge.txt"); }, {"huge.txt:1", "beyond +-1e8 m"});
+  writeText(dir / "utm.txt", "1 0 0 5.8e6 0 1 0 4.1e5 0 0 1 12\n");  // UTM-sized coordinates are fine
+  EXPECT_EQ(readKittiPoses(dir / "utm.txt").size(), 1u);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Point-file readers on files written in each exact format, and their bad-input errors.
 #include "lightloc/data/scan_files.h"
 
+#include "runtime/error.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 
@@ -138,11 +139,82 @@ TEST(ScanFiles, PcdAsciiAndBinary) {
   writeBytes(dir / "short.pcd", bytes.data(), bytes.size() - 1);
   expectInputError([&] { readPcdScan(dir / "short.pcd"); }, {"short.pcd", "need 48"});
   writeText(dir / "lzf.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary_compressed\n");
-  expectInputError([&] { readPcdScan(dir / "lzf.pcd"); }, {"lzf.pcd", "binary_compressed is not supported"});
+  expectInputError([&] { readPcdScan(dir / "lzf.pcd"); }, {"lzf.pcd", "\"binary_compressed\" is not supported"});
   writeText(dir / "noz.pcd", "FIELDS x y\nSIZE 4 4\nTYPE F F\nPOINTS 1\nDATA ascii\n1 2\n");
   expectInputError([&] { readPcdScan(dir / "noz.pcd"); }, {"noz.pcd", "no x, y and z"});
   writeText(dir / "count.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n");
   expectInputError([&] { readPcdScan(dir / "count.pcd"); }, {"count.pcd", "header says 2 points"});
+}
+
+// Issue 18: one finite point far outside the voxel grid (9,000 m, 1e30) is dropped at load with a
+// warning naming the file and the count, like a NaN, instead of failing the frame (or batch) later.
+TEST(ScanFiles, FarPointsAreDroppedWithAWarning) {
+  const auto dir = lightloc::test::makeTempDir();
+  writeFloats(dir / "far.bin", {1, 2, 3, 0, 9000, 0, 0, 0, 0, 0, 1e30f, 0, -999, 999, 0, 1});
+  test::WarningCapture warnings;
+  const PointCloud cloud = readKittiScan(dir / "far.bin");
+  ASSERT_EQ(cloud.points.size(), 2u);
+  EXPECT_EQ(cloud.dropped_far, 2u);
+  EXPECT_EQ(cloud.read(), 4u);
+  ASSERT_EQ(warnings.messages().size(), 1u);
+  EXPECT_NE(warnings.messages()[0].find("far.bin"), std::string::npos) << warnings.messages()[0];
+  EXPECT_NE(warnings.messages()[0].find("dropped 2 points farther than 1000 m"), std::string::npos)
+      << warnings.messages()[0];
+  writeFloats(dir / "allfar.bin", {5000, 0, 0, 0});
+  expectInputError([&] { readKittiScan(dir / "allfar.bin"); }, {"allfar.bin", "empty scan", "farther than 1000 m"});
+}
+
+// Issue 18: absurd point counts in PCD/PLY headers are checked against the file size before any
+// allocation (they gave std::bad_alloc / vector::reserve, exit 1).
+TEST(ScanFiles, AbsurdHeaderCountsAreRefusedBeforeAllocating) {
+  const auto dir = lightloc::test::makeTempDir();
+  const std::string pcd = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n";
+  for (const char* count : {"4000000000", "-5", "18446744073709551615", "99999999999999999999999"}) {
+    writeText(dir / "n.pcd", pcd + "POINTS " + count + "\nDATA binary\n0123456789ab");
+    expectInputError([&] { readPcdScan(dir / "n.pcd"); }, {"n.pcd", "POINTS"});
+    writeText(dir / "a.pcd", pcd + "POINTS " + count + "\nDATA ascii\n1 2 3\n");
+    expectInputError([&] { readPcdScan(dir / "a.pcd"); }, {"a.pcd", "POINTS"});
+    writeText(dir / "w.pcd", pcd + "WIDTH " + count + "\nHEIGHT 1\nDATA ascii\n1 2 3\n");
+    expectInputError([&] { readPcdScan(dir / "w.pcd"); }, {"w.pcd", "WIDTH"});
+    writeText(dir / "n.ply", std::string("ply\nformat binary_little_endian 1.0\nelement vertex ") + count +
+                                 "\nproperty float x\nproperty float y\nproperty float z\nend_header\n0123456789ab");
+    expectInputError([&] { readPlyScan(dir / "n.ply"); }, {"n.ply", "vertex"});
+  }
+  // WIDTH x HEIGHT that overflows 64 bits.
+  writeText(dir / "wh.pcd", pcd + "WIDTH 4294967296\nHEIGHT 4294967296\nDATA ascii\n1 2 3\n");
+  expectInputError([&] { readPcdScan(dir / "wh.pcd"); }, {"wh.pcd"});
+}
+
+// Issue 18: binary PCD data beyond the POINTS records was ignored silently; now a warning names it.
+TEST(ScanFiles, BinaryPcdDataBeyondPointsIsWarnedAbout) {
+  const auto dir = lightloc::test::makeTempDir();
+  std::string bytes = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary\n";
+  const float xyz[6] = {1, 2, 3, 4, 5, 6};
+  bytes.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+  writeBytes(dir / "extra.pcd", bytes.data(), bytes.size());
+  test::WarningCapture warnings;
+  EXPECT_EQ(readPcdScan(dir / "extra.pcd").points.size(), 1u);
+  ASSERT_EQ(warnings.messages().size(), 1u);
+  EXPECT_NE(warnings.messages()[0].find("extra.pcd: 12 bytes of binary data after the 1 points"), std::string::npos)
+      << warnings.messages()[0];
+}
+
+// Issue 18: garbage bytes in a header are quoted, escaped and cut in the message, never echoed raw.
+TEST(ScanFiles, GarbageHeaderBytesAreQuotedEscapedAndCut) {
+  const auto dir = lightloc::test::makeTempDir();
+  std::string garbage = "\x1b[2J\x01\xff";
+  garbage += std::string(200, 'A');
+  writeText(dir / "g.pcd", "FIELDS x y z\n" + garbage + "\nDATA ascii\n");
+  try {
+    readPcdScan(dir / "g.pcd");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("\"\\x1b[2J\\x01\\xff"), std::string::npos) << m;
+    EXPECT_EQ(m.find('\x1b'), std::string::npos) << "raw escape byte in the message";
+    EXPECT_NE(m.find("AAA\"..."), std::string::npos) << m;
+    EXPECT_LT(m.size(), 200u) << m;
+  }
 }
 
 TEST(ScanFiles, BalmOriginalPcdFrameLoads) {

@@ -28,7 +28,7 @@ void printSequence(const char* role, const data::SequenceSpec& spec, size_t samp
 
   const size_t samples = std::min(sample_frames, sequence.size());
   if (samples == 0) return;
-  size_t min_points = SIZE_MAX, max_points = 0, total_points = 0, dropped = 0;
+  size_t min_points = SIZE_MAX, max_points = 0, total_points = 0, dropped = 0, far = 0;
   for (size_t k = 0; k < samples; ++k) {
     // Evenly spaced, always including the first and (when samples > 1) the last frame.
     const size_t index = samples == 1 ? 0 : k * (sequence.size() - 1) / (samples - 1);
@@ -37,10 +37,13 @@ void printSequence(const char* role, const data::SequenceSpec& spec, size_t samp
     max_points = std::max(max_points, cloud.points.size());
     total_points += cloud.points.size();
     dropped += cloud.dropped_nonfinite;
+    far += cloud.dropped_far;
   }
   std::printf("  points       min %zu, mean %.0f, max %zu over %zu frames\n", min_points,
               static_cast<double>(total_points) / static_cast<double>(samples), max_points, samples);
   std::printf("  non-finite   %zu points dropped in those frames\n", dropped);
+  std::printf("  far          %zu points beyond %.0f m dropped in those frames%s\n", far,
+              static_cast<double>(data::kMaxPointCoordinate), far > 0 ? " (check the scans' unit)" : "");
 }
 
 std::function<int()> setupDataset(CLI::App& app) {
