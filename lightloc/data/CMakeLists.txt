@@ -7,6 +7,7 @@ find_package(HDF5 REQUIRED COMPONENTS C GLOBAL)
 
 add_library(lightloc_data STATIC
   atomic_write.cpp
+  output_files.cpp
   binary_file.cpp
   generic_reader.cpp
   h5_poses.cpp

@@ -1,9 +1,10 @@
 // `lightloc eval`: localizes a manifest's sequences with a model (or reads an existing
 // trajectory) and scores the poses against the manifest's ground truth: error table, JSON
 // metrics, per-frame CSV, trajectories and SVG plots (see docs/localization.md).
-#include "lightloc/data/manifest.h"
-#include "lightloc/data/sequence.h"
 #include "lightloc/data/atomic_write.h"
+#include "lightloc/data/manifest.h"
+#include "lightloc/data/output_files.h"
+#include "lightloc/data/sequence.h"
 #include "lightloc/localize/baselines.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
@@ -115,7 +116,7 @@ int runEval(const EvalArgs& args) {
   }
   const std::optional<localize::BaselineReference> baselines =
       localizer ? baselineReference(manifest, *localizer) : std::nullopt;
-  std::filesystem::create_directories(args.out);
+  data::createOutputFolder(args.out, "--out");
 
   localize::EvaluationReport report;
   for (const data::SequenceSpec& spec : specs) {

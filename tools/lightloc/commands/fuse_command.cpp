@@ -2,9 +2,10 @@
 // poses, or the built-in ICP odometry on the scans) is fused by the Kalman filter of Eq. 3-5 with
 // the model's predicted (fine) cluster centre and its confidence per frame; writes the fused
 // trajectory, metrics, a per-frame CSV and plots, and prints odometry-only next to fused error.
-#include "lightloc/data/manifest.h"
-#include "lightloc/data/sequence.h"
 #include "lightloc/data/atomic_write.h"
+#include "lightloc/data/manifest.h"
+#include "lightloc/data/output_files.h"
+#include "lightloc/data/sequence.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/sequence_localization.h"
@@ -158,7 +159,7 @@ int runFuse(const FuseArgs& args) {
   const bool hierarchical = localizer.model().hierarchical();
   std::fprintf(stderr, "fuse: model %s (%s classification) on %s\n", args.model.c_str(),
                hierarchical ? "hierarchical" : "level-1 only", localizer.context().description().name.c_str());
-  std::filesystem::create_directories(args.out);
+  data::createOutputFolder(args.out, "--out");
 
   slam::FusionOptions fusion;
   fusion.kalman.min_confidence = args.gate;

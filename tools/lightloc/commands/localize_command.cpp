@@ -1,6 +1,7 @@
 // `lightloc localize`: runs a trained model on the sequences of a manifest and writes the
 // predicted trajectories (KITTI, TUM) and a per-frame table (see docs/localization.md).
 #include "lightloc/data/manifest.h"
+#include "lightloc/data/output_files.h"
 #include "lightloc/data/sequence.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/sequence_localization.h"
@@ -39,7 +40,7 @@ int runLocalize(const LocalizeArgs& args) {
                localizer.model().config().voxels.voxel_size, localizer.context().description().name.c_str(),
                args.seq.solver.c_str());
   localize::warnOnVoxelMismatch(manifest, localizer);
-  std::filesystem::create_directories(args.out);
+  data::createOutputFolder(args.out, "--out");
 
   for (const data::SequenceSpec& spec : specs) {
     const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(spec), range);

@@ -4,6 +4,7 @@
 // (<out>.checkpoint) and resumes from it with --resume; the per-epoch losses go to <out stem>.log.json.
 #include "lightloc/data/atomic_write.h"
 #include "lightloc/data/manifest.h"
+#include "lightloc/data/output_files.h"
 #include "lightloc/train/backbone_trainer.h"
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -81,6 +82,14 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
   const std::filesystem::path checkpoint = out.string() + ".checkpoint";
   std::filesystem::path log_path = out;
   log_path.replace_extension(".log.json");
+  // Before any heavy work: the outputs can be written, and temporaries of a killed run go.
+  for (const auto& [file, what] : {std::pair{out, "--out"}, std::pair{checkpoint, "checkpoint"},
+                                   std::pair{log_path, "log"}}) {
+    data::checkOutputFile(file, std::string("train-backbone: ") + what);
+    for (const auto& stale : data::removeStaleTemporaries(file)) {
+      std::fprintf(stderr, "train-backbone: removed %s (left by a killed run)\n", stale.c_str());
+    }
+  }
 
   train::BackboneConfig config;
   if (!args.widths.empty()) config.encoder.conv_planes = parseWidths(args.widths);

@@ -1,6 +1,7 @@
 // `lightloc train`: trains LightLoc's heads for one scene (SCG then SCR with RSD) on a frozen,
 // scene-agnostic encoder and writes the model file (see docs/training.md).
 #include "lightloc/data/manifest.h"
+#include "lightloc/data/output_files.h"
 #include "lightloc/train/scene_training.h"
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -52,10 +53,7 @@ int runTrain(TrainArgs& args) {
   train::SceneTrainingConfig& config = args.config;
   config.output = args.out;
   // Create the output folder now: finding it missing after minutes of encoder passes is no help.
-  const std::filesystem::path out_dir = std::filesystem::absolute(args.out).parent_path();
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) throw InputError("--out: cannot create the folder " + out_dir.string() + ": " + ec.message());
+  data::createOutputFolder(std::filesystem::absolute(args.out).parent_path(), "--out");
   config.voxel_size = args.voxel_size;
   config.resume = !args.restart;
   config.class_guidance = !args.no_scg;
