@@ -6,6 +6,7 @@ set(LIGHTLOC_TRAIN_SOURCES
   rsd.cpp
   row_store.cpp
   training_set.cpp
+  data_fingerprint.cpp
   training_features.cpp
   scg_trainer.cpp
   scr_trainer.cpp

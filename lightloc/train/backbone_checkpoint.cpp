@@ -4,6 +4,7 @@
 // {"kind": "lightloc-backbone-checkpoint", "version", "config", "scenes", "steps_done", "history"}.
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/backbone_trainer.h"
+#include "lightloc/train/data_fingerprint.h"
 #include "ops/module.h"
 #include "ops/tensor_file.h"
 #include "runtime/error.h"
@@ -16,6 +17,13 @@ namespace {
 
 constexpr const char* kCheckpointKind = "lightloc-backbone-checkpoint";
 constexpr int kCheckpointVersion = 1;
+
+// Per scene, the fingerprint of its training data (data_fingerprint.h).
+nlohmann::json dataOfScenes(const std::vector<BackboneScene>& scenes) {
+  nlohmann::json data = nlohmann::json::array();
+  for (const BackboneScene& s : scenes) data.push_back(dataFingerprint(s.sequences));
+  return data;
+}
 
 std::string headPrefix(size_t scene) { return "heads." + std::to_string(scene) + "."; }
 
@@ -33,7 +41,8 @@ void BackboneTrainer::saveCheckpoint(const std::filesystem::path& path) {
   for (const BackboneScene& s : scenes_) scenes.push_back(s.name);
   for (const BackboneEpochLog& e : history_) history.push_back(e.toJson());
   file.metadata = {{"kind", kCheckpointKind}, {"version", kCheckpointVersion}, {"config", config_.toJson()},
-                   {"scenes", scenes},        {"steps_done", steps_done_},     {"history", history}};
+                   {"scenes", scenes},        {"steps_done", steps_done_},     {"history", history},
+                   {"data", dataOfScenes(scenes_)}};
   ops::appendModuleTensors(file, *encoder_, "encoder.");
   for (size_t s = 0; s < heads_.size(); ++s) ops::appendModuleTensors(file, *heads_[s], headPrefix(s));
   for (size_t i = 0; i < values_.size(); ++i) {
@@ -63,6 +72,19 @@ void BackboneTrainer::loadCheckpoint(const std::filesystem::path& path) {
   if (required(meta, "scenes", source) != scenes) {
     throw InputError(source + ": metadata.scenes: " + meta.at("scenes").dump() + " are not this run's " +
                      scenes.dump());
+  }
+  // Checkpoints from before the data fingerprint carry none and resume unchecked.
+  if (meta.contains("data")) {
+    const nlohmann::json& stored = meta.at("data");
+    const nlohmann::json current = dataOfScenes(scenes_);
+    for (size_t s = 0; s < scenes_.size(); ++s) {
+      const std::string change =
+          stored.is_array() && s < stored.size() ? describeDataChange(stored[s], current[s]) : "no fingerprint";
+      if (!change.empty()) {
+        throw InputError(source + ": metadata.data: the checkpoint was made on other training data of scene '" +
+                         scenes_[s].name + "' (" + change + "); remove it or train without --resume");
+      }
+    }
   }
   const nlohmann::json& steps = required(meta, "steps_done", source);
   if (!steps.is_number_unsigned() || steps.get<uint64_t>() > totalSteps()) {

@@ -2,8 +2,11 @@
 #include "lightloc/train/scene_training.h"
 
 #include "lightloc/data/atomic_write.h"
+#include "lightloc/data/output_files.h"
+#include "lightloc/train/data_fingerprint.h"
 #include "lightloc/train/fine_classification.h"
 #include "lightloc/train/kmeans.h"
+#include "lightloc/train/rsd.h"
 #include "lightloc/train/training_checkpoint.h"
 #include "runtime/error.h"
 
@@ -84,6 +87,20 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   if (config.output.empty()) throw InputError("train: no output model file given");
   if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
   if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
+  // Everything that can be checked without the encoder is checked now, not after its passes.
+  for (const auto& [file, what] : {std::pair{config.output, "train: --out"},
+                                   std::pair{config.checkpoint, "train: checkpoint"},
+                                   std::pair{config.log, "train: log"}}) {
+    data::checkOutputFile(file, what);
+    for (const auto& stale : data::removeStaleTemporaries(file)) {
+      say("Removed " + stale.string() + " (left by a killed run)");
+    }
+  }
+  if (config.regressor == model::RegressorKind::kMlp) {
+    RsdConfig rsd = config.scr.rsd;
+    rsd.epochs = config.scr.epochs;
+    validateRsdConfig(rsd);
+  }
 
   // Data and labels.
   TrainingSet set = TrainingSet::fromManifest(manifest);
@@ -126,6 +143,18 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   model::EncoderConfig encoder_config = config.encoder_config;
   if (!config.encoder_file.empty()) encoder_config = model::readEncoderInfo(config.encoder_file).config;
   config.encoder_config = encoder_config;
+
+  // The checkpoint must be of these settings and this data; refused before any encoder pass.
+  const nlohmann::json fingerprint = config.fingerprint();
+  const nlohmann::json data_fingerprint = dataFingerprint(set.sequences);
+  std::optional<CheckedCheckpoint> resumed;
+  if (config.resume) resumed = openTrainingCheckpoint(config.checkpoint, fingerprint, data_fingerprint);
+  if (resumed && !resumed->progress.rsd_state.is_null()) {
+    RsdConfig rsd = config.scr.rsd;  // the sampler ScrTrainer builds, to check the saved state now
+    rsd.epochs = config.scr.epochs;
+    RsdSampler(rsd, std::vector<int>(clusters.labels.begin(), clusters.labels.end()), config.scr.seed + 8191)
+        .restore(resumed->progress.rsd_state, config.checkpoint.string());
+  }
   model::ModelConfig mc = model::ModelConfig::released(encoder_config, config.classes);
   mc.voxels = voxels;
   mc.pooling = config.pooling;
@@ -182,18 +211,16 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   ScrTrainer scr(context, model, features, frame_labels, config.scr);
 
   // Resume.
-  const nlohmann::json fingerprint = config.fingerprint();
   TrainingProgress progress;
-  if (config.resume) {
-    if (auto loaded = loadTrainingCheckpoint(config.checkpoint, fingerprint, model, scg.optimizer(),
-                                             &scr.step().optimizer())) {
-      progress = std::move(*loaded);
-      scg.setStepsDone(progress.scg_steps);
-      scr.step().setStepsDone(progress.scr_steps);
-      if (!progress.rsd_state.is_null()) scr.rsd().restore(progress.rsd_state, config.checkpoint.string());
-      say("Resuming from " + config.checkpoint.string() + ": SCG epoch " + std::to_string(progress.scg_next_epoch) +
-          ", SCR epoch " + std::to_string(progress.scr_next_epoch));
-    }
+  if (resumed) {
+    restoreTrainingCheckpoint(*resumed, config.checkpoint, model, scg.optimizer(), &scr.step().optimizer());
+    progress = std::move(resumed->progress);
+    resumed.reset();
+    scg.setStepsDone(progress.scg_steps);
+    scr.step().setStepsDone(progress.scr_steps);
+    if (!progress.rsd_state.is_null()) scr.rsd().restore(progress.rsd_state, config.checkpoint.string());
+    say("Resuming from " + config.checkpoint.string() + ": SCG epoch " + std::to_string(progress.scg_next_epoch) +
+        ", SCR epoch " + std::to_string(progress.scr_next_epoch));
   }
   nlohmann::json& log = progress.log;
   if (!log.contains("scene")) {
@@ -209,7 +236,8 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
                    {"frames_per_second", features.encoded_frames / std::max(1e-9, features.seconds)},
                    {"cached_voxels", features.descriptors->rows()}};
   auto checkpoint = [&]() {
-    saveTrainingCheckpoint(config.checkpoint, fingerprint, model, scg.optimizer(), &scr.step().optimizer(), progress);
+    saveTrainingCheckpoint(config.checkpoint, fingerprint, data_fingerprint, model, scg.optimizer(),
+                           &scr.step().optimizer(), progress);
     data::writeFileAtomically(config.log, log.dump(2) + "\n");
   };
   SceneTrainingSummary summary;

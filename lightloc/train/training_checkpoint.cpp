@@ -1,6 +1,7 @@
 // Training checkpoints on the tensor file format.
 #include "lightloc/train/training_checkpoint.h"
 
+#include "lightloc/train/data_fingerprint.h"
 #include "ops/module.h"
 #include "ops/tensor_file.h"
 #include "runtime/error.h"
@@ -31,12 +32,13 @@ void loadMoments(const ops::TensorFile& file, ops::AdamW& optimizer, const std::
 }  // namespace
 
 void saveTrainingCheckpoint(const std::filesystem::path& path, const nlohmann::json& fingerprint,
-                            model::LightLocModel& model, const ops::AdamW& scg_optimizer,
+                            const nlohmann::json& data, model::LightLocModel& model, const ops::AdamW& scg_optimizer,
                             const ops::AdamW* scr_optimizer, const TrainingProgress& progress) {
   ops::TensorFile file;
   file.metadata = {{"kind", "lightloc-training-checkpoint"},
                    {"version", kVersion},
                    {"fingerprint", fingerprint},
+                   {"data", data},
                    {"scg_next_epoch", progress.scg_next_epoch},
                    {"scr_next_epoch", progress.scr_next_epoch},
                    {"scg_steps", progress.scg_steps},
@@ -51,21 +53,29 @@ void saveTrainingCheckpoint(const std::filesystem::path& path, const nlohmann::j
   ops::writeTensorFile(path, file);
 }
 
-std::optional<TrainingProgress> loadTrainingCheckpoint(const std::filesystem::path& path,
-                                                       const nlohmann::json& fingerprint, model::LightLocModel& model,
-                                                       ops::AdamW& scg_optimizer, ops::AdamW* scr_optimizer) {
+std::optional<CheckedCheckpoint> openTrainingCheckpoint(const std::filesystem::path& path,
+                                                        const nlohmann::json& fingerprint, const nlohmann::json& data) {
   if (!std::filesystem::exists(path)) return std::nullopt;
-  const ops::TensorFile file = ops::readTensorFile(path);
   const std::string source = path.string();
-  const nlohmann::json& meta = file.metadata;
-  if (meta.value("kind", "") != "lightloc-training-checkpoint" || meta.value("version", 0) != kVersion) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(source + ": the checkpoint is not a regular file");
+  CheckedCheckpoint checked{ops::readTensorFile(path), {}};
+  const nlohmann::json& meta = checked.file.metadata;
+  if (!meta.is_object() || meta.value("kind", "") != "lightloc-training-checkpoint" ||
+      meta.value("version", 0) != kVersion) {
     throw InputError(source + ": not a LightLoc training checkpoint of version " + std::to_string(kVersion));
   }
   if (meta.value("fingerprint", nlohmann::json()) != fingerprint) {
     throw InputError(source + ": the checkpoint was made with other training settings; remove it or train with "
                               "--restart to start over");
   }
-  TrainingProgress p;
+  if (meta.contains("data")) {
+    const std::string change = describeDataChange(meta.at("data"), data);
+    if (!change.empty()) {
+      throw InputError(source + ": the checkpoint was made on other training data (" + change +
+                       "); remove it or train with --restart to start over");
+    }
+  }
+  TrainingProgress& p = checked.progress;
   try {
     p.scg_next_epoch = meta.at("scg_next_epoch").get<uint32_t>();
     p.scr_next_epoch = meta.at("scr_next_epoch").get<uint32_t>();
@@ -76,15 +86,22 @@ std::optional<TrainingProgress> loadTrainingCheckpoint(const std::filesystem::pa
   } catch (const nlohmann::json::exception& e) {
     throw InputError(source + ": bad training progress in the checkpoint metadata (" + std::string(e.what()) + ")");
   }
+  if (!p.log.is_object()) throw InputError(source + ": metadata.log: must be a JSON object");
+  return checked;
+}
+
+void restoreTrainingCheckpoint(const CheckedCheckpoint& checkpoint, const std::filesystem::path& path,
+                               model::LightLocModel& model, ops::AdamW& scg_optimizer, ops::AdamW* scr_optimizer) {
+  const ops::TensorFile& file = checkpoint.file;
+  const std::string source = path.string();
   ops::loadModuleTensors(file, model.classifier(), "cls_heads.", source);
   ops::loadModuleTensors(file, model.regressor(), "reg_heads.", source);
   // The level-2 head is saved once its stage has run (the log then has "fine").
-  if (model.hierarchical() && p.log.contains("fine")) {
+  if (model.hierarchical() && checkpoint.progress.log.contains("fine")) {
     ops::loadModuleTensors(file, model.fineClassifier(), "cls2_heads.", source);
   }
   loadMoments(file, scg_optimizer, "scg.adamw", source);
   if (scr_optimizer) loadMoments(file, *scr_optimizer, "scr.adamw", source);
-  return p;
 }
 
 }  // namespace lightloc::train

@@ -5,6 +5,7 @@
 
 #include "lightloc/model/lightloc_model.h"
 #include "ops/adamw.h"
+#include "ops/tensor_file.h"
 
 #include <nlohmann/json.hpp>
 
@@ -23,16 +24,27 @@ struct TrainingProgress {
   nlohmann::json log = nlohmann::json::object();
 };
 
-// Writes the checkpoint atomically.
+// A checkpoint read and checked against this run, not yet restored into a model.
+struct CheckedCheckpoint {
+  ops::TensorFile file;
+  TrainingProgress progress;
+};
+
+// Writes the checkpoint atomically; `data` is the training data's fingerprint (data_fingerprint.h).
 void saveTrainingCheckpoint(const std::filesystem::path& path, const nlohmann::json& fingerprint,
-                            model::LightLocModel& model, const ops::AdamW& scg_optimizer,
+                            const nlohmann::json& data, model::LightLocModel& model, const ops::AdamW& scg_optimizer,
                             const ops::AdamW* scr_optimizer, const TrainingProgress& progress);
 
-// Reads a checkpoint into `model` and the optimizers and returns the progress; nullopt when the
-// file does not exist. InputError naming the file when it is corrupt, of another kind, or was
-// made with another fingerprint.
-std::optional<TrainingProgress> loadTrainingCheckpoint(const std::filesystem::path& path,
-                                                       const nlohmann::json& fingerprint, model::LightLocModel& model,
-                                                       ops::AdamW& scg_optimizer, ops::AdamW* scr_optimizer);
+// Reads a checkpoint and checks its kind, version, settings, data and progress, before any heavy
+// work (nullopt when the file does not exist). InputError naming the file when it is corrupt, of
+// another kind, or made with other settings or on other data (saying what changed). Checkpoints
+// written before the data fingerprint existed carry none and are resumed unchecked.
+std::optional<CheckedCheckpoint> openTrainingCheckpoint(const std::filesystem::path& path,
+                                                        const nlohmann::json& fingerprint, const nlohmann::json& data);
+
+// Restores a checked checkpoint into `model` and the optimizers; InputError naming `path` for a
+// missing or misshaped tensor.
+void restoreTrainingCheckpoint(const CheckedCheckpoint& checkpoint, const std::filesystem::path& path,
+                               model::LightLocModel& model, ops::AdamW& scg_optimizer, ops::AdamW* scr_optimizer);
 
 }  // namespace lightloc::train

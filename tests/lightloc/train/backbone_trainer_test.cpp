@@ -201,6 +201,27 @@ TEST_F(BackboneTrainerTest, RefusesCorruptTruncatedAndForeignCheckpoints) {
   trainer.loadCheckpoint(dir / "good.ckpt");  // the intact file still loads
 }
 
+// Issue 18: a checkpoint resumed on other frames of the same scene names (the settings the same)
+// mixed two datasets; now it is refused, saying which scene and what changed.
+TEST_F(BackboneTrainerTest, RefusesACheckpointOfOtherData) {
+  const auto dir = test::makeTempDir();
+  BackboneTrainer trainer(context(), scenes(), tinyConfig(1, 2));
+  trainer.saveCheckpoint(dir / "good.ckpt");
+  BackboneTrainer more_frames(context(), {syntheticScene("alpha", 1, 12), syntheticScene("beta", 2, 8)},
+                              tinyConfig(1, 2));
+  try {
+    more_frames.loadCheckpoint(dir / "good.ckpt");
+    FAIL() << "a checkpoint of other data was resumed";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("good.ckpt"), std::string::npos) << m;
+    EXPECT_NE(m.find("scene 'alpha'"), std::string::npos) << m;
+    EXPECT_NE(m.find("had 10 frames, now 12"), std::string::npos) << m;
+  }
+  BackboneTrainer same(context(), scenes(), tinyConfig(1, 2));
+  same.loadCheckpoint(dir / "good.ckpt");  // the same data still resumes
+}
+
 TEST_F(BackboneTrainerTest, RejectsBadSetups) {
   EXPECT_THROW(BackboneTrainer(context(), {}, tinyConfig(1, 1)), InputError);
   BackboneConfig zero = tinyConfig(1, 1);

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 namespace lightloc::train {
 namespace {
@@ -174,6 +175,83 @@ TEST_F(SceneTrainingTest, RefusesMoreClassesThanFrames) {
   SceneTrainingConfig config = tinyConfig(dir / "m.llt");
   config.classes = 1000;
   EXPECT_THROW(trainScene(context(), manifest(), config), InputError);
+}
+
+// Records whether the encoder passes started (the heavy work every early check must precede).
+struct EncodeWatch {
+  bool encoded = false;
+  TrainingEvents events() {
+    TrainingEvents e;
+    e.progress = [this](const std::string& phase, uint64_t, uint64_t, double) { encoded |= phase == "encode"; };
+    return e;
+  }
+};
+
+// Issue 18: a checkpoint made on frames 0-11 resumed on frames 1-12 (exit 0, two datasets mixed).
+// Now it is refused before any encoder pass, saying what changed; the same data still resumes.
+TEST_F(SceneTrainingTest, ACheckpointOfOtherFramesIsRefusedBeforeTheEncoderPasses) {
+  const auto dir = test::makeTempDir();
+  data::Manifest first = manifest();
+  ASSERT_FALSE(first.train.empty());
+  first.train.resize(1);
+  first.train[0].first_frame = 0;
+  first.train[0].last_frame = 11;
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  config.scg.epochs = 2;
+  config.scr.epochs = 2;
+  config.scr.rsd.enabled = false;
+  TrainingEvents stop;
+  stop.epoch_done = [](const std::string&, const nlohmann::json&) { return false; };
+  EXPECT_FALSE(trainScene(context(), first, config, stop).finished);
+
+  data::Manifest shifted = first;
+  shifted.train[0].first_frame = 1;
+  shifted.train[0].last_frame = 12;
+  EncodeWatch watch;
+  try {
+    trainScene(context(), shifted, config, watch.events());
+    FAIL() << "a checkpoint of other frames was resumed";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("m.llt.ckpt"), std::string::npos) << m;
+    EXPECT_NE(m.find("other training data"), std::string::npos) << m;
+    EXPECT_NE(m.find("first scan"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(watch.encoded) << "refused only after the encoder passes";
+  EXPECT_TRUE(trainScene(context(), first, config).finished);
+}
+
+// Issue 18: a corrupt or foreign checkpoint, an invalid RSD configuration and an --out that is a
+// folder were found only after the encoder passes; all are now refused before them.
+TEST_F(SceneTrainingTest, LateChecksComeBeforeTheEncoderPasses) {
+  const auto dir = test::makeTempDir();
+  auto refusedEarly = [&](SceneTrainingConfig config, const std::string& expected) {
+    EncodeWatch watch;
+    try {
+      trainScene(context(), manifest(), config, watch.events());
+      ADD_FAILURE() << "not refused: " << expected;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(watch.encoded) << expected << ": refused only after the encoder passes";
+  };
+  SceneTrainingConfig config = tinyConfig(dir / "c.llt");
+  std::ofstream(dir / "c.llt.ckpt", std::ios::binary) << "not a checkpoint at all";
+  refusedEarly(config, "c.llt.ckpt");
+  ops::TensorFile foreign;
+  foreign.metadata = {{"kind", "lightloc-model"}};
+  ops::writeTensorFile(dir / "f.llt.ckpt", foreign);
+  refusedEarly(tinyConfig(dir / "f.llt"), "not a LightLoc training checkpoint");
+
+  SceneTrainingConfig rsd = tinyConfig(dir / "r.llt");
+  rsd.scr.epochs = 6;  // the default record window does not fit
+  refusedEarly(rsd, "RSD config");
+
+  std::filesystem::create_directories(dir / "d.llt");
+  refusedEarly(tinyConfig(dir / "d.llt"), "is a folder");
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos) << entry.path();
+  }
 }
 
 }  // namespace
