@@ -5,6 +5,7 @@
 #include "ops/tensor_file.h"
 #include "runtime/error.h"
 
+#include <cmath>
 #include <set>
 
 namespace lightloc::ops {
@@ -84,6 +85,10 @@ std::vector<SavedTensor> savedTensors(Module& module) {
   return out;
 }
 
+const char* dtypeName(DType dtype) {
+  return dtype == DType::F32 ? "f32" : dtype == DType::I32 ? "i32" : "u32";
+}
+
 std::string shapeText(const std::vector<uint64_t>& shape) {
   std::string text = "[";
   for (size_t i = 0; i < shape.size(); ++i) text += (i ? ", " : "") + std::to_string(shape[i]);
@@ -111,9 +116,23 @@ void loadModuleTensors(const TensorFile& file, Module& module, const std::string
     const NamedTensor& host = file.get(name, source);
     const std::vector<uint64_t> expected =
         s.vector ? std::vector<uint64_t>{s.tensor->cols()} : std::vector<uint64_t>{s.tensor->rows(), s.tensor->cols()};
-    if (host.shape != expected || host.dtype != s.tensor->dtype()) {
+    if (host.shape != expected) {
       throw InputError(source + ": tensor '" + name + "' has shape " + shapeText(host.shape) + ", expected " +
-                       shapeText(expected) + (host.dtype != s.tensor->dtype() ? " (and another dtype)" : ""));
+                       shapeText(expected));
+    }
+    if (host.dtype != s.tensor->dtype()) {
+      throw InputError(source + ": tensor '" + name + "' has dtype " + dtypeName(host.dtype) + ", expected " +
+                       dtypeName(s.tensor->dtype()));
+    }
+    // A NaN or infinite weight would poison every output silently: refuse the file by name.
+    if (host.dtype == DType::F32) {
+      const std::vector<float> values = host.floats();
+      for (size_t i = 0; i < values.size(); ++i) {
+        if (!std::isfinite(values[i])) {
+          throw InputError(source + ": tensor '" + name + "' holds a NaN or infinite value (element " +
+                           std::to_string(i) + ")");
+        }
+      }
     }
     found.push_back(&host);
   }

@@ -1,6 +1,7 @@
 // The LightLoc model container: configuration, one-file save/load, and the inference heads.
 #include "lightloc/model/lightloc_model.h"
 
+#include "lightloc/model/model_file_checks.h"
 #include "ops/concat.h"
 #include "ops/elementwise.h"
 #include "ops/gather.h"
@@ -248,7 +249,11 @@ std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const s
     throw InputError(source + ": model format version " + std::to_string(version) + " is not supported (expected " +
                      std::to_string(kFormatVersion) + ")");
   }
-  auto model = std::make_unique<LightLocModel>(context, ModelConfig::fromJson(field<nlohmann::json>(meta, "config", source), source));
+  const nlohmann::json config_json = field<nlohmann::json>(meta, "config", source);
+  checkModelConfigKeys(config_json, source);
+  const ModelConfig config = ModelConfig::fromJson(config_json, source);
+  checkModelSizes(config, file, source);  // before the model allocates what the metadata asks for
+  auto model = std::make_unique<LightLocModel>(context, config);
   const auto mean = field<std::vector<double>>(meta, "mean", source);
   if (mean.size() != 3 || !std::all_of(mean.begin(), mean.end(), [](double v) { return std::isfinite(v); })) {
     throw InputError(source + ": field 'mean' must hold 3 finite numbers");
@@ -289,10 +294,14 @@ EncoderFileInfo readEncoderInfo(const std::filesystem::path& path) {
   const auto kind = field<std::string>(file.metadata, "kind", source);
   if (kind == "lightloc-encoder") {
     info.config = encoderConfigFromJson(field<nlohmann::json>(file.metadata, "encoder", source), source);
+    checkEncoderSizes(info.config, file, source);  // the trainer allocates what it says
     const auto vox = field<nlohmann::json>(file.metadata, "voxels", source);
     info.voxels = voxelsFromJson(vox, source);
   } else if (kind == "lightloc-model") {
-    const ModelConfig c = ModelConfig::fromJson(field<nlohmann::json>(file.metadata, "config", source), source);
+    const nlohmann::json config_json = field<nlohmann::json>(file.metadata, "config", source);
+    checkModelConfigKeys(config_json, source);
+    const ModelConfig c = ModelConfig::fromJson(config_json, source);
+    checkModelSizes(c, file, source);
     info.config = c.encoder;
     info.voxels = c.voxels;
   } else {

@@ -7,6 +7,8 @@
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -110,6 +112,47 @@ TEST_F(LightLocModelTest, RefusesTruncatedCorruptAndForeignFiles) {
   ops::writeTensorFile(dir / "mean.llt", file);
   EXPECT_THROW(LightLocModel::load(context(), dir / "mean.llt"), InputError);
   EXPECT_THROW(LightLocModel::load(context(), dir / "missing.llt"), InputError);
+}
+
+// Issue 18: a CRC-valid file whose metadata asks for more than it stores (head_blocks = 1,000,000
+// allocated 6 GB) is refused before anything is allocated, naming the field; so are NaN weights
+// (naming the tensor), unknown config keys and a wrong dtype (said as such).
+TEST_F(LightLocModelTest, RefusesMetadataAndWeightsThatDoNotFit) {
+  LightLocModel model(context(), tinyConfig());
+  const auto dir = test::makeTempDir();
+  model.save(dir / "m.llt");
+  const ops::TensorFile good = ops::readTensorFile(dir / "m.llt");
+  auto refused = [&](const ops::TensorFile& file, std::initializer_list<std::string> parts) {
+    ops::writeTensorFile(dir / "bad.llt", file);
+    try {
+      LightLocModel::load(context(), dir / "bad.llt");
+      ADD_FAILURE() << "loaded; expected: " << *parts.begin();
+    } catch (const InputError& e) {
+      for (const std::string& part : parts) EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  for (uint64_t blocks : {uint64_t{10}, uint64_t{100}, uint64_t{1} << 40}) {
+    ops::TensorFile file = good;
+    file.metadata["config"]["regressor"]["head_blocks"] = blocks;
+    refused(file, {"bad.llt", "head_blocks"});
+  }
+  ops::TensorFile wide = good;
+  wide.metadata["config"]["classifier"]["hidden1"] = 1u << 30;
+  refused(wide, {"bad.llt", "classifier.hidden1"});
+
+  ops::TensorFile nan = good;
+  ops::NamedTensor& weight = nan.tensors.back();
+  const float not_a_number = std::nanf("");
+  std::memcpy(weight.data.data() + 4, &not_a_number, 4);
+  refused(nan, {"bad.llt", "'" + weight.name + "'", "NaN"});
+
+  ops::TensorFile typo = good;
+  typo.metadata["config"]["regressor"]["head_blokcs"] = 2;
+  refused(typo, {"bad.llt", "config.regressor", "unknown field \"head_blokcs\""});
+
+  ops::TensorFile ints = good;
+  ints.tensors.back().dtype = ops::DType::I32;
+  refused(ints, {"bad.llt", "'" + ints.tensors.back().name + "' has dtype i32, expected f32"});
 }
 
 TEST_F(LightLocModelTest, EncoderFilesRoundTripAndDescribeThemselves) {
