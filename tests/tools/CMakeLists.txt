@@ -73,3 +73,27 @@ lightloc_cli_error_test(cli.train_too_many_classes_exits_2 "use fewer classes"
 # An output folder that cannot be created is refused before any encoder pass.
 lightloc_cli_error_test(cli.train_unwritable_out_exits_2 "cannot create the folder"
   ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out /proc/lightloc/never.llt --random-encoder)
+
+# Issue 18 (reliability) through the CLI: a scene and a tiny model made once (fixture), then
+# one test per defect (tests/tools/reliability.sh).
+set(reliability sh ${CMAKE_CURRENT_SOURCE_DIR}/reliability.sh ${cli} ${tmp}/reliability)
+add_test(NAME cli.reliability_setup COMMAND ${reliability} setup)
+set_tests_properties(cli.reliability_setup PROPERTIES FIXTURES_SETUP reliability
+  ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1")
+foreach(case eval_goes_on dataset_flags out_is_folder stale_temporaries)
+  add_test(NAME cli.reliability_${case} COMMAND ${reliability} ${case})
+  set_tests_properties(cli.reliability_${case} PROPERTIES FIXTURES_REQUIRED reliability
+    ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1")
+endforeach()
+# A manifest that is a folder gave exit 1 "basic_filebuf::underflow"; output-folder errors exit 2.
+file(MAKE_DIRECTORY ${tmp}/folder_manifest.json)
+lightloc_cli_error_test(cli.dataset_folder_manifest_exits_2 "folder_manifest.json: is a folder"
+  ${cli} dataset ${tmp}/folder_manifest.json)
+file(WRITE ${tmp}/out_is_a_file "x")
+lightloc_cli_error_test(cli.eval_out_is_a_file_exits_2 "--out: cannot create the folder"
+  ${cli} eval --manifest ${tmp}/eval_manifest.json --trajectory ${tmp}/pred.kitti.txt --out ${tmp}/out_is_a_file)
+# An invalid RSD schedule is refused before the encoder passes (it was found after them).
+add_test(NAME cli.train_bad_rsd_exits_2_before_encoding COMMAND sh -c
+  "out=$(\"$@\" 2>&1); rc=$?; printf '%s\\n' \"$out\"; test $rc -eq 2 && printf '%s' \"$out\" | grep -q 'RSD config' && ! printf '%s' \"$out\" | grep -q Encoding"
+  lightloc-cli ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out ${tmp}/never.llt --random-encoder --scr-epochs 6)
+set_tests_properties(cli.train_bad_rsd_exits_2_before_encoding PROPERTIES TIMEOUT 60)
