@@ -6,6 +6,7 @@
 #include "lightloc/data/warnings.h"
 #include "runtime/error.h"
 
+#include <algorithm>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -74,7 +75,7 @@ PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
       points = parseCount(values[0], where + ": POINTS");
     } else if (w[0] == "DATA") {
       header.data = values.empty() ? "" : values[0];
-      header.data_start = pos;
+      header.data_start = std::min(pos, bytes.size());  // a DATA line without a newline ends the file
       break;
     } else if (w[0] != "VERSION" && w[0] != "VIEWPOINT") {
       throw InputError(where + ": unknown PCD header line " + quoteForMessage(line));
@@ -93,7 +94,8 @@ PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
     auto& f = header.fields[i];
     f.type.kind = types[i].size() == 1 ? types[i][0] : '?';
     f.type.size = parseCount(sizes[i], file.string() + ": SIZE of " + f.name);
-    f.count = counts.empty() ? 1 : parseCount(counts[i], file.string() + ": COUNT of " + f.name);
+    f.count = counts.empty() ? 1 : parseCount(counts[i], file.string() + ": COUNT of " + quoteForMessage(f.name));
+    if (f.count == 0) throw InputError(file.string() + ": COUNT of " + quoteForMessage(f.name) + " is 0");
     if (!isSupportedScalar(f.type)) {
       throw InputError(file.string() + ": field " + quoteForMessage(f.name) + ": unsupported TYPE " +
                        quoteForMessage(types[i]) + " SIZE " + quoteForMessage(sizes[i]));
@@ -134,15 +136,22 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
   const PcdField* fi = findField(header, "intensity");
   if (!fx || !fy || !fz) throw InputError(file.string() + ": PCD has no x, y and z fields");
   PointCloud cloud;
-  cloud.points.reserve(header.points);
+  const size_t available = bytes.size() - header.data_start;
+  // Each ascii value takes a character and a separator: a bound on the points, checked before the
+  // reservation (which is 16 bytes a point, more than the file may hold).
+  if (header.data == "ascii" && header.points > (available + 1) / (2 * header.record_values)) {
+    throw InputError(file.string() + ": header says " + std::to_string(header.points) + " points, but " +
+                     std::to_string(available) + " bytes of ascii data hold at most " +
+                     std::to_string((available + 1) / (2 * header.record_values)));
+  }
   if (header.data == "binary") {
-    const size_t available = bytes.size() - header.data_start;
     // Overflow-safe: points * record_bytes may not fit in 64 bits for a hostile header.
     if (header.record_bytes != 0 && header.points > available / header.record_bytes) {
       throw InputError(file.string() + ": binary data holds " + std::to_string(available) + " bytes, but " +
                        std::to_string(header.points) + " points of " + std::to_string(header.record_bytes) +
                        " bytes need " + std::to_string(header.points * header.record_bytes));
     }
+    cloud.points.reserve(header.points);  // bounded by the file's size just above
     if (available > header.points * header.record_bytes) {
       warn(file.string() + ": " + std::to_string(available - header.points * header.record_bytes) +
            " bytes of binary data after the " + std::to_string(header.points) + " points of POINTS ignored");
@@ -153,6 +162,7 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
       addPoint(cloud, value(fx), value(fy), value(fz), fi ? value(fi) : 0.0f);
     }
   } else {
+    cloud.points.reserve(header.points);  // bounded by the file's size above
     size_t line_no = 0;
     size_t pos = header.data_start;
     while (pos < bytes.size() && cloud.read() < header.points) {

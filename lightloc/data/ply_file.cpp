@@ -4,6 +4,7 @@
 #include "lightloc/data/text_lines.h"
 #include "runtime/error.h"
 
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -150,7 +151,9 @@ PointCloud readPlyScan(const std::filesystem::path& file) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(file.string() + ": PLY vertex has no x, y and z properties");
 
   PointCloud cloud;
-  cloud.points.reserve(vertex.count);
+  // A vertex takes at least a byte per property: the count is bounded by the file's size, the
+  // reservation (16 bytes a point) by a small multiple of it.
+  cloud.points.reserve(std::min<size_t>(vertex.count, bytes.size() / std::max<size_t>(1, vertex.properties.size())));
   auto add = [&](const std::vector<double>& v) {
     addPoint(cloud, static_cast<float>(v[ix]), static_cast<float>(v[iy]), static_cast<float>(v[iz]),
              ii >= 0 ? static_cast<float>(v[ii]) : 0.0f);
