@@ -86,7 +86,20 @@ TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& en
                   set.describe(frames[i]), config.coordinate_scale);
       }
       ops::sparse::CoordinateManager manager(context);
-      model::EncodedBatch encoded = model::encodeBatch(stream, manager, encoder, batch, voxels);
+      model::EncodedBatch encoded = [&] {
+        try {
+          return model::encodeBatch(stream, manager, encoder, batch, voxels);
+        } catch (const InputError& e) {
+          // The voxelizer counts rows across the batch: name the frames (and files) the row is in.
+          std::string names;
+          for (uint32_t f : frames) {
+            const TrainingFrame& tf = set.frames[f];
+            names += (names.empty() ? "" : "; ") + set.describe(f) + " (" +
+                     set.sequences[tf.sequence].frame(tf.index).file.string() + ")";
+          }
+          throw InputError("training batch of " + names + ": " + e.what());
+        }
+      }();
       const ops::Tensor pooled = ops::sparse::globalPool(stream, encoded.descriptors, config.pooling);
       // One row at a time: a single row never straddles a chunk, so pooled rows stay contiguous.
       const uint64_t first_pooled = out.pooled->rows();

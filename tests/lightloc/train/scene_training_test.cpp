@@ -254,5 +254,23 @@ TEST_F(SceneTrainingTest, LateChecksComeBeforeTheEncoderPasses) {
   }
 }
 
+// Issue 18: a frame the voxel grid cannot hold failed training naming neither file nor frame (the
+// row was counted across the batch); the error now names the batch's frames and their files.
+TEST_F(SceneTrainingTest, AnUnpackableBatchIsNamedByItsFramesAndFiles) {
+  const auto dir = test::makeTempDir();
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  config.voxel_size = 0.001f;  // 40 m of range is 40,000 voxels: beyond the packable +-32767
+  try {
+    trainScene(context(), manifest(), config);
+    FAIL() << "trained on unpackable frames";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("training batch of "), std::string::npos) << m;
+    EXPECT_NE(m.find(" frame 0 ("), std::string::npos) << m;
+    EXPECT_NE(m.find(".bin)"), std::string::npos) << m;
+    EXPECT_NE(m.find("packable range"), std::string::npos) << m;
+  }
+}
+
 }  // namespace
 }  // namespace lightloc::train
