@@ -1,8 +1,8 @@
 #!/bin/sh
 # Issue 18 through the CLI, on a few simulated frames and a tiny model made once by the `setup`
 # case (a ctest fixture): a distant point or a broken scan does not end `eval`, `dataset` flags
-# far points and absurd poses, `train` refuses an --out that is a folder before any encoder pass
-# and removes the temporaries a killed run of the same output left behind.
+# far points and absurd poses, `train` refuses an --out that is a folder before any encoder pass,
+# and a `train` killed while writing (SIGXFSZ) leaves no temporary behind after the next run.
 # Usage: reliability.sh <lightloc binary> <work dir> <case>
 set -eu
 cli=$1
@@ -32,7 +32,7 @@ case $case in
 setup)
   rm -rf "$work"
   mkdir -p "$work"
-  "$cli" simulate --out "$work/scene" --frames 16 --start-m 200 --length-m 120 >/dev/null
+  "$cli" simulate --out "$work/scene" --frames 10 --start-m 200 --length-m 120 >/dev/null
   # shellcheck disable=SC2086
   "$cli" train --manifest "$work/scene/manifest.json" --out "$work/model.llt" $tiny >/dev/null
   test -s "$work/model.llt"
@@ -81,18 +81,32 @@ out_is_folder)
   test -z "$(ls "$work/out_is_folder" | grep -v '^m.llt$')" || fail "left: $(ls "$work/out_is_folder")"
   ;;
 stale_temporaries)
-  # What `kill -9` during each write leaves (dead pids), and files that are not ours.
-  rm -rf "$work/stale"
-  mkdir -p "$work/stale"
-  for f in m.llt.tmp999999999 m.llt.ckpt.tmp999999998 m.llt.log.json.tmp other.llt.tmp999999997 m.llt.tmpkeep; do
+  # A real kill during a write: under a 64-block file-size limit the kernel kills `train` with
+  # SIGXFSZ while it writes its first checkpoint, leaving <out>.ckpt.tmp<pid>.
+  # `setup` trained with the same settings, so the shader caches are warm and the first large write
+  # is the checkpoint's; should a cache write be hit first, the next try finds that cache warmer.
+  for try in 1 2 3; do
+    rm -rf "$work/stale"
+    mkdir -p "$work/stale"
+    set +e
+    # shellcheck disable=SC2086
+    (ulimit -f 64 && exec "$cli" train --manifest "$work/scene/manifest.json" --out "$work/stale/m.llt" $tiny \
+      >/dev/null 2>&1) 2>/dev/null
+    rc=$?
+    set -e
+    test $rc -ne 0 || fail "train was not killed by the file-size limit"
+    ls "$work/stale" | grep -q '^m.llt.ckpt.tmp[0-9]*$' && break
+  done
+  ls "$work/stale" | grep -q '^m.llt.ckpt.tmp[0-9]*$' || fail "the kill left no temporary: $(ls "$work/stale")"
+  # What kills during the other writes leave (dead pids), and files that are not ours.
+  for f in m.llt.tmp999999999 m.llt.log.json.tmp other.llt.tmp999999997 m.llt.tmpkeep; do
     echo partial >"$work/stale/$f"
   done
   # shellcheck disable=SC2086
   "$cli" train --manifest "$work/scene/manifest.json" --out "$work/stale/m.llt" $tiny >/dev/null 2>&1
   test -s "$work/stale/m.llt" || fail "no model"
-  for f in m.llt.tmp999999999 m.llt.ckpt.tmp999999998 m.llt.log.json.tmp; do
-    test ! -e "$work/stale/$f" || fail "stale $f remains"
-  done
+  left=$(ls "$work/stale" | grep -E '^m\.llt(\.ckpt|\.log\.json)?\.tmp[0-9]*$' || true)
+  test -z "$left" || fail "stale temporaries remain: $left"
   test -e "$work/stale/other.llt.tmp999999997" && test -e "$work/stale/m.llt.tmpkeep" || fail "removed a file not ours"
   ;;
 *)
