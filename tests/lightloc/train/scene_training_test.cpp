@@ -197,8 +197,9 @@ TEST_F(SceneTrainingTest, ACheckpointOfOtherFramesIsRefusedBeforeTheEncoderPasse
   first.train[0].first_frame = 0;
   first.train[0].last_frame = 11;
   SceneTrainingConfig config = tinyConfig(dir / "m.llt");
-  config.scg.epochs = 2;
-  config.scr.epochs = 2;
+  config.features.passes = 1;  // short: two runs encode the frames
+  config.scg.epochs = 1;
+  config.scr.epochs = 1;
   config.scr.rsd.enabled = false;
   TrainingEvents stop;
   stop.epoch_done = [](const std::string&, const nlohmann::json&) { return false; };
