@@ -4,6 +4,7 @@
 #include "lightloc/data/text_lines.h"
 #include "runtime/error.h"
 
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -34,7 +35,7 @@ ScalarType plyType(const std::string& name, bool big_endian, const std::string& 
   for (const auto& t : kTypes) {
     if (name == t.name) return {t.kind, t.size, big_endian};
   }
-  throw InputError(where + ": unknown PLY type '" + name + "'");
+  throw InputError(where + ": unknown PLY type " + quoteForMessage(name));
 }
 
 struct PlyHeader {
@@ -63,12 +64,16 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
       in >> header.format;
       if (header.format != "ascii" && header.format != "binary_little_endian" &&
           header.format != "binary_big_endian") {
-        throw InputError(where + ": unknown PLY format '" + header.format + "'");
+        throw InputError(where + ": unknown PLY format " + quoteForMessage(header.format));
       }
     } else if (keyword == "element") {
       PlyElement element;
-      in >> element.name >> element.count;
-      if (!in) throw InputError(where + ": malformed element line '" + line + "'");
+      std::string count;
+      in >> element.name >> count;
+      if (!in) throw InputError(where + ": malformed element line " + quoteForMessage(line));
+      // Every record takes at least a byte of the file: no count may exceed its size.
+      element.count =
+          parseHeaderCount(count, bytes.size(), where + ": element " + quoteForMessage(element.name) + " count");
       header.elements.push_back(element);
     } else if (keyword == "property") {
       if (header.elements.empty()) throw InputError(where + ": property before any element");
@@ -84,13 +89,13 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
         property.count_type = plyType(count_type, big, where);
       }
       in >> property.name;
-      if (!in) throw InputError(where + ": malformed property line '" + line + "'");
+      if (!in) throw InputError(where + ": malformed property line " + quoteForMessage(line));
       property.type = plyType(type, big, where);
       header.elements.back().properties.push_back(property);
     } else if (keyword == "end_header") {
       ended = true;
     } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
-      throw InputError(where + ": unknown PLY header line '" + line + "'");
+      throw InputError(where + ": unknown PLY header line " + quoteForMessage(line));
     }
   }
   if (!ended) throw InputError(file.string() + ": PLY header has no end_header");
@@ -146,7 +151,9 @@ PointCloud readPlyScan(const std::filesystem::path& file) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(file.string() + ": PLY vertex has no x, y and z properties");
 
   PointCloud cloud;
-  cloud.points.reserve(vertex.count);
+  // A vertex takes at least a byte per property: the count is bounded by the file's size, the
+  // reservation (16 bytes a point) by a small multiple of it.
+  cloud.points.reserve(std::min<size_t>(vertex.count, bytes.size() / std::max<size_t>(1, vertex.properties.size())));
   auto add = [&](const std::vector<double>& v) {
     addPoint(cloud, static_cast<float>(v[ix]), static_cast<float>(v[iy]), static_cast<float>(v[iz]),
              ii >= 0 ? static_cast<float>(v[ii]) : 0.0f);
