@@ -19,6 +19,7 @@ add_library(lightloc_localize STATIC
   oracle.cpp
   baselines.cpp
   point_map.cpp
+  pose_refinement.cpp
   memory_pose_search.cpp)
 target_link_libraries(lightloc_localize PUBLIC lightloc_model lightloc_data lightloc_headers)
 target_link_libraries(lightloc INTERFACE lightloc_localize)

@@ -31,6 +31,7 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
     } else {
       validateConfig(options.solver.sc2pcr);
     }
+    validateRefineOptions(options.refine);
   } catch (const InputError& e) {
     throw InputError(where + e.what());
   }
@@ -78,6 +79,9 @@ Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_fi
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
     memory_search_ = std::make_unique<MemoryPoseSearch>(context_, model_->memory, options_.memory);
   }
+  if (options_.refine.enabled && !model_->map.empty()) {
+    refiner_ = std::make_unique<PoseRefiner>(model_->map.points(), options_.refine);
+  }
 }
 
 Localizer::Localizer(const rt::ContextOptions& context_options, const std::filesystem::path& model_file,
@@ -91,6 +95,9 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
   stream_ = std::make_unique<rt::Stream>(context_);
   if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
     memory_search_ = std::make_unique<MemoryPoseSearch>(context_, model_->memory, options_.memory);
+  }
+  if (options_.refine.enabled && !model_->map.empty()) {
+    refiner_ = std::make_unique<PoseRefiner>(model_->map.points(), options_.refine);
   }
 }
 
@@ -206,6 +213,14 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
     }
     result.inliers = estimate.inliers;
     result.inlier_ratio = estimate.inlier_ratio;
+    if (estimate.ok && refiner_ && !truth) {
+      const Eigen::Matrix3Xd scan = PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m,
+                                                      options_.refine.max_points);
+      const RefinedPose refined = refiner_->refine(scan, estimate.pose);
+      result.refined = refined.accepted;
+      result.refine_fitness = refined.fitness;
+      estimate.pose = refined.pose;
+    }
     if (estimate.ok) {
       result.status = LocalizationStatus::kOk;
       result.sensor_to_world = estimate.pose;

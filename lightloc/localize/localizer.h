@@ -4,6 +4,7 @@
 
 #include "lightloc/localize/oracle.h"
 #include "lightloc/localize/memory_pose_search.h"
+#include "lightloc/localize/pose_refinement.h"
 #include "lightloc/localize/pose_solver.h"
 #include "runtime/context.h"
 
@@ -37,6 +38,8 @@ struct LocalizerOptions {
   std::size_t min_correspondences = 10;
   // Memory-regressor models: which classes' memories are searched and how a pose is chosen.
   MemoryPoseOptions memory;
+  // Refinement of the solved pose against the model's scene map (models with a map only).
+  RefineOptions refine;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
@@ -78,6 +81,11 @@ struct LocalizationResult {
   // how many classes' memories were searched.
   double map_overlap = -1.0;
   uint32_t classes_searched = 0;
+  // Models with a scene map: whether the pose was refined on it (PoseRefiner), and the share of
+  // the thinned scan the final pose lays within the refinement's end distance of the map (-1 when
+  // not run: no map, refinement off, no pose, or the oracle).
+  bool refined = false;
+  double refine_fitness = -1.0;
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -138,6 +146,7 @@ class Localizer {
   LocalizerOptions options_;
   std::unique_ptr<model::LightLocModel> model_;
   std::unique_ptr<MemoryPoseSearch> memory_search_;  // memory-regressor models only
+  std::unique_ptr<PoseRefiner> refiner_;             // models with a scene map, refinement on
   std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };

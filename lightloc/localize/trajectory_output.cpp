@@ -14,7 +14,7 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,refined,refine_fitness,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -70,12 +70,14 @@ std::string csvRow(const TrajectoryFrame& f) {
     if (r.map_overlap >= 0) row += data::formatDouble(r.map_overlap);
     row += ',';
     if (r.classes_searched > 0) row += std::to_string(r.classes_searched);
+    row += std::string(",") + (r.refined ? "1" : "0") + ',';
+    if (r.refine_fitness >= 0) row += data::formatDouble(r.refine_fitness);
     for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
                      r.times.total()}) {
       appendNumber(row, v);
     }
   } else {
-    appendEmpty(row, 16);
+    appendEmpty(row, 18);
   }
   if (f.error) {
     appendNumber(row, f.error->position_m);

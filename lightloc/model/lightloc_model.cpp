@@ -224,6 +224,7 @@ void LightLocModel::save(const std::filesystem::path& path, const nlohmann::json
     if (memory.rows() == 0) throw Error("model: a memory-regressor model cannot be saved with an empty memory");
     memory.appendTo(file);
   }
+  map.appendTo(file);
   ops::appendModuleTensors(file, *encoder_, "encoder.");
   ops::appendModuleTensors(file, *classifier_, "cls_heads.");
   ops::appendModuleTensors(file, *regressor_, "reg_heads.");
@@ -267,6 +268,7 @@ std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const s
     model->memory = SceneMemory::read(file, source, model->encoder_->outChannels(),
                                       static_cast<uint32_t>(model->classes()));
   }
+  model->map = SceneMap::read(file, source);
   if (model->fine_classifier_) {
     model->fine_centres = readCentres(meta, "fine_centres", model->fine_centres.size(), source);
     ops::loadModuleTensors(file, *model->fine_classifier_, "cls2_heads.", source);
@@ -339,7 +341,7 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   ops::Tensor input(context, "predict.regressor_input", row_frame.size(), model.config().regressor.channels);
   regressorInput(stream, p.class_feature, index, batch.descriptors.features, gathered, input);
   if (model.config().regressor_kind == RegressorKind::kMemory) {
-    // The memory looks up on the host (memoryCoordinates) once the class is known.
+    // The memory's coordinates need the searched classes: localize::MemoryPoseSearch fills them.
     p.coordinates = ops::Tensor(context, "predict.coordinates", row_frame.size(), 3);
   } else {
     const ops::Tensor& scaled = model.regressor().forward(stream, input, {false, nullptr});

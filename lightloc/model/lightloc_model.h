@@ -12,6 +12,7 @@
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/hierarchical_head.h"
 #include "lightloc/model/regressor_head.h"
+#include "lightloc/model/scene_map.h"
 #include "lightloc/model/scene_memory.h"
 #include "ops/gather.h"
 #include "ops/sparse/sparse_pooling.h"
@@ -85,6 +86,8 @@ class LightLocModel {
   std::vector<Eigen::Vector3d> centres;
   // Memory-regressor models only (config().regressor_kind): the stored training voxels.
   SceneMemory memory;
+  // The training scans' surfaces for pose refinement (any regressor); empty: no refinement.
+  SceneMap map;
   // Hierarchical models only: the k1 * k2 fine centres (mean-centred), flat index l1 * k2 + l2.
   std::vector<Eigen::Vector3d> fine_centres;
 
@@ -125,7 +128,8 @@ struct Prediction {
 };
 
 // Records the classifier and the regressor in inference mode on `batch`; valid after submit. For a
-// memory-regressor model the coordinates are left to memoryCoordinates (they need the class).
+// memory-regressor model the coordinates are left to the memory search (they need the class:
+// localize::MemoryPoseSearch, or memoryCoordinates for one class).
 Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch& batch);
 
 // Records the regressor input [class_feature of the row's frame | descriptor] for `rows` rows

@@ -53,16 +53,9 @@ MemoryMatches MemorySearch::match(rt::Stream& stream, std::span<const float> que
   // Queries go up transposed, (dims + 1) x rows, for the NN kernel.
   const uint64_t width = dims_ + 1;
   std::vector<float> augmented(width * rows);
-  if (projection_.size() > 0) {
-    const Eigen::Map<const Eigen::MatrixXf> q(queries.data(), static_cast<Eigen::Index>(channels_),
-                                              static_cast<Eigen::Index>(rows));
-    const Eigen::MatrixXf projected = projection_.transpose() * q;  // dims x rows
-    for (uint64_t k = 0; k < dims_; ++k)
-      for (uint64_t r = 0; r < rows; ++r) augmented[k * rows + r] = projected(Eigen::Index(k), Eigen::Index(r));
-  } else {
-    for (uint64_t k = 0; k < dims_; ++k)
-      for (uint64_t r = 0; r < rows; ++r) augmented[k * rows + r] = queries[r * channels_ + k];
-  }
+  const std::vector<float> projected = projectDescriptors(projection_, channels_, queries, rows);  // rows x dims
+  for (uint64_t k = 0; k < dims_; ++k)
+    for (uint64_t r = 0; r < rows; ++r) augmented[k * rows + r] = projected[r * dims_ + k];
   for (uint64_t r = 0; r < rows; ++r) augmented[dims_ * rows + r] = 1.0f;
   const ops::Tensor query = ops::Tensor::fromHost(*context_, "memory_search.queries", width, rows, augmented);
   // One class at a time bounds the scratch to one class's rows x queries scores.

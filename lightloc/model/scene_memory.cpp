@@ -80,13 +80,18 @@ SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<co
   return m;
 }
 
-std::vector<float> SceneMemory::project(std::span<const float> descriptors, uint64_t rows) const {
-  if (descriptors.size() != rows * channels_) throw Error("scene memory: query size does not match its channels");
-  if (projection_.size() == 0) return {descriptors.begin(), descriptors.end()};
-  const Eigen::Map<const Eigen::MatrixXf> query(descriptors.data(), static_cast<Eigen::Index>(channels_),
+std::vector<float> projectDescriptors(const Eigen::MatrixXf& projection, uint64_t channels,
+                                      std::span<const float> descriptors, uint64_t rows) {
+  if (descriptors.size() != rows * channels) throw Error("scene memory: query size does not match its channels");
+  if (projection.size() == 0) return {descriptors.begin(), descriptors.end()};
+  const Eigen::Map<const Eigen::MatrixXf> query(descriptors.data(), static_cast<Eigen::Index>(channels),
                                                 static_cast<Eigen::Index>(rows));
-  const Eigen::MatrixXf projected = projection_.transpose() * query;  // dims x rows = rows x dims row-major
+  const Eigen::MatrixXf projected = projection.transpose() * query;  // dims x rows = rows x dims row-major
   return {projected.data(), projected.data() + projected.size()};
+}
+
+std::vector<float> SceneMemory::project(std::span<const float> descriptors, uint64_t rows) const {
+  return projectDescriptors(projection_, channels_, descriptors, rows);
 }
 
 std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint64_t rows, uint32_t search_class) const {

@@ -20,6 +20,11 @@
 
 namespace lightloc::model {
 
+// `rows` descriptors (rows x channels) projected on `projection`'s axes (channels x dims), rows x
+// dims row-major; as given when `projection` is empty. Error for a size mismatch.
+std::vector<float> projectDescriptors(const Eigen::MatrixXf& projection, uint64_t channels,
+                                      std::span<const float> descriptors, uint64_t rows);
+
 class SceneMemory {
  public:
   SceneMemory() = default;

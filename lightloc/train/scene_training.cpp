@@ -4,6 +4,7 @@
 #include "lightloc/data/atomic_write.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/data_fingerprint.h"
+#include "lightloc/train/scene_map_training.h"
 #include "lightloc/train/fine_classification.h"
 #include "lightloc/train/kmeans.h"
 #include "lightloc/train/rsd.h"
@@ -64,6 +65,11 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
             {"max_grad_norm", scr.max_grad_norm},
             {"rsd", rsdJson(scr.rsd)},
             {"seed", scr.seed}}}};
+  // Non-default augmentation only, so checkpoints made before these keys existed still resume.
+  const model::AugmentConfig released;
+  if (features.augment.yaw_deg != released.yaw_deg) j["features"]["augment_yaw_deg"] = features.augment.yaw_deg;
+  if (features.augment.yaw_probability != released.yaw_probability)
+    j["features"]["augment_yaw_probability"] = features.augment.yaw_probability;
   if (memory_dims > 0) j["memory_dims"] = memory_dims;  // absent by default: older checkpoints still resume
   // Only hierarchical runs carry the key, so checkpoints of flat runs keep their fingerprint.
   if (hierarchical_k2 > 0) {
@@ -297,6 +303,17 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     say("Scene memory: " + std::to_string(model.memory.rows()) + " voxels of " + std::to_string(set.frames.size()) +
         " frames x " + std::to_string(config.features.scr_passes) + " passes, " + std::to_string(model.memory.dims()) +
         " dims");
+  }
+
+  if (config.map_voxel_m > 0) {
+    // The surfaces for pose refinement; built again on a resumed run (cheap beside the passes).
+    const auto start_map = std::chrono::steady_clock::now();
+    model.map = buildSceneMap(set, voxels, config.map_voxel_m, [&](uint64_t done, uint64_t total) {
+      if (events.progress) events.progress("map", done, total, std::nan(""));
+    });
+    const double map_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_map).count();
+    log["map"] = {{"points", model.map.size()}, {"voxel_m", config.map_voxel_m}, {"seconds", map_seconds}};
+    say("Scene map: " + std::to_string(model.map.size()) + " cells of " + std::to_string(config.map_voxel_m) + " m");
   }
 
   // SCR (the MLP regressor only).

@@ -37,6 +37,9 @@ struct SceneTrainingConfig {
   model::RegressorKind regressor = model::RegressorKind::kMlp;
   // The scene memory's stored dims: its descriptors' principal axes (0 = all channels, unprojected).
   uint64_t memory_dims = 0;
+  // Cell size of the scene map the model carries for pose refinement (model::SceneMap); 0 = no
+  // map. Not in the fingerprint: the map is rebuilt from the data at the end of every run.
+  double map_voxel_m = 0.0;
   // Regressor output unit (ModelConfig::coordinate_scale); default: the RMS distance of the
   // training positions from their mean, rounded up to whole metres. 1 = metres as released.
   std::optional<float> coordinate_scale;

@@ -23,6 +23,8 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
                  "Scene-memory models: choose between the classes' poses by the share of the scan they lay within this "
                  "many metres of the memory's points (0 = by solver inliers, no fallback)")
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  app.add_flag("--no-refine", options.no_refine,
+               "Keep the solver's pose: no refinement against the model's scene map (models trained with --map-voxel)");
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -32,6 +34,7 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
 localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
   out.memory = options.memory;
+  out.refine.enabled = !options.no_refine;
   return out;
 }
 

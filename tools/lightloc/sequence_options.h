@@ -20,6 +20,7 @@ struct SequenceOptions {
   std::string solver = "sc2pcr";
   uint64_t seed = 0;
   localize::MemoryPoseOptions memory;  // scene-memory models: classes searched, pose choice, fallback
+  bool no_refine = false;              // keep the solver's pose (no scene-map refinement)
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,

@@ -57,7 +57,7 @@ std::vector<float> bruteForce(const Rows& stored, uint64_t channels, const std::
 }
 
 TEST(SceneMemory, LookupMatchesBruteForceOnAwkwardShapes) {
-  for (const auto [rows, queries, channels, classes] :
+  for (const auto& [rows, queries, channels, classes] :
        {std::tuple<uint64_t, uint64_t, uint64_t, uint32_t>{1, 1, 3, 1}, {7, 0, 5, 2}, {500, 301, 17, 4}, {64, 513, 9, 7}}) {
     const Rows stored = randomRows(rows, channels, classes, rows + queries);
     const SceneMemory memory = SceneMemory::build(channels, classes, stored.descriptors, stored.coordinates, stored.classes);

@@ -2,7 +2,8 @@
 // (frozen He-initialised encoder fed occupancy, SCG, memory of the cached descriptors), then every
 // test-drive frame localized through the real Localizer. It must beat its own class-centre
 // baseline by 3x in mean position error with <= 5 deg mean orientation error, and the same model
-// with its descriptors zeroed must fail that bound (so the test can fail).
+// with its descriptors zeroed must fail that bound (so the test can fail). Refinement on the
+// model's scene map must make the poses more accurate than the solver's alone.
 #include "lightloc/localize/baselines.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/metrics.h"
@@ -44,8 +45,10 @@ class SceneMemoryTrainingTest : public GpuTest {
   }
 
   // Localizes every test frame with `model_file`, scoring it and the class-centre baseline.
-  Scores score(const std::filesystem::path& model_file) {
-    localize::Localizer localizer(context(), model_file);
+  Scores score(const std::filesystem::path& model_file, bool refine = true) {
+    localize::LocalizerOptions options;
+    options.refine.enabled = refine;
+    localize::Localizer localizer(context(), model_file, options);
     std::vector<Eigen::Isometry3d> training_poses;
     for (const data::Sequence& s : data::openSequences(manifest().train))
       for (const data::FrameInfo& f : s.frames()) training_poses.push_back(f.sensor_to_world);
@@ -99,6 +102,7 @@ TEST_F(SceneMemoryTrainingTest, LocalizesThreeTimesBetterThanTheClassCentreAndFa
   c.features.max_voxels_per_frame = 256;
   c.scg.epochs = 20;
   c.scg.batch = 8;
+  c.map_voxel_m = 0.5;
   c.output = dir / "memory.llt";
   const SceneTrainingSummary summary = trainScene(context(), manifest(), c, {});
   ASSERT_TRUE(summary.finished);
@@ -111,6 +115,13 @@ TEST_F(SceneMemoryTrainingTest, LocalizesThreeTimesBetterThanTheClassCentreAndFa
               trained.class_centre_position);
   EXPECT_TRUE(meetsBound(trained)) << trained.model_position << " m, " << trained.model_orientation << " deg, "
                                    << trained.failures << " failures; class centre " << trained.class_centre_position;
+
+  // The scene map sharpens the solver's pose: without it the same model is less accurate.
+  EXPECT_GT(summary.log.at("map").at("points").get<uint64_t>(), 1000u);
+  const Scores unrefined = score(c.output, false);
+  std::printf("without refinement: %.2f m / %.2f deg\n", unrefined.model_position, unrefined.model_orientation);
+  EXPECT_LT(trained.model_position, 0.8 * unrefined.model_position);
+  EXPECT_LT(trained.model_orientation, 0.8 * unrefined.model_orientation);
 
   // The same model with every descriptor zero (stored and queried): one coordinate per class.
   auto model = model::LightLocModel::load(context(), c.output);

@@ -97,7 +97,7 @@ int runTrain(TrainArgs& args) {
   };
   events.progress = [&](const std::string& phase, uint64_t done, uint64_t total, double loss) {
     if (!bar || phase != bar_phase) {
-      const char* unit = phase == "encode" ? "frames" : "steps";
+      const char* unit = phase == "encode" || phase == "map" ? "frames" : "steps";
       bar = std::make_unique<ProgressBar>(phase, total, unit);
       bar_phase = phase;
       phase_start = std::chrono::steady_clock::now();
@@ -125,6 +125,11 @@ int runTrain(TrainArgs& args) {
                 100.0 * log["scg"].back().value("accuracy", 0.0));
   }
   if (!log["scr"].empty()) std::printf("SCR: final L1 %.3f m\n", log["scr"].back().value("loss", 0.0));
+  if (log.contains("map")) {
+    std::printf("scene map: %llu cells of %.2f m (built in %.1f s)\n",
+                static_cast<unsigned long long>(log["map"].value("points", uint64_t{0})),
+                log["map"].value("voxel_m", 0.0), log["map"].value("seconds", 0.0));
+  }
   if (log.contains("memory")) {
     std::printf("scene memory: %llu voxels (built in %.1f s)\n",
                 static_cast<unsigned long long>(log["memory"].value("rows", uint64_t{0})),
@@ -139,6 +144,7 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.description("Train LightLoc's heads for one scene (SCG, then SCR with RSD) on a frozen encoder");
   auto args = std::make_shared<TrainArgs>();
   train::SceneTrainingConfig& c = args->config;
+  c.map_voxel_m = 0.5;  // the command stores a map by default; the library leaves it to the caller
   app.add_option("--manifest", args->manifest, "Dataset manifest (its train sequences are used)")
       ->required()->check(CLI::ExistingFile);
   app.add_option("--out", args->out, "Model file to write")->required();
@@ -185,6 +191,15 @@ std::function<int()> setupTrain(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--scr-passes", c.features.scr_passes, "Passes that also fill the SCR descriptor cache")
       ->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--map-voxel", c.map_voxel_m,
+                 "Cell size (m) of the scene map stored for pose refinement (eval --refine); 0 = no map")
+      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
+  app.add_option("--augment-yaw", c.features.augment.yaw_deg,
+                 "Largest yaw (degrees) of the passes' augmentation; 180 = any heading (sensors that turn, docs/training.md)")
+      ->capture_default_str()->check(CLI::Range(0.0, 180.0));
+  app.add_option("--augment-yaw-probability", c.features.augment.yaw_probability,
+                 "Share of augmented frames that are turned (released: 0.5)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
   app.add_option("--cache-voxels", c.features.max_voxels_per_frame, "Cached stride-8 voxels per frame and pass")
       ->capture_default_str()->check(CLI::Range(1, 1 << 20));
   app.add_option("--scg-epochs", c.scg.epochs, "Classifier epochs")->capture_default_str()->check(CLI::Range(1, 100000));

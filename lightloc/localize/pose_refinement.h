@@ -1,0 +1,69 @@
+// Pose refinement against the scene map (model::SceneMap): point-to-plane ICP of the thinned scan
+// onto the map's cell centroids (normals from each centroid's neighbours), the correspondence distance shrinking from start_distance_m to
+// end_distance_m. The solver's pose comes from stride-8 cells (2 m at 0.25 m voxels) whose means
+// depend on where the scan's points fell; the raw surfaces pin the pose far tighter. A refinement
+// that does not lay enough of the scan onto the map (fitness) is not accepted and the solver's
+// pose stands. Refinement does not fix a wrong place: it only sharpens a pose already within
+// about start_distance_m of the truth.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <span>
+#include <unordered_map>
+#include <vector>
+
+namespace lightloc::localize {
+
+struct RefineOptions {
+  bool enabled = true;
+  uint32_t iterations = 30;
+  double start_distance_m = 1.0;  // correspondences farther apart are ignored in the first iteration
+  double end_distance_m = 0.3;    // ... and from half the iterations on
+  double scan_voxel_m = 0.5;      // the scan is thinned to one point per cell of this size
+  uint32_t max_points = 5000;     // then to at most this many (evenly strided)
+  double min_fitness = 0.3;       // share of the thinned scan within end_distance_m to accept
+  double normal_radius_m = 1.0;   // map neighbours that fit each map point's surface normal
+};
+
+// InputError naming the field for options out of range.
+void validateRefineOptions(const RefineOptions& options);
+
+struct RefinedPose {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // the refined pose, or the initial one
+  bool accepted = false;   // false: `pose` is the initial pose
+  double fitness = 0.0;    // share of the thinned scan within end_distance_m of the map, refined pose
+  double rmse_m = 0.0;     // RMS distance of those points
+  uint32_t iterations = 0;
+};
+
+// Holds a hash grid over the map points (copied); thread-compatible (const methods only).
+class PoseRefiner {
+ public:
+  // InputError for options out of range or a non-finite map point.
+  PoseRefiner(const Eigen::Matrix3Xf& map_points, const RefineOptions& options);
+
+  // Refines `initial` (LiDAR frame -> map frame) for the scan `points` (3 x N, LiDAR frame).
+  RefinedPose refine(const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& initial) const;
+
+  // One point per `voxel` cell of the `count` xyz triples (the first point of each cell, in input
+  // order), then at most `max_points` of them, evenly strided.
+  static Eigen::Matrix3Xd thin(std::span<const float> xyz, uint64_t count, double voxel, uint32_t max_points);
+
+  std::size_t mapSize() const { return static_cast<std::size_t>(map_.cols()); }
+
+ private:
+  // The nearest map point within `max_distance` of p: its index, or -1.
+  int64_t nearest(const Eigen::Vector3d& p, double max_distance) const;
+  void computeNormals();
+
+  Eigen::Matrix3Xd map_;
+  Eigen::Matrix3Xd normals_;  // unit surface normal per map point; zero where none is clear
+  RefineOptions options_;
+  double cell_ = 1.0;  // grid cell = start_distance_m, so the 27 neighbouring cells cover any match
+  std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;
+};
+
+}  // namespace lightloc::localize

@@ -1,0 +1,145 @@
+// Pose refinement against a scene map: a pose half a metre and a few degrees off is pulled to
+// the true one on a structured scene (ground, two walls, boxes), a pose in empty space is not
+// accepted and stays as given, the scan thinning keeps one point per cell, and bad options are
+// refused.
+#include "lightloc/localize/pose_refinement.h"
+
+#include "lightloc/model/scene_map.h"
+#include "runtime/error.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace lightloc::localize {
+namespace {
+
+// Surfaces sampled every `step` metres: ground, two walls at right angles, three boxes.
+Eigen::Matrix3Xd structuredScene(double step) {
+  std::vector<Eigen::Vector3d> p;
+  for (double x = -30; x <= 30; x += step)
+    for (double y = -30; y <= 30; y += step) p.emplace_back(x, y, 0.0);
+  for (double s = -30; s <= 30; s += step)
+    for (double z = 0; z <= 5; z += step) {
+      p.emplace_back(-20.0, s, z);
+      p.emplace_back(s, 25.0, z);
+    }
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(5, 5), Eigen::Vector2d(-8, -10), Eigen::Vector2d(12, -6)})
+    for (double a = -1; a <= 1; a += step)
+      for (double z = 0; z <= 2; z += step) {
+        p.emplace_back(c.x() + a, c.y() - 1, z);
+        p.emplace_back(c.x() + a, c.y() + 1, z);
+        p.emplace_back(c.x() - 1, c.y() + a, z);
+        p.emplace_back(c.x() + 1, c.y() + a, z);
+      }
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(p.size()));
+  for (size_t i = 0; i < p.size(); ++i) out.col(static_cast<Eigen::Index>(i)) = p[i];
+  return out;
+}
+
+Eigen::Isometry3d pose(double x, double y, double z, double yaw_deg, double roll_deg = 0.0) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = (Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(roll_deg * M_PI / 180, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  t.translation() = Eigen::Vector3d(x, y, z);
+  return t;
+}
+
+// The scene points within `range` of the sensor, in the sensor frame, every other one, with noise.
+std::vector<float> scanOf(const Eigen::Matrix3Xd& scene, const Eigen::Isometry3d& sensor_to_world, double range) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const Eigen::Isometry3d world_to_sensor = sensor_to_world.inverse();
+  std::vector<float> xyz;
+  for (Eigen::Index i = 0; i < scene.cols(); i += 2) {
+    if ((scene.col(i) - sensor_to_world.translation()).norm() > range) continue;
+    const Eigen::Vector3d q = world_to_sensor * Eigen::Vector3d(scene.col(i));
+    for (int k = 0; k < 3; ++k) xyz.push_back(static_cast<float>(q[k] + noise(rng)));
+  }
+  return xyz;
+}
+
+double angleDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180 / M_PI;
+}
+
+class PoseRefinementTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scene_ = structuredScene(0.1);
+    model::SceneMapBuilder builder(0.25);
+    builder.add(scene_);
+    map_ = builder.finish();
+  }
+  Eigen::Matrix3Xd scene_;
+  model::SceneMap map_;
+};
+
+TEST_F(PoseRefinementTest, PullsAPoseHalfAMetreAndAFewDegreesOffOntoTheTruth) {
+  const PoseRefiner refiner(map_.points(), RefineOptions{});
+  const Eigen::Isometry3d truth = pose(1.0, 2.0, 1.5, 30.0);
+  const std::vector<float> xyz = scanOf(scene_, truth, 25.0);
+  const Eigen::Matrix3Xd scan = PoseRefiner::thin(xyz, xyz.size() / 3, 0.5, 5000);
+  ASSERT_GT(scan.cols(), 1000);
+  for (const Eigen::Isometry3d& offset : {pose(0.6, -0.4, 0.2, 3.0, 1.0), pose(-0.5, 0.5, -0.1, -4.0, -1.5)}) {
+    const Eigen::Isometry3d initial = truth * offset;
+    ASSERT_GT((initial.translation() - truth.translation()).norm(), 0.5);
+    const RefinedPose r = refiner.refine(scan, initial);
+    EXPECT_TRUE(r.accepted);
+    EXPECT_GT(r.fitness, 0.9);
+    EXPECT_LT((r.pose.translation() - truth.translation()).norm(), 0.05);
+    EXPECT_LT(angleDeg(r.pose, truth), 0.3);
+    EXPECT_LT(r.rmse_m, 0.15);
+  }
+}
+
+TEST_F(PoseRefinementTest, APoseInEmptySpaceIsNotAcceptedAndStaysAsGiven) {
+  const PoseRefiner refiner(map_.points(), RefineOptions{});
+  const Eigen::Isometry3d truth = pose(1.0, 2.0, 1.5, 30.0);
+  const std::vector<float> xyz = scanOf(scene_, truth, 25.0);
+  const Eigen::Matrix3Xd scan = PoseRefiner::thin(xyz, xyz.size() / 3, 0.5, 5000);
+  const Eigen::Isometry3d far = pose(500.0, -300.0, 40.0, 10.0);
+  const RefinedPose r = refiner.refine(scan, far);
+  EXPECT_FALSE(r.accepted);
+  EXPECT_LT(r.fitness, 0.3);
+  EXPECT_TRUE(r.pose.isApprox(far));
+  // Too few points to fit: nothing happens either.
+  const RefinedPose tiny = refiner.refine(scan.leftCols(2), truth);
+  EXPECT_FALSE(tiny.accepted);
+}
+
+TEST(PoseRefiner, ThinningKeepsTheFirstPointOfEachCellThenStrides) {
+  const std::vector<float> xyz = {0.1f, 0.1f, 0.1f, 0.2f, 0.2f, 0.2f, 1.1f, 0.0f, 0.0f, -0.1f, 0.0f, 0.0f};
+  const Eigen::Matrix3Xd all = PoseRefiner::thin(xyz, 4, 0.5, 100);
+  ASSERT_EQ(all.cols(), 3);
+  EXPECT_TRUE(all.col(0).isApprox(Eigen::Vector3d(0.1, 0.1, 0.1), 1e-6));
+  EXPECT_TRUE(all.col(2).isApprox(Eigen::Vector3d(-0.1, 0.0, 0.0), 1e-6));
+  EXPECT_EQ(PoseRefiner::thin(xyz, 4, 0.5, 2).cols(), 2);
+  EXPECT_EQ(PoseRefiner::thin(xyz, 0, 0.5, 2).cols(), 0);
+  EXPECT_THROW(PoseRefiner::thin(xyz, 5, 0.5, 2), Error);
+}
+
+TEST(PoseRefiner, RefusesBadOptionsAndMaps) {
+  const Eigen::Matrix3Xf map = Eigen::Matrix3Xf::Random(3, 10);
+  RefineOptions o;
+  o.iterations = 0;
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  o = {};
+  o.end_distance_m = 2.0;  // beyond the start distance
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  o = {};
+  o.min_fitness = 1.5;
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  o = {};
+  o.scan_voxel_m = 0.0;
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  Eigen::Matrix3Xf nan = map;
+  nan(0, 3) = std::nanf("");
+  EXPECT_THROW(PoseRefiner(nan, RefineOptions{}), InputError);
+}
+
+}  // namespace
+}  // namespace lightloc::localize
