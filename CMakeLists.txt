@@ -20,6 +20,19 @@ add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 
 option(LIGHTLOC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LIGHTLOC_BUILD_TOOLS "Build the lightloc CLI and benchmarks" ON)
+# The libFuzzer targets of tests/fuzz (`make fuzz`, docs/testing.md); a separate clang build.
+option(LIGHTLOC_FUZZ "Build the libFuzzer targets (clang, ASan + UBSan)" OFF)
+if(LIGHTLOC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LIGHTLOC_FUZZ=ON needs clang (libFuzzer): configure with CC=clang CXX=clang++")
+  endif()
+  # Every library is instrumented, so the fuzzer sees its coverage and the sanitizers its bugs; a
+  # UBSan report aborts (a finding) instead of printing and going on. Only the targets link
+  # libFuzzer's main (tests/fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Vulkan REQUIRED)
 find_package(Threads REQUIRED)
@@ -53,4 +66,6 @@ if(LIGHTLOC_BUILD_TESTS)
   enable_testing()
   include(Testing)
   add_subdirectory(tests)
+elseif(LIGHTLOC_FUZZ)
+  add_subdirectory(tests/fuzz)  # the fuzz build needs no GoogleTest
 endif()

@@ -77,7 +77,7 @@ uint64_t NamedTensor::numel() const {
 std::vector<float> NamedTensor::floats() const {
   if (dtype != DType::F32) throw InputError("tensor '" + name + "' is not fp32");
   std::vector<float> v(data.size() / 4);
-  std::memcpy(v.data(), data.data(), v.size() * 4);
+  if (!v.empty()) std::memcpy(v.data(), data.data(), v.size() * 4);  // an empty tensor's data() may be null
   return v;
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages LightLoc-VK needs to build, test and run.
 # Idempotent: installs only what is missing, and runs `apt-get update` only when something is.
-# Usage: scripts/install-deps.sh [--bench]   (--bench adds OpenBLAS for the side-by-side PyTorch peers)
+# Usage: scripts/install-deps.sh [--bench] [--fuzz]   (--bench adds OpenBLAS for the side-by-side PyTorch
+# peers, --fuzz clang and libFuzzer for `make fuzz`)
 set -euo pipefail
 
 packages=(
@@ -14,11 +15,17 @@ packages=(
   # The checkpoint converter (tools/convert_checkpoint.py) and its tests.
   python3-torch python3-numpy
 )
-if [[ "${1:-}" == "--bench" ]]; then
-  # OpenBLAS: without it Debian's torch and numpy fall back to the reference BLAS (3-6 GFLOP/s),
-  # and the side-by-side peers would be artificially slow.
-  packages+=(libopenblas0-pthread)
-fi
+for option in "$@"; do
+  case "$option" in
+    # OpenBLAS: without it Debian's torch and numpy fall back to the reference BLAS (3-6 GFLOP/s),
+    # and the side-by-side peers would be artificially slow.
+    --bench) packages+=(libopenblas0-pthread) ;;
+    # make fuzz: clang and its compiler-rt, which holds libFuzzer and the ASan/UBSan runtimes
+    # (/usr/lib/llvm-14/lib/clang/14.0.6/lib/linux/libclang_rt.fuzzer-x86_64.a).
+    --fuzz) packages+=(clang libclang-rt-14-dev) ;;
+    *) echo "install-deps: unknown option $option (known: --bench, --fuzz)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

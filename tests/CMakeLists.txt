@@ -16,3 +16,5 @@ foreach(dir ${LIGHTLOC_TEST_DIRS})
     add_subdirectory(${dir})
   endif()
 endforeach()
+# Fuzz targets of the readers: replayed on their corpora here, fuzzed by `make fuzz` (LIGHTLOC_FUZZ).
+add_subdirectory(fuzz)

@@ -21,7 +21,8 @@ std::vector<float> readFloatRecords(const std::filesystem::path& file, size_t re
                      std::to_string(record_bytes) + "-byte record (" + std::to_string(record_floats) + " x float32)");
   }
   std::vector<float> values(bytes.size() / sizeof(float));
-  std::memcpy(values.data(), bytes.data(), bytes.size());
+  // An empty file leaves values.data() null, which memcpy must not get even for 0 bytes.
+  if (!values.empty()) std::memcpy(values.data(), bytes.data(), bytes.size());
   return values;
 }
 
