@@ -164,9 +164,18 @@ TensorFile readTensorFile(const std::filesystem::path& path) {
     t.dtype = static_cast<DType>(dtype);
     const uint32_t ndim = r.get<uint32_t>("ndim");
     if (ndim > 8) throw InputError(p + ": tensor '" + t.name + "': absurd rank " + std::to_string(ndim));
-    for (uint32_t d = 0; d < ndim; ++d) t.shape.push_back(r.get<uint64_t>("shape"));
+    uint64_t numel = 1;
+    for (uint32_t d = 0; d < ndim; ++d) {
+      t.shape.push_back(r.get<uint64_t>("shape"));
+      // A wrapping product (2^63 x 2 = "0 elements") would pass the size check below with no data.
+      if (__builtin_mul_overflow(numel, t.shape.back(), &numel)) {
+        throw InputError(p + ": tensor '" + t.name + "': shape has more than 2^64 elements");
+      }
+    }
     const uint64_t data_bytes = r.get<uint64_t>("data size");
-    if (data_bytes != t.numel() * dtypeBytes(t.dtype)) {
+    // Divided, not multiplied: numel * 4 may wrap too.
+    const uint32_t element_bytes = dtypeBytes(t.dtype);
+    if (data_bytes % element_bytes != 0 || data_bytes / element_bytes != numel) {
       throw InputError(p + ": tensor '" + t.name + "': data size does not match its shape");
     }
     const uint8_t* data = r.take(data_bytes, "tensor data");

@@ -45,10 +45,11 @@ class QuietHdf5Errors {
   void* data_ = nullptr;
 };
 
-// Reads dataset `name` as `memory_type`, checking its rank, its column count and its storage class.
+// Reads dataset `name` as `memory_type`, checking its rank, its column count, its storage class and
+// its row count against `max_rows`.
 template <typename T>
 std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, const char* name, hid_t memory_type,
-                           H5T_class_t expected_class, int rank, hsize_t columns, hsize_t& rows) {
+                           H5T_class_t expected_class, int rank, hsize_t columns, hsize_t max_rows, hsize_t& rows) {
   const std::string where = file.string() + ": dataset '" + name + "'";
   if (H5Lexists(file_id, name, H5P_DEFAULT) <= 0) throw InputError(where + ": missing");
   H5Handle dataset(H5Dopen2(file_id, name, H5P_DEFAULT), H5Dclose);
@@ -63,9 +64,14 @@ std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, con
   if (H5Sget_simple_extent_ndims(space.get()) != rank) {
     throw InputError(where + ": expected rank " + std::to_string(rank));
   }
-  H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+  if (H5Sget_simple_extent_dims(space.get(), dims, nullptr) < 0) throw InputError(where + ": unreadable shape");
   if (rank == 2 && dims[1] != columns) {
     throw InputError(where + ": expected " + std::to_string(columns) + " columns, got " + std::to_string(dims[1]));
+  }
+  // A corrupt (or hostile) header may declare 2^40 rows in a small file: refused before allocating.
+  if (dims[0] > max_rows) {
+    throw InputError(where + ": " + std::to_string(dims[0]) + " rows are more than the file's size allows (at most " +
+                     std::to_string(max_rows) + ")");
   }
   rows = dims[0];
   std::vector<T> values(static_cast<size_t>(rows * (rank == 2 ? columns : 1)));
@@ -85,13 +91,18 @@ H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
   H5Handle file_id(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file_id.valid()) throw InputError(file.string() + ": not a readable HDF5 file");
 
+  // Every row takes at least a byte of the file, even compressed (pose rows hardly compress 100-fold).
+  std::error_code ec;
+  const hsize_t max_rows = std::filesystem::file_size(file, ec);
+  if (ec) throw InputError(file.string() + ": cannot read the file size: " + ec.message());
+
   hsize_t time_rows = 0, pose_rows = 0;
   H5Poses out;
   out.timestamps_us = readDataset<int64_t>(file_id.get(), file, "valid_timestamps", H5T_NATIVE_INT64, H5T_INTEGER, 1,
-                                           1, time_rows);
+                                           1, max_rows, time_rows);
   // float32 (QEOxford) converts exactly to double on read.
   const auto values =
-      readDataset<double>(file_id.get(), file, "poses", H5T_NATIVE_DOUBLE, H5T_FLOAT, 2, 12, pose_rows);
+      readDataset<double>(file_id.get(), file, "poses", H5T_NATIVE_DOUBLE, H5T_FLOAT, 2, 12, max_rows, pose_rows);
   if (time_rows != pose_rows) {
     throw InputError(file.string() + ": " + std::to_string(time_rows) + " valid_timestamps but " +
                      std::to_string(pose_rows) + " poses");

@@ -87,6 +87,10 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
         in >> count_type >> type;
         property.is_list = true;
         property.count_type = plyType(count_type, big, where);
+        // A float count (1e30, NaN) has no item count to convert to: the format allows integers only.
+        if (property.count_type.kind == 'F') {
+          throw InputError(where + ": list count type " + quoteForMessage(count_type) + " is not an integer type");
+        }
       }
       in >> property.name;
       if (!in) throw InputError(where + ": malformed property line " + quoteForMessage(line));

@@ -22,6 +22,9 @@ constexpr int kFormatVersion = 1;
 template <class T>
 T field(const nlohmann::json& j, const char* key, const std::string& source) {
   if (!j.is_object() || !j.contains(key)) throw InputError(source + ": missing field '" + key + "'");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    return jsonWholeNumber<T>(j.at(key), source + ": field '" + key + "'");  // get<T>() of 1e30 is UB
+  }
   try {
     return j.at(key).get<T>();
   } catch (const nlohmann::json::exception&) {
@@ -75,12 +78,14 @@ nlohmann::json encoderConfigToJson(const EncoderConfig& config) {
 
 EncoderConfig encoderConfigFromJson(const nlohmann::json& j, const std::string& source) {
   EncoderConfig config;
-  const auto planes = field<std::vector<uint32_t>>(j, "conv_planes", source + " encoder");
-  if (planes.size() != config.conv_planes.size()) {
-    throw InputError(source + ": encoder.conv_planes must have " + std::to_string(config.conv_planes.size()) +
-                     " widths, has " + std::to_string(planes.size()));
+  const auto planes = field<nlohmann::json>(j, "conv_planes", source + " encoder");
+  if (!planes.is_array() || planes.size() != config.conv_planes.size()) {
+    throw InputError(source + ": encoder.conv_planes must be an array of " + std::to_string(config.conv_planes.size()) +
+                     " widths");
   }
-  std::copy(planes.begin(), planes.end(), config.conv_planes.begin());
+  for (size_t i = 0; i < planes.size(); ++i) {
+    config.conv_planes[i] = jsonWholeNumber<uint32_t>(planes[i], source + ": encoder.conv_planes[" + std::to_string(i) + "]");
+  }
   config.in_channels = field<uint32_t>(j, "in_channels", source + " encoder");
   encoderLayers(config);  // validates the widths
   return config;

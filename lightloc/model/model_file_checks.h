@@ -6,9 +6,14 @@
 #include "lightloc/model/lightloc_model.h"
 #include "ops/tensor_file.h"
 
+#include "runtime/error.h"
+
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
+#include <limits>
 #include <string>
+#include <type_traits>
 
 namespace lightloc::model {
 
@@ -17,6 +22,22 @@ namespace lightloc::model {
 constexpr uint64_t kMaxModelWidth = 1u << 16;
 constexpr uint64_t kMaxModelClasses = 1u << 20;
 constexpr uint64_t kMaxHeadBlocks = 64;
+
+// The JSON integer `value` as T; InputError "<where>: must be a whole number from lo to hi" for a
+// fraction, a non-number or a value beyond T. nlohmann's get<T>() would convert 1e30 to an integer,
+// which is undefined behaviour, and wrap -1 to 2^64 - 1.
+template <class T>
+T jsonWholeNumber(const nlohmann::json& value, const std::string& where) {
+  static_assert(std::is_integral_v<T> && !std::is_same_v<T, bool>);
+  constexpr auto lo = static_cast<int64_t>(std::numeric_limits<T>::min());
+  constexpr auto hi = static_cast<uint64_t>(std::numeric_limits<T>::max());
+  if (value.is_number_unsigned() && value.get<uint64_t>() <= hi) return static_cast<T>(value.get<uint64_t>());
+  if (value.is_number_integer() && !value.is_number_unsigned()) {
+    const int64_t v = value.get<int64_t>();
+    if (v >= lo && (v < 0 || static_cast<uint64_t>(v) <= hi)) return static_cast<T>(v);
+  }
+  throw InputError(where + ": must be a whole number from " + std::to_string(lo) + " to " + std::to_string(hi));
+}
 
 // InputError "<source>: config.<object>: unknown field ..." for a key ModelConfig::fromJson does not read.
 void checkModelConfigKeys(const nlohmann::json& config, const std::string& source);

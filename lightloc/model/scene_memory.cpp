@@ -1,6 +1,7 @@
 // Nearest-descriptor lookup of the scene memory, on the host (Eigen blocks).
 #include "lightloc/model/scene_memory.h"
 
+#include "lightloc/model/model_file_checks.h"
 #include "runtime/error.h"
 
 #include <Eigen/Eigenvalues>
@@ -137,21 +138,20 @@ SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& so
   if (!file.metadata.contains("memory") || !file.metadata["memory"].is_object()) {
     throw InputError(source + ": a memory-regressor model needs the metadata field 'memory'");
   }
-  std::vector<uint64_t> offsets;
-  uint64_t rows = 0;
-  try {
-    offsets = file.metadata["memory"].at("class_offsets").get<std::vector<uint64_t>>();
-    rows = file.metadata["memory"].at("rows").get<uint64_t>();
-  } catch (const std::exception&) {
+  const nlohmann::json& fields = file.metadata["memory"];
+  if (!fields.contains("rows") || !fields.contains("class_offsets") || !fields["class_offsets"].is_array()) {
     throw InputError(source + ": field 'memory' needs 'rows' and 'class_offsets' (whole numbers)");
   }
+  // Checked conversions: get<uint64_t>() of a float such as 1e30 is undefined behaviour.
+  std::vector<uint64_t> offsets;
+  for (const nlohmann::json& offset : fields["class_offsets"]) {
+    offsets.push_back(jsonWholeNumber<uint64_t>(offset, source + ": memory.class_offsets[" +
+                                                            std::to_string(offsets.size()) + "]"));
+  }
+  const uint64_t rows = jsonWholeNumber<uint64_t>(fields["rows"], source + ": memory.rows");
   uint64_t dims = channels;
-  if (file.metadata["memory"].contains("dims")) {
-    try {
-      dims = file.metadata["memory"].at("dims").get<uint64_t>();
-    } catch (const std::exception&) {
-      throw InputError(source + ": field 'memory.dims' must be a whole number");
-    }
+  if (fields.contains("dims")) {
+    dims = jsonWholeNumber<uint64_t>(fields["dims"], source + ": memory.dims");
     if (dims == 0 || dims > channels) {
       throw InputError(source + ": field 'memory.dims' is " + std::to_string(dims) + "; it must be 1 to the encoder's " +
                        std::to_string(channels) + " channels");

@@ -31,6 +31,11 @@ std::filesystem::path writeScratchFile(const std::string& name, const uint8_t* d
   return file;
 }
 
+bool verbose() {
+  static const bool on = std::getenv("LIGHTLOC_FUZZ_VERBOSE") != nullptr;
+  return on;
+}
+
 void fail(const std::string& what) {
   std::fprintf(stderr, "fuzz finding: %s\n", what.c_str());
   std::abort();

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
@@ -19,12 +20,16 @@ const std::filesystem::path& scratchDir();
 // Writes `size` bytes to scratchDir()/name (parent folders created) and returns its path.
 std::filesystem::path writeScratchFile(const std::string& name, const uint8_t* data, size_t size);
 
+// Whether LIGHTLOC_FUZZ_VERBOSE is set: expected errors are then printed (to see where seeds stop).
+bool verbose();
+
 // Runs `read`, swallowing the InputError a reader throws for a bad file; other exceptions escape.
 template <class F>
 void expectInputError(F&& read) {
   try {
     read();
-  } catch (const InputError&) {
+  } catch (const InputError& e) {
+    if (verbose()) std::fprintf(stderr, "expected error: %s\n", e.what());
   }
 }
 

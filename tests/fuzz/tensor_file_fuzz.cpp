@@ -46,9 +46,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const nlohmann::json& meta = file.metadata;
     if (meta.value("kind", "") != "lightloc-model") return;
     const std::string source = path.string();
-    checkModelConfigKeys(meta.at("config"), source);
+    m::checkModelConfigKeys(meta.at("config"), source);
     const m::ModelConfig config = m::ModelConfig::fromJson(meta.at("config"), source);
-    checkModelSizes(config, file, source);
+    m::checkModelSizes(config, file, source);
     if (config.regressor_kind == m::RegressorKind::kMemory) {
       const m::SceneMemory memory = m::SceneMemory::read(file, source, config.encoder.conv_planes[8],
                                                          static_cast<uint32_t>(config.classifier.classes));
