@@ -104,7 +104,7 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
   }
   if (!ended) throw InputError(file.string() + ": PLY header has no end_header");
   if (header.format.empty()) throw InputError(file.string() + ": PLY header has no format line");
-  header.data_start = pos;
+  header.data_start = std::min(pos, bytes.size());  // an end_header without a newline ends the file
   return header;
 }
 
