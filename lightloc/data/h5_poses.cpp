@@ -59,6 +59,12 @@ std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, con
     throw InputError(where + ": has the wrong type (expected " +
                      std::string(expected_class == H5T_INTEGER ? "integers" : "floating point") + ")");
   }
+  // A corrupt type may claim gigabyte-wide elements, which H5Dread would buffer whole for the
+  // conversion: no pose value is wider than 8 bytes.
+  const size_t element_bytes = H5Tget_size(type.get());
+  if (element_bytes == 0 || element_bytes > 8) {
+    throw InputError(where + ": elements of " + std::to_string(element_bytes) + " bytes (expected at most 8)");
+  }
   H5Handle space(H5Dget_space(dataset.get()), H5Sclose);
   hsize_t dims[2] = {0, 0};
   if (H5Sget_simple_extent_ndims(space.get()) != rank) {
