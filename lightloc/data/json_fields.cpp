@@ -22,7 +22,7 @@ nlohmann::json readJsonFile(const std::filesystem::path& file) {
   if (!in) throw InputError(file.string() + ": cannot open JSON file");
   try {
     return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for a number like 1e999999
     throw InputError(file.string() + ": invalid JSON: " + e.what());
   }
 }

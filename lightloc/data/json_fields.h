@@ -12,7 +12,8 @@
 
 namespace lightloc::data {
 
-// Parses a whole JSON file; throws InputError naming the file for a missing file or a syntax error.
+// Parses a whole JSON file; throws InputError naming the file for a missing file, a syntax error or
+// a number beyond a double.
 nlohmann::json readJsonFile(const std::filesystem::path& file);
 
 // Throws InputError if `object` is not a JSON object or has a key not listed in `allowed`
