@@ -20,9 +20,13 @@ for target in "$@"; do
   mkdir -p "$dir/corpus/$target" "$dir/findings/$target"
   inputs=("$dir/corpus/$target" "$root/tests/fuzz/$target/corpus")
   [[ -d "$root/tests/fuzz/$target/crashers" ]] && inputs+=("$root/tests/fuzz/$target/crashers")
+  # libhdf5 asks malloc for SIZE_MAX on some corrupt local heaps and reports the NULL it gets as an
+  # error (our InputError): let ASan return NULL as glibc does. operator new still aborts.
+  asan_options=${ASAN_OPTIONS:-}
+  [[ $target == h5_poses ]] && asan_options="allocator_may_return_null=1${asan_options:+:$asan_options}"
   log="$dir/findings/$target/fuzz.log"
   echo "fuzz: $target (at most $runs runs or $seconds s), log $log"
-  "$dir/fuzz/${target}_fuzz" -runs="$runs" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2048 \
+  ASAN_OPTIONS=$asan_options "$dir/fuzz/${target}_fuzz" -runs="$runs" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$dir/findings/$target/" "${inputs[@]}" > "$log" 2>&1
   status=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
