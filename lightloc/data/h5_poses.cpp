@@ -81,8 +81,8 @@ std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, con
   }
   rows = dims[0];
   std::vector<T> values(static_cast<size_t>(rows * (rank == 2 ? columns : 1)));
-  // libhdf5 1.10 reads past its own buffer when a compact or contiguous dataset stores
-  // fewer bytes than its shape needs (a corrupt layout message): refused before H5Dread.
+  // libhdf5 1.10 reads past its own buffer when a compact or contiguous dataset stores fewer bytes
+  // than its shape needs (a corrupt layout message): refused before H5Dread.
   H5Handle create(H5Dget_create_plist(dataset.get()), H5Pclose);
   const H5D_layout_t layout = create.valid() ? H5Pget_layout(create.get()) : H5D_LAYOUT_ERROR;
   if (layout != H5D_CHUNKED && layout != H5D_COMPACT && layout != H5D_CONTIGUOUS) {
