@@ -87,6 +87,10 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
         in >> count_type >> type;
         property.is_list = true;
         property.count_type = plyType(count_type, big, where);
+        // A float count (1e30, NaN) has no item count to convert to: the format allows integers only.
+        if (property.count_type.kind == 'F') {
+          throw InputError(where + ": list count type " + quoteForMessage(count_type) + " is not an integer type");
+        }
       }
       in >> property.name;
       if (!in) throw InputError(where + ": malformed property line " + quoteForMessage(line));
@@ -100,7 +104,7 @@ PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& fil
   }
   if (!ended) throw InputError(file.string() + ": PLY header has no end_header");
   if (header.format.empty()) throw InputError(file.string() + ": PLY header has no format line");
-  header.data_start = pos;
+  header.data_start = std::min(pos, bytes.size());  // an end_header without a newline ends the file
   return header;
 }
 
