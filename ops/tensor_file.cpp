@@ -5,6 +5,7 @@
 #include "ops/tensor_file.h"
 
 #include "runtime/error.h"
+#include "runtime/message_text.h"
 
 #include <zlib.h>
 
@@ -160,23 +161,23 @@ TensorFile readTensorFile(const std::filesystem::path& path) {
     const uint8_t* name = r.take(name_bytes, "tensor name");
     t.name.assign(reinterpret_cast<const char*>(name), name_bytes);
     const uint32_t dtype = r.get<uint32_t>("dtype");
-    if (dtype > static_cast<uint32_t>(DType::U32)) throw InputError(p + ": tensor '" + t.name + "': unknown dtype");
+    if (dtype > static_cast<uint32_t>(DType::U32)) throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": unknown dtype");
     t.dtype = static_cast<DType>(dtype);
     const uint32_t ndim = r.get<uint32_t>("ndim");
-    if (ndim > 8) throw InputError(p + ": tensor '" + t.name + "': absurd rank " + std::to_string(ndim));
+    if (ndim > 8) throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": absurd rank " + std::to_string(ndim));
     uint64_t numel = 1;
     for (uint32_t d = 0; d < ndim; ++d) {
       t.shape.push_back(r.get<uint64_t>("shape"));
       // A wrapping product (2^63 x 2 = "0 elements") would pass the size check below with no data.
       if (__builtin_mul_overflow(numel, t.shape.back(), &numel)) {
-        throw InputError(p + ": tensor '" + t.name + "': shape has more than 2^64 elements");
+        throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": shape has more than 2^64 elements");
       }
     }
     const uint64_t data_bytes = r.get<uint64_t>("data size");
     // Divided, not multiplied: numel * 4 may wrap too.
     const uint32_t element_bytes = dtypeBytes(t.dtype);
     if (data_bytes % element_bytes != 0 || data_bytes / element_bytes != numel) {
-      throw InputError(p + ": tensor '" + t.name + "': data size does not match its shape");
+      throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": data size does not match its shape");
     }
     const uint8_t* data = r.take(data_bytes, "tensor data");
     t.data.assign(data, data + data_bytes);
@@ -208,7 +209,7 @@ void toDevice(const NamedTensor& host, Tensor& tensor, const std::string& source
   if (host.numel() != tensor.numel() || rows != tensor.rows() || cols != tensor.cols() || host.dtype != tensor.dtype()) {
     std::string shape;
     for (uint64_t d : host.shape) shape += (shape.empty() ? "" : " x ") + std::to_string(d);
-    throw InputError(source + ": tensor '" + host.name + "' has shape " + shape + ", expected " +
+    throw InputError(source + ": tensor " + quoteForMessage(host.name, 60) + " has shape " + shape + ", expected " +
                      std::to_string(tensor.rows()) + " x " + std::to_string(tensor.cols()) + " for '" +
                      tensor.name() + "'");
   }

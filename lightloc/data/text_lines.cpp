@@ -26,25 +26,6 @@ std::vector<TextLine> readTextLines(const std::filesystem::path& file, char comm
   return lines;
 }
 
-std::string quoteForMessage(std::string_view text, size_t max_chars) {
-  std::string out = "\"";
-  for (size_t i = 0; i < text.size(); ++i) {
-    if (i == max_chars) return out + "\"...";
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c < 0x20 || c >= 0x7f) {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  return out + "\"";
-}
-
 size_t parseHeaderCount(std::string_view text, size_t limit, const std::string& where) {
   size_t value = 0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);

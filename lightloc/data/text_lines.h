@@ -1,6 +1,8 @@
 // Line-oriented numeric text files (pose files, times, CSV tables) with errors naming file:line.
 #pragma once
 
+#include "runtime/message_text.h"
+
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -28,9 +30,8 @@ std::vector<std::string> splitFields(std::string_view text, char separator);
 // Formats a double as the shortest text that reads back to the same value.
 std::string formatDouble(double value);
 
-// `text` for an error message: in double quotes, non-printable bytes and quotes escaped (\xNN,
-// \"), cut after `max_chars` characters with "..." so that garbage bytes never reach a terminal raw.
-std::string quoteForMessage(std::string_view text, size_t max_chars = 40);
+// The message quoting of runtime/error.h, where every layer finds it.
+using lightloc::quoteForMessage;
 
 // A count in a file header (PCD POINTS, PLY element): decimal digits only and at most `limit`
 // (what the file's size allows); InputError "<where>: ..." naming the value (quoted) otherwise.

@@ -32,6 +32,17 @@ uint64_t key(int64_t x, int64_t y, int64_t z) {
 
 }  // namespace
 
+template <class Visit>
+void PoseRefiner::forEachInNeighbourCells(const int64_t c[3], Visit&& visit) const {
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        const auto it = cells_.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+        if (it == cells_.end()) continue;
+        for (const uint32_t i : it->second) visit(i);
+      }
+}
+
 void validateRefineOptions(const RefineOptions& o) {
   if (o.iterations == 0) throw InputError("pose refinement: iterations must be at least 1");
   if (!(o.end_distance_m > 0.0) || !(o.start_distance_m >= o.end_distance_m) || !std::isfinite(o.start_distance_m)) {
@@ -70,19 +81,13 @@ void PoseRefiner::computeNormals() {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
     int n = 0;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          const auto it = cells_.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
-          if (it == cells_.end()) continue;
-          for (const uint32_t j : it->second) {
-            const Eigen::Vector3d d = map_.col(j) - p;
-            if (d.squaredNorm() > r2) continue;
-            sum += d;
-            outer += d * d.transpose();
-            ++n;
-          }
-        }
+    forEachInNeighbourCells(c, [&](uint32_t j) {
+      const Eigen::Vector3d d = map_.col(j) - p;
+      if (d.squaredNorm() > r2) return;
+      sum += d;
+      outer += d * d.transpose();
+      ++n;
+    });
     if (n < 5) continue;
     const Eigen::Vector3d mean = sum / n;
     const Eigen::Matrix3d cov = outer / n - mean * mean.transpose();
@@ -98,19 +103,13 @@ int64_t PoseRefiner::nearest(const Eigen::Vector3d& p, double max_distance) cons
   if (!cellOf(p, cell_, c)) return -1;
   double best = max_distance * max_distance;
   int64_t found = -1;
-  for (int dx = -1; dx <= 1; ++dx)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dz = -1; dz <= 1; ++dz) {
-        const auto it = cells_.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
-        if (it == cells_.end()) continue;
-        for (const uint32_t i : it->second) {
-          const double d = (map_.col(i) - p).squaredNorm();
-          if (d <= best) {
-            best = d;
-            found = i;
-          }
-        }
-      }
+  forEachInNeighbourCells(c, [&](uint32_t i) {
+    const double d = (map_.col(i) - p).squaredNorm();
+    if (d <= best) {
+      best = d;
+      found = i;
+    }
+  });
   return found;
 }
 

@@ -58,6 +58,9 @@ class PoseRefiner {
   // The nearest map point within `max_distance` of p: its index, or -1.
   int64_t nearest(const Eigen::Vector3d& p, double max_distance) const;
   void computeNormals();
+  // Calls visit(index) for every map point in cell c and its 26 neighbours.
+  template <class Visit>
+  void forEachInNeighbourCells(const int64_t c[3], Visit&& visit) const;
 
   Eigen::Matrix3Xd map_;
   Eigen::Matrix3Xd normals_;  // unit surface normal per map point; zero where none is clear

@@ -7,9 +7,8 @@
 
 namespace lightloc::model {
 
-namespace {
-
-void onlyKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed, const std::string& where) {
+void refuseUnknownKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed,
+                       const std::string& where) {
   if (!object.is_object()) return;  // the readers report a missing or mistyped object themselves
   for (const auto& [key, value] : object.items()) {
     bool known = false;
@@ -20,6 +19,12 @@ void onlyKeys(const nlohmann::json& object, std::initializer_list<const char*> a
     const std::string shown = nlohmann::json(key.substr(0, 40)).dump();  // escaped and cut
     throw InputError(where + ": unknown field " + shown + " (allowed: " + list + ")");
   }
+}
+
+namespace {
+
+void onlyKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed, const std::string& where) {
+  refuseUnknownKeys(object, allowed, where);
 }
 
 void checkRange(uint64_t value, uint64_t lo, uint64_t hi, const std::string& where) {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 #include <string>
 #include <type_traits>
@@ -21,6 +22,11 @@ namespace lightloc::model {
 constexpr uint64_t kMaxModelWidth = 1u << 16;
 constexpr uint64_t kMaxModelClasses = 1u << 20;
 constexpr uint64_t kMaxHeadBlocks = 64;
+
+// InputError "<where>: unknown field "<key>" (allowed: ...)" for a key of the JSON object `object`
+// outside `allowed` (the key escaped and cut); nothing for a non-object (its reader reports it).
+void refuseUnknownKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed,
+                       const std::string& where);
 
 // The JSON integer `value` as T; InputError "<where>: must be a whole number from lo to hi" for a
 // fraction, a non-number or a value beyond T. nlohmann's get<T>() would convert 1e30 to an integer,

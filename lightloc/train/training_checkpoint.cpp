@@ -1,6 +1,7 @@
 // Training checkpoints on the tensor file format.
 #include "lightloc/train/training_checkpoint.h"
 
+#include "lightloc/model/model_file_checks.h"
 #include "lightloc/train/data_fingerprint.h"
 #include "ops/module.h"
 #include "ops/tensor_file.h"
@@ -64,6 +65,10 @@ std::optional<CheckedCheckpoint> openTrainingCheckpoint(const std::filesystem::p
       meta.value("version", 0) != kVersion) {
     throw InputError(source + ": not a LightLoc training checkpoint of version " + std::to_string(kVersion));
   }
+  // A key this version never writes means another writer: refuse rather than half-understand it.
+  model::refuseUnknownKeys(meta, {"kind", "version", "fingerprint", "data", "scg_next_epoch", "scr_next_epoch",
+                                  "scg_steps", "scr_steps", "rsd_state", "log"},
+                           source + ": checkpoint metadata");
   if (meta.value("fingerprint", nlohmann::json()) != fingerprint) {
     throw InputError(source + ": the checkpoint was made with other training settings; remove it or train with "
                               "--restart to start over");

@@ -118,6 +118,18 @@ TEST_F(TensorFileDeviceTest, DeviceRoundTripAndShapeMismatch) {
     EXPECT_NE(std::string(e.what()).find("layer.weight"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("model.llvk"), std::string::npos) << e.what();
   }
+  // A name read from a file reaches the message escaped and cut, never raw (terminal escapes).
+  NamedTensor garbage = h;
+  garbage.name = std::string("evil\x1b[31m\"name") + std::string(200, 'x');
+  try {
+    toDevice(garbage, wrong, "model.llvk");
+    FAIL() << "expected a shape error";
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    EXPECT_EQ(message.find('\x1b'), std::string::npos) << message;
+    EXPECT_NE(message.find("evil\\x1b[31m\\\"name"), std::string::npos) << message;
+    EXPECT_EQ(message.find(std::string(100, 'x')), std::string::npos) << "the name is not cut: " << message;
+  }
 }
 
 }  // namespace

@@ -243,6 +243,10 @@ TEST_F(SceneTrainingTest, LateChecksComeBeforeTheEncoderPasses) {
   foreign.metadata = {{"kind", "lightloc-model"}};
   ops::writeTensorFile(dir / "f.llt.ckpt", foreign);
   refusedEarly(tinyConfig(dir / "f.llt"), "not a LightLoc training checkpoint");
+  ops::TensorFile unknown;
+  unknown.metadata = {{"kind", "lightloc-training-checkpoint"}, {"version", 2}, {"from_the_future", true}};
+  ops::writeTensorFile(dir / "u.llt.ckpt", unknown);
+  refusedEarly(tinyConfig(dir / "u.llt"), "checkpoint metadata: unknown field \"from_the_future\"");
 
   SceneTrainingConfig rsd = tinyConfig(dir / "r.llt");
   rsd.scr.epochs = 6;  // the default record window does not fit
