@@ -73,15 +73,7 @@ std::string statusName(LocalizationStatus status) {
 
 Localizer::Localizer(rt::Context& context, const std::filesystem::path& model_file, const LocalizerOptions& options)
     : context_(context), model_file_(model_file), options_(options) {
-  validateOptions(options_, model_file_);
-  model_ = model::LightLocModel::load(context_, model_file_);
-  stream_ = std::make_unique<rt::Stream>(context_);
-  if (model_->config().regressor_kind == model::RegressorKind::kMemory) {
-    memory_search_ = std::make_unique<MemoryPoseSearch>(context_, model_->memory, options_.memory);
-  }
-  if (options_.refine.enabled && !model_->map.empty()) {
-    refiner_ = std::make_unique<PoseRefiner>(model_->map.points(), options_.refine);
-  }
+  load();
 }
 
 Localizer::Localizer(const rt::ContextOptions& context_options, const std::filesystem::path& model_file,
@@ -90,6 +82,10 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
       context_(*owned_context_),
       model_file_(model_file),
       options_(options) {
+  load();
+}
+
+void Localizer::load() {
   validateOptions(options_, model_file_);
   model_ = model::LightLocModel::load(context_, model_file_);
   stream_ = std::make_unique<rt::Stream>(context_);
@@ -98,6 +94,10 @@ Localizer::Localizer(const rt::ContextOptions& context_options, const std::files
   }
   if (options_.refine.enabled && !model_->map.empty()) {
     refiner_ = std::make_unique<PoseRefiner>(model_->map.points(), options_.refine);
+    // The hypothesis check needs runners-up from the solver.
+    if (options_.refine.verify_below_fitness > 0 && options_.refine.hypotheses > 1) {
+      options_.solver.sc2pcr.alternatives = options_.refine.alternatives_per_solve;
+    }
   }
 }
 
@@ -201,12 +201,15 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
     result.failure = "the model predicted non-finite world coordinates";
   } else {
     PoseEstimate estimate;
+    std::vector<PoseCandidate> runners_up;
     if (!memory) {
       estimate = solvePose(source, target, options_.solver);
+      for (const Eigen::Isometry3d& pose : estimate.alternatives) runners_up.push_back({pose, predicted_class, -1.0});
     } else {
-      const MemoryPose found =
+      MemoryPose found =
           memory_search_->solve(*stream_, descriptors, source, result.class_probabilities, options_.solver);
       estimate = found.estimate;
+      runners_up = std::move(found.runners_up);
       result.searched_class = found.searched_class;
       result.map_overlap = found.map_overlap;
       result.classes_searched = found.classes_searched;
@@ -216,7 +219,17 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
     if (estimate.ok && refiner_ && !truth) {
       const Eigen::Matrix3Xd scan = PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m,
                                                       options_.refine.max_points);
-      const RefinedPose refined = refiner_->refine(scan, estimate.pose);
+      std::vector<Eigen::Isometry3d> runner_up_poses;
+      for (const PoseCandidate& candidate : runners_up) runner_up_poses.push_back(candidate.pose);
+      const VerifiedPose verified = refiner_->refineBest(scan, estimate.pose, runner_up_poses);
+      const RefinedPose& refined = verified.refined;
+      result.hypotheses_refined = verified.poses_refined;
+      if (verified.runner_up >= 0) {
+        const PoseCandidate& chosen = runners_up[static_cast<std::size_t>(verified.runner_up)];
+        result.searched_class = chosen.class_index;
+        result.map_overlap = chosen.map_overlap;
+        result.hypothesis_switched = true;
+      }
       result.refined = refined.accepted;
       result.refine_fitness = refined.fitness;
       estimate.pose = refined.pose;

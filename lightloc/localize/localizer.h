@@ -86,6 +86,10 @@ struct LocalizationResult {
   // not run: no map, refinement off, no pose, or the oracle).
   bool refined = false;
   double refine_fitness = -1.0;
+  // Poses refined (the solver's and, below RefineOptions::verify_below_fitness, its runners-up),
+  // and whether a runner-up replaced the solver's pose.
+  uint32_t hypotheses_refined = 0;
+  bool hypothesis_switched = false;
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -136,6 +140,8 @@ class Localizer {
   rt::Context& context() { return context_; }
 
  private:
+  // Validates the options and loads the model, its memory search and its refiner (both constructors).
+  void load();
   // The shared path: with `truth` (and `oracle`) set, the scene coordinates are the degraded truth.
   LocalizationResult run(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* truth,
                          const OracleOptions* oracle, uint64_t frame_key);

@@ -54,12 +54,18 @@ void MemoryPoseSearch::searchRound(rt::Stream& stream, const std::vector<float>&
     // its inlier count stays at chance, but the chance maximum over many classes nears a true
     // pose's count; the overlap of a wrong place's pose does not.
     const double overlap = map_ ? map_->overlap(source, candidate.pose) : -1.0;
+    for (const Eigen::Isometry3d& alternative : candidate.alternatives) {
+      best.runners_up.push_back({alternative, c, map_ ? map_->overlap(source, alternative) : -1.0});
+    }
     const bool better = !best.estimate.ok || overlap > best.map_overlap ||
                         (overlap == best.map_overlap && candidate.inliers > best.estimate.inliers);
     if (better) {
+      if (best.estimate.ok) best.runners_up.push_back({best.estimate.pose, best.searched_class, best.map_overlap});
       best.estimate = candidate;
       best.map_overlap = overlap;
       best.searched_class = c;
+    } else {
+      best.runners_up.push_back({candidate.pose, c, overlap});
     }
   }
 }
@@ -86,6 +92,8 @@ MemoryPose MemoryPoseSearch::solve(rt::Stream& stream, const std::vector<float>&
     searchRound(stream, descriptors, source, {order.begin() + static_cast<std::ptrdiff_t>(first), order.end()}, solver,
                 best);
   }
+  std::stable_sort(best.runners_up.begin(), best.runners_up.end(),
+                   [](const PoseCandidate& a, const PoseCandidate& b) { return a.map_overlap > b.map_overlap; });
   return best;
 }
 

@@ -34,12 +34,22 @@ struct MemoryPoseOptions {
   MemorySearchPlace place = MemorySearchPlace::kAuto;
 };
 
+// A pose one class's memory gave: the solver's best for that class or one of its alternatives.
+struct PoseCandidate {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  uint32_t class_index = 0;
+  double map_overlap = -1.0;  // PointMap::overlap (-1 without a map)
+};
+
 // What the search found; `estimate.ok` says whether there is a pose.
 struct MemoryPose {
   PoseEstimate estimate;
   uint32_t searched_class = 0;    // the class whose memory gave the pose
   double map_overlap = -1.0;      // PointMap::overlap of that pose (-1 without a map)
   uint32_t classes_searched = 0;  // memories searched (more than `classes` after a fallback)
+  // Every pose found but the chosen one (each class's best and its solver's alternatives), by
+  // map overlap, most first: what a stricter check (refinement on the scene map) may pick from.
+  std::vector<PoseCandidate> runners_up;
 };
 
 // Owns the device copy of the memory (when searched there) and the point map; the memory itself

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace lightloc::localize {
 
@@ -18,6 +19,10 @@ struct PoseEstimate {
   std::size_t total = 0;       // correspondences passed in (before any sampling cap)
   double inlier_ratio = 0.0;   // inliers / total
   std::size_t hypotheses = 0;  // pose hypotheses the solver scored (RANSAC iterations, SC2-PCR seeds)
+  // Runner-up poses, most inliers first, each distinct from `pose` and from one another (SC2-PCR
+  // with Sc2PcrConfig::alternatives > 0 only): candidates for a check the solver cannot make, such
+  // as how well the scan lies on a map.
+  std::vector<Eigen::Isometry3d> alternatives;
   bool ok = false;
   std::string failure;
 };

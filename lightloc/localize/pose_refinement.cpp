@@ -56,6 +56,11 @@ void validateRefineOptions(const RefineOptions& o) {
   }
   if (o.max_points < 3) throw InputError("pose refinement: max_points must be at least 3");
   if (!(o.min_fitness >= 0.0 && o.min_fitness <= 1.0)) throw InputError("pose refinement: min_fitness must be in [0, 1]");
+  if (!(o.verify_below_fitness >= 0.0 && o.verify_below_fitness <= 1.0)) {
+    throw InputError("pose refinement: verify_below_fitness must be in [0, 1]");
+  }
+  if (o.hypotheses < 1) throw InputError("pose refinement: hypotheses must be at least 1");
+  if (o.alternatives_per_solve > 1000) throw InputError("pose refinement: alternatives_per_solve must be at most 1000");
 }
 
 PoseRefiner::PoseRefiner(const Eigen::Matrix3Xf& map_points, const RefineOptions& options)
@@ -190,6 +195,26 @@ RefinedPose PoseRefiner::refine(const Eigen::Matrix3Xd& points, const Eigen::Iso
   if (out.fitness >= options_.min_fitness && pose.matrix().allFinite()) {
     out.pose = pose;
     out.accepted = true;
+  }
+  return out;
+}
+
+VerifiedPose PoseRefiner::refineBest(const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& first,
+                                     std::span<const Eigen::Isometry3d> runners_up) const {
+  VerifiedPose out;
+  out.refined = refine(points, first);
+  out.poses_refined = 1;
+  if (out.refined.fitness >= options_.verify_below_fitness) return out;
+  for (std::size_t k = 0; k < runners_up.size() && out.poses_refined < options_.hypotheses; ++k) {
+    const RefinedPose other = refine(points, runners_up[k]);
+    ++out.poses_refined;
+    // A runner-up replaces the first only when it lies on the map itself: between two poses that
+    // both lie badly, a higher fitness says little (measured on balm-val: without this rule a
+    // 1.2 m pose gave way to a 15.6 m one, fitness 0.47 -> 0.55).
+    if (other.accepted && other.fitness >= options_.verify_below_fitness && other.fitness > out.refined.fitness) {
+      out.refined = other;
+      out.runner_up = static_cast<int64_t>(k);
+    }
   }
   return out;
 }

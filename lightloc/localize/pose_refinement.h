@@ -26,6 +26,14 @@ struct RefineOptions {
   uint32_t max_points = 5000;     // then to at most this many (evenly strided)
   double min_fitness = 0.3;       // share of the thinned scan within end_distance_m to accept
   double normal_radius_m = 1.0;   // map neighbours that fit each map point's surface normal
+  // Hypothesis check: when the refined pose lays less than this share of the scan on the map, the
+  // solver's runner-up poses are refined too, and the one of highest fitness among those that
+  // reach this share replaces it (0 = never). A wrong
+  // place or a pose turned about a symmetric scene still wins the solver's inlier vote but cannot
+  // lay the raw scan onto the map's surfaces.
+  double verify_below_fitness = 0.75;  // chosen on balm-val (right poses refine to 0.79-0.95)
+  uint32_t hypotheses = 16;             // most poses refined per scan, the solver's own included
+  uint32_t alternatives_per_solve = 2;  // runner-up poses asked of each SC2-PCR solve for the check
 };
 
 // InputError naming the field for options out of range.
@@ -39,6 +47,13 @@ struct RefinedPose {
   uint32_t iterations = 0;
 };
 
+// What PoseRefiner::refineBest chose.
+struct VerifiedPose {
+  RefinedPose refined;      // the refinement of the chosen pose
+  int64_t runner_up = -1;   // index of the runner-up chosen; -1: the first pose
+  uint32_t poses_refined = 0;
+};
+
 // Holds a hash grid over the map points (copied); thread-compatible (const methods only).
 class PoseRefiner {
  public:
@@ -47,6 +62,12 @@ class PoseRefiner {
 
   // Refines `initial` (LiDAR frame -> map frame) for the scan `points` (3 x N, LiDAR frame).
   RefinedPose refine(const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& initial) const;
+
+  // Refines `first`; when its fitness is below options.verify_below_fitness, also the
+  // `runners_up` in order (up to options.hypotheses poses in all); a runner-up whose accepted
+  // refinement reaches verify_below_fitness and beats the best so far replaces it.
+  VerifiedPose refineBest(const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& first,
+                          std::span<const Eigen::Isometry3d> runners_up) const;
 
   // One point per `voxel` cell of the `count` xyz triples (the first point of each cell, in input
   // order), then at most `max_points` of them, evenly strided.

@@ -196,6 +196,33 @@ std::vector<Eigen::Index> subsetColumns(Eigen::Index count, const Sc2PcrConfig& 
   return columns;
 }
 
+struct ScoredPose {
+  Eigen::Isometry3d pose;
+  std::size_t inliers = 0;
+};
+
+bool separated(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const Sc2PcrConfig& config) {
+  const double shift = (a.translation() - b.translation()).norm();
+  const double turn_deg = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle() * 180.0 / EIGEN_PI;
+  return shift >= config.alternative_separation_m || turn_deg >= config.alternative_separation_deg;
+}
+
+// The runners-up in inlier order (ties: seed order), each separated from `best` and the ones kept.
+std::vector<Eigen::Isometry3d> distinctRunnersUp(
+    std::vector<ScoredPose> scored, const Eigen::Isometry3d& best, const Sc2PcrConfig& config) {
+  std::stable_sort(scored.begin(), scored.end(),
+                   [](const ScoredPose& a, const ScoredPose& b) { return a.inliers > b.inliers; });
+  std::vector<Eigen::Isometry3d> kept;
+  for (const ScoredPose& candidate : scored) {
+    if (kept.size() >= config.alternatives || candidate.inliers < config.min_inliers) break;
+    if (!separated(candidate.pose, best, config)) continue;
+    const bool apart = std::all_of(kept.begin(), kept.end(),
+                                   [&](const Eigen::Isometry3d& k) { return separated(candidate.pose, k, config); });
+    if (apart) kept.push_back(candidate.pose);
+  }
+  return kept;
+}
+
 }  // namespace
 
 void validateConfig(const Sc2PcrConfig& config) {
@@ -214,6 +241,13 @@ void validateConfig(const Sc2PcrConfig& config) {
   if (config.refinement_iterations < 0) fail("refinement_iterations", ">= 0");
   if (!positive(config.refinement_threshold)) fail("refinement_threshold", "> 0");
   if (config.min_inliers < 3) fail("min_inliers", ">= 3");
+  if (config.alternatives > 1000) fail("alternatives", "<= 1000");
+  if (!(config.alternative_separation_m >= 0.0) || !std::isfinite(config.alternative_separation_m)) {
+    fail("alternative_separation_m", ">= 0");
+  }
+  if (!(config.alternative_separation_deg >= 0.0 && config.alternative_separation_deg <= 180.0)) {
+    fail("alternative_separation_deg", "in [0, 180]");
+  }
 }
 
 PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const Sc2PcrConfig& config) {
@@ -247,10 +281,12 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   Eigen::Isometry3d best_pose = Eigen::Isometry3d::Identity();
   std::size_t best_inliers = 0;
   bool have_hypothesis = false;
+  std::vector<ScoredPose> scored;
   for (const Eigen::Index seed : seeds) {
     const RigidFit fit = seedHypothesis(seed, subset_source, subset_target, graph, k1, k2, config);
     if (fit.degenerate) continue;
     const std::size_t inliers = countInliers(subset_source, subset_target, fit.pose, config.inlier_threshold);
+    if (config.alternatives > 0) scored.push_back({fit.pose, inliers});
     if (!have_hypothesis || inliers > best_inliers) {
       best_pose = fit.pose;
       best_inliers = inliers;
@@ -268,6 +304,10 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   }
   PoseEstimate estimate = scoreFinalPose(source, local_target, best_pose, config.inlier_threshold, config.min_inliers);
   estimate.hypotheses = seeds.size();
+  if (estimate.ok && config.alternatives > 0) {
+    estimate.alternatives = distinctRunnersUp(std::move(scored), best_pose, config);
+    for (Eigen::Isometry3d& alternative : estimate.alternatives) alternative.pretranslate(offset);
+  }
   estimate.pose.pretranslate(offset);
   return estimate;
 }

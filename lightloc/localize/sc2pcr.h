@@ -32,6 +32,12 @@ struct Sc2PcrConfig {
   int refinement_iterations = 0;         // IRLS rounds on the best pose over all correspondences; 0 = off
   double refinement_threshold = 0.6;     // metres; inlier threshold of that refinement
   std::size_t min_inliers = 10;          // fewer inliers than this -> ok = false
+  // Runner-up hypotheses returned in PoseEstimate::alternatives (0 = none, the reference): those
+  // with at least min_inliers inliers, most first, each at least alternative_separation_m or
+  // alternative_separation_deg away from the best pose and from every one kept before it.
+  std::size_t alternatives = 0;
+  double alternative_separation_m = 2.0;
+  double alternative_separation_deg = 10.0;
   std::uint64_t seed = 0;                // only used by CorrespondenceSubset::kRandom
 };
 

@@ -25,6 +25,16 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--no-refine", options.no_refine,
                "Keep the solver's pose: no refinement against the model's scene map (models trained with --map-voxel)");
+  app.add_option("--verify-below", options.refine.verify_below_fitness,
+                 "Models with a scene map: when the refined pose lays less than this share of the scan on the map, "
+                 "refine the solver's runner-up poses too and keep the one that lays the most (0 = never)")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  app.add_option("--hypotheses", options.refine.hypotheses,
+                 "Models with a scene map: at most this many poses refined per scan by that check, the solver's own included")
+      ->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--runners-up", options.refine.alternatives_per_solve,
+                 "Models with a scene map: runner-up poses asked of each SC2-PCR solve for that check")
+      ->capture_default_str()->check(CLI::Range(0, 1000));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -34,6 +44,7 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
 localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   localize::LocalizerOptions out = localize::makeLocalizerOptions(options.solver, options.seed);
   out.memory = options.memory;
+  out.refine = options.refine;
   out.refine.enabled = !options.no_refine;
   return out;
 }

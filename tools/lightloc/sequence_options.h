@@ -21,6 +21,7 @@ struct SequenceOptions {
   uint64_t seed = 0;
   localize::MemoryPoseOptions memory;  // scene-memory models: classes searched, pose choice, fallback
   bool no_refine = false;              // keep the solver's pose (no scene-map refinement)
+  localize::RefineOptions refine;      // the scene-map refinement and its hypothesis check
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,

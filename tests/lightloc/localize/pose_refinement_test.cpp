@@ -111,6 +111,50 @@ TEST_F(PoseRefinementTest, APoseInEmptySpaceIsNotAcceptedAndStaysAsGiven) {
   EXPECT_FALSE(tiny.accepted);
 }
 
+TEST_F(PoseRefinementTest, TheHypothesisCheckKeepsTheRunnerUpThatLiesOnTheMap) {
+  const Eigen::Isometry3d truth = pose(1.0, 2.0, 1.5, 30.0);
+  // Walls and boxes only: on the flat ground any heading fits.
+  std::vector<Eigen::Index> above_ground;
+  for (Eigen::Index i = 0; i < scene_.cols(); ++i)
+    if (scene_(2, i) > 0.05) above_ground.push_back(i);
+  const std::vector<float> xyz = scanOf(scene_(Eigen::all, above_ground), truth, 25.0);
+  const Eigen::Matrix3Xd scan = PoseRefiner::thin(xyz, xyz.size() / 3, 0.5, 5000);
+  // The solver's pose is turned 90 degrees; the runners-up: one in empty space, one near the truth.
+  const Eigen::Isometry3d turned = pose(1.0, 2.0, 1.5, 120.0);
+  const std::vector<Eigen::Isometry3d> runners_up = {pose(500.0, -300.0, 40.0, 10.0),
+                                                     truth * pose(0.4, -0.3, 0.1, 2.0)};
+  RefineOptions options;
+  options.verify_below_fitness = 0.95;
+  ASSERT_LT(PoseRefiner(map_.points(), options).refine(scan, turned).fitness, 0.95);
+  const VerifiedPose checked = PoseRefiner(map_.points(), options).refineBest(scan, turned, runners_up);
+  EXPECT_EQ(checked.runner_up, 1);
+  EXPECT_EQ(checked.poses_refined, 3u);
+  EXPECT_TRUE(checked.refined.accepted);
+  // Walls without a ground pin the height and tilt less tightly than the scans above.
+  EXPECT_LT((checked.refined.pose.translation() - truth.translation()).norm(), 0.2);
+  EXPECT_LT(angleDeg(checked.refined.pose, truth), 1.5);
+
+  // Off, or capped before the good runner-up: the solver's pose stands.
+  RefineOptions no_check;
+  no_check.verify_below_fitness = 0.0;
+  const VerifiedPose off = PoseRefiner(map_.points(), no_check).refineBest(scan, turned, runners_up);
+  EXPECT_EQ(off.runner_up, -1);
+  EXPECT_EQ(off.poses_refined, 1u);
+  EXPECT_GT(angleDeg(off.refined.pose, truth), 45.0);
+  options.hypotheses = 2;
+  const VerifiedPose capped = PoseRefiner(map_.points(), options).refineBest(scan, turned, runners_up);
+  EXPECT_EQ(capped.runner_up, -1);  // the empty-space pose is refused, not taken
+  EXPECT_EQ(capped.poses_refined, 2u);
+
+  // A first pose that lies on the map well enough ends the check.
+  options = {};
+  options.verify_below_fitness = 0.5;
+  const VerifiedPose good = PoseRefiner(map_.points(), options).refineBest(scan, truth, runners_up);
+  EXPECT_EQ(good.runner_up, -1);
+  EXPECT_EQ(good.poses_refined, 1u);
+  EXPECT_GT(good.refined.fitness, 0.9);
+}
+
 TEST(PoseRefiner, ThinningKeepsTheFirstPointOfEachCellThenStrides) {
   const std::vector<float> xyz = {0.1f, 0.1f, 0.1f, 0.2f, 0.2f, 0.2f, 1.1f, 0.0f, 0.0f, -0.1f, 0.0f, 0.0f};
   const Eigen::Matrix3Xd all = PoseRefiner::thin(xyz, 4, 0.5, 100);
@@ -135,6 +179,12 @@ TEST(PoseRefiner, RefusesBadOptionsAndMaps) {
   EXPECT_THROW(PoseRefiner(map, o), InputError);
   o = {};
   o.scan_voxel_m = 0.0;
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  o = {};
+  o.verify_below_fitness = -0.1;
+  EXPECT_THROW(PoseRefiner(map, o), InputError);
+  o = {};
+  o.hypotheses = 0;
   EXPECT_THROW(PoseRefiner(map, o), InputError);
   Eigen::Matrix3Xf nan = map;
   nan(0, 3) = std::nanf("");

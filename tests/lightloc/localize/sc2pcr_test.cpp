@@ -72,6 +72,52 @@ TEST(Sc2Pcr, OptionalRefinementUsesAllInliers) {
   EXPECT_LT(rotationErrorDeg(estimate.pose, data.pose), 0.05);
 }
 
+TEST(Sc2Pcr, ReturnsTheRunnerUpPoseOfASecondConsistentSetOnlyWhenAsked) {
+  // 600 correspondences agree on one pose, 400 on a pose turned 180 degrees 15 m away (a
+  // symmetric scene): the first wins the vote, the second is the runner-up.
+  const Eigen::Isometry3d winner = samplePose({5, 6, 0.5});
+  Eigen::Isometry3d second = winner;
+  second.prerotate(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()));
+  second.translation() += Eigen::Vector3d(15, 0, 0);
+  const auto a = makeCorrespondences(600, 0.0, 0.02, winner, 21);
+  const auto b = makeCorrespondences(400, 0.0, 0.02, second, 22);
+  Eigen::Matrix3Xd source(3, 1000), target(3, 1000);
+  for (Eigen::Index k = 0; k < 1000; ++k) {  // interleaved, so that the first 2000 hold both
+    source.col(k) = k % 5 < 3 ? a.source.col(k / 5 * 3 + k % 5) : b.source.col(k / 5 * 2 + k % 5 - 3);
+    target.col(k) = k % 5 < 3 ? a.target.col(k / 5 * 3 + k % 5) : b.target.col(k / 5 * 2 + k % 5 - 3);
+  }
+  Sc2PcrConfig config;
+  const PoseEstimate reference = solveSc2Pcr(source, target, config);
+  ASSERT_TRUE(reference.ok) << reference.failure;
+  EXPECT_TRUE(reference.alternatives.empty());
+  EXPECT_LT((reference.pose.translation() - winner.translation()).norm(), 0.1);
+
+  // The leading eigenvector all but ignores the smaller set, so the default 10 % of seeds all
+  // come from the larger one; with every correspondence a seed the smaller set is seeded too.
+  config.alternatives = 3;
+  config.seed_ratio = 1.0;
+  const PoseEstimate estimate = solveSc2Pcr(source, target, config);
+  ASSERT_TRUE(estimate.ok) << estimate.failure;
+  EXPECT_LT((estimate.pose.translation() - winner.translation()).norm(), 0.1);
+  ASSERT_GE(estimate.alternatives.size(), 1u);
+  EXPECT_LE(estimate.alternatives.size(), 3u);
+  const Eigen::Isometry3d& runner_up = estimate.alternatives.front();
+  EXPECT_LT((runner_up.translation() - second.translation()).norm(), 0.1);
+  EXPECT_LT(rotationErrorDeg(runner_up, second), 1.0);
+  // Every alternative is separated from the pose and from every other alternative.
+  for (std::size_t i = 0; i < estimate.alternatives.size(); ++i) {
+    const auto apart = [&](const Eigen::Isometry3d& x) {
+      return (x.translation() - estimate.alternatives[i].translation()).norm() >= config.alternative_separation_m ||
+             rotationErrorDeg(x, estimate.alternatives[i]) >= config.alternative_separation_deg;
+    };
+    EXPECT_TRUE(apart(estimate.pose)) << i;
+    for (std::size_t j = 0; j < i; ++j) EXPECT_TRUE(apart(estimate.alternatives[j])) << i << " " << j;
+  }
+  // Clean data with one pose has no runner-up worth the name.
+  const auto clean = makeCorrespondences(500, 0.0, 0.01, winner, 23);
+  EXPECT_TRUE(solveSc2Pcr(clean.source, clean.target, config).alternatives.empty());
+}
+
 TEST(Sc2Pcr, RejectsOutOfRangeConfig) {
   const auto data = makeCorrespondences(10, 0.0, 0.0, samplePose({0, 0, 0}), 15);
   Sc2PcrConfig config;
@@ -87,6 +133,12 @@ TEST(Sc2Pcr, RejectsOutOfRangeConfig) {
   EXPECT_THROW(solveSc2Pcr(data.source, data.target, config), InputError);
   config = Sc2PcrConfig{};
   config.seed_ratio = 0.0;
+  EXPECT_THROW(solveSc2Pcr(data.source, data.target, config), InputError);
+  config = Sc2PcrConfig{};
+  config.alternative_separation_deg = 200.0;
+  EXPECT_THROW(solveSc2Pcr(data.source, data.target, config), InputError);
+  config = Sc2PcrConfig{};
+  config.alternative_separation_m = -1.0;
   EXPECT_THROW(solveSc2Pcr(data.source, data.target, config), InputError);
 }
 
