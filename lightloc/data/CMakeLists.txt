@@ -9,6 +9,7 @@ add_library(lightloc_data STATIC
   atomic_write.cpp
   output_files.cpp
   binary_file.cpp
+  child_process.cpp
   generic_reader.cpp
   h5_poses.cpp
   json_fields.cpp

@@ -1,12 +1,17 @@
 // HDF5 C API access with RAII handles; HDF5's own error printing is silenced so failures surface
-// as one InputError naming the file.
+// as one InputError naming the file. libhdf5 1.10.8 dies (SEGV) on some corrupt files before any
+// check of ours can run, so the public reader runs it in a child process (child_process.h) and gets
+// the poses back as bytes.
 #include "lightloc/data/h5_poses.h"
 
+#include "lightloc/data/child_process.h"
 #include "lightloc/data/pose_math.h"
 #include "runtime/error.h"
 
 #include <hdf5.h>
 
+#include <chrono>
+#include <cstring>
 #include <mutex>
 #include <string>
 
@@ -98,11 +103,54 @@ std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, con
   return values;
 }
 
-}  // namespace
+// Serialises the calls into libhdf5 (not thread-safe) and the forks of readH5Poses.
+std::mutex& hdf5Mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
 
-H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
-  static std::mutex hdf5_mutex;
-  std::lock_guard lock(hdf5_mutex);
+// A pose file is a few megabytes: a reader still busy after this is stuck on a corrupt file.
+constexpr std::chrono::seconds kChildTimeout{120};
+
+// The poses as bytes: the count, the timestamps, then each pose's 4x4 matrix (bit-exact doubles).
+std::string encodePoses(const H5Poses& poses) {
+  const uint64_t n = poses.poses.size();
+  std::string bytes(sizeof n + n * (sizeof(int64_t) + 16 * sizeof(double)), '\0');
+  char* at = bytes.data();
+  std::memcpy(at, &n, sizeof n);
+  at += sizeof n;
+  std::memcpy(at, poses.timestamps_us.data(), n * sizeof(int64_t));
+  at += n * sizeof(int64_t);
+  for (const auto& pose : poses.poses) {
+    std::memcpy(at, pose.matrix().data(), 16 * sizeof(double));
+    at += 16 * sizeof(double);
+  }
+  return bytes;
+}
+
+// Inverse of encodePoses; a reply of the wrong size is refused (it would be our bug, not the file's).
+H5Poses decodePoses(const std::string& bytes, const std::filesystem::path& file) {
+  uint64_t n = 0;
+  if (bytes.size() >= sizeof n) std::memcpy(&n, bytes.data(), sizeof n);
+  const uint64_t per_pose = sizeof(int64_t) + 16 * sizeof(double);
+  if (bytes.size() < sizeof n || (bytes.size() - sizeof n) / per_pose != n || (bytes.size() - sizeof n) % per_pose != 0) {
+    throw Error(file.string() + ": the HDF5 reader process sent a reply of " + std::to_string(bytes.size()) + " bytes");
+  }
+  H5Poses out;
+  out.timestamps_us.resize(n);
+  out.poses.resize(n);
+  const char* at = bytes.data() + sizeof n;
+  std::memcpy(out.timestamps_us.data(), at, n * sizeof(int64_t));
+  at += n * sizeof(int64_t);
+  for (auto& pose : out.poses) {
+    std::memcpy(pose.matrix().data(), at, 16 * sizeof(double));
+    at += 16 * sizeof(double);
+  }
+  return out;
+}
+
+// The reader itself; the caller holds hdf5Mutex() (or is the forked child, where no other thread runs).
+H5Poses readH5PosesLocked(const std::filesystem::path& file, H5PoseLayout layout) {
   QuietHdf5Errors quiet;
   if (!std::filesystem::exists(file)) throw InputError(file.string() + ": pose file does not exist");
   H5Handle file_id(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
@@ -139,6 +187,31 @@ H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
                                                              : poseFromRotationThenTranslation(row, where));
   }
   return out;
+}
+
+}  // namespace
+
+H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout) {
+  // Checked here too so that the common mistake does not cost a fork.
+  if (!std::filesystem::exists(file)) throw InputError(file.string() + ": pose file does not exist");
+  std::string reply;
+  {
+    // Held across the fork: the child's copy of the mutex is then never held by a thread that is
+    // gone, and the child calls the reader without taking it.
+    std::lock_guard lock(hdf5Mutex());
+    try {
+      reply = runInChildProcess([&] { return encodePoses(readH5PosesLocked(file, layout)); }, kChildTimeout);
+    } catch (const ChildProcessFailure& e) {
+      throw InputError(file.string() + ": libhdf5 could not read the file (corrupt HDF5 file): the reading process " +
+                       e.what());
+    }
+  }
+  return decodePoses(reply, file);
+}
+
+H5Poses readH5PosesInProcess(const std::filesystem::path& file, H5PoseLayout layout) {
+  std::lock_guard lock(hdf5Mutex());
+  return readH5PosesLocked(file, layout);
 }
 
 }  // namespace lightloc::data

@@ -23,7 +23,13 @@ struct H5Poses {
 };
 
 // Reads `file`; throws InputError naming the file and the dataset when one is missing, has the wrong
-// shape or type, or holds a non-rotation. Serialised internally (libhdf5 is not thread-safe).
+// shape or type, or holds a non-rotation. libhdf5 runs in a forked child process, so a file it
+// crashes on (libhdf5 1.10.8 SEGVs on some corrupt heaps) is an InputError saying so, not the end
+// of the caller. Serialised internally (libhdf5 is not thread-safe).
 H5Poses readH5Poses(const std::filesystem::path& file, H5PoseLayout layout);
+
+// The same reader in this process, with no isolation: only for the fuzz target, which needs the
+// sanitizers and the coverage counters in the process that runs libhdf5.
+H5Poses readH5PosesInProcess(const std::filesystem::path& file, H5PoseLayout layout);
 
 }  // namespace lightloc::data

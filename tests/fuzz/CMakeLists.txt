@@ -5,9 +5,12 @@
 add_library(lightloc_fuzz_support STATIC fuzz_support.cpp)
 target_link_libraries(lightloc_fuzz_support PUBLIC lightloc_data)
 
-# lightloc_add_fuzz_target(<name> LIBS ...): <name>_fuzz (fuzz build) or <name>_fuzz_replay + its test.
+# lightloc_add_fuzz_target(<name> LIBS ... [REPLAY_ONLY <folder>]): <name>_fuzz (fuzz build) or
+# <name>_fuzz_replay + its test. REPLAY_ONLY names a folder of <name>/ replayed by ctest but not
+# given to libFuzzer: inputs that crash a library the target calls in-process, which the replayed
+# (public) reader survives (h5_poses: libhdf5 run in a child process).
 function(lightloc_add_fuzz_target name)
-  cmake_parse_arguments(F "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(F "" "REPLAY_ONLY" "LIBS" ${ARGN})
   if(LIGHTLOC_FUZZ)
     set(exe ${name}_fuzz)
     add_executable(${exe} ${name}_fuzz.cpp)
@@ -15,8 +18,12 @@ function(lightloc_add_fuzz_target name)
   else()
     set(exe ${name}_fuzz_replay)
     add_executable(${exe} ${name}_fuzz.cpp fuzz_replay.cpp)
-    add_test(NAME fuzz_replay.${name}
-             COMMAND ${exe} ${CMAKE_CURRENT_SOURCE_DIR}/${name}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/${name}/crashers)
+    target_compile_definitions(${exe} PRIVATE LIGHTLOC_FUZZ_REPLAY=1)
+    set(folders ${CMAKE_CURRENT_SOURCE_DIR}/${name}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/${name}/crashers)
+    if(F_REPLAY_ONLY)
+      list(APPEND folders ${CMAKE_CURRENT_SOURCE_DIR}/${name}/${F_REPLAY_ONLY})
+    endif()
+    add_test(NAME fuzz_replay.${name} COMMAND ${exe} ${folders})
     set_tests_properties(fuzz_replay.${name} PROPERTIES LABELS cpu TIMEOUT 120)
   endif()
   target_link_libraries(${exe} PRIVATE lightloc_fuzz_support ${F_LIBS})
@@ -28,5 +35,5 @@ lightloc_add_fuzz_target(scan LIBS lightloc_data)
 lightloc_add_fuzz_target(pcd LIBS lightloc_data)
 lightloc_add_fuzz_target(ply LIBS lightloc_data)
 lightloc_add_fuzz_target(pose LIBS lightloc_data)
-lightloc_add_fuzz_target(h5_poses LIBS lightloc_data)
+lightloc_add_fuzz_target(h5_poses LIBS lightloc_data REPLAY_ONLY libhdf5-crashes)
 lightloc_add_fuzz_target(tensor_file LIBS lightloc_model)
