@@ -2,6 +2,7 @@
 #pragma once
 
 #include "lightloc/data/point_cloud.h"
+#include "lightloc/data/scan_files.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace lightloc::fuzz {
@@ -14,6 +15,19 @@ inline void checkCloud(const data::PointCloud& cloud, const char* reader) {
       fail(std::string(reader) + ": returned a non-finite or far point");
     }
   }
+}
+
+// The body of the single-format point targets (PCD, PLY): writes the input to scratch file `name`,
+// reads it with `read` (named `reader` in findings) and checks the cloud; the extension dispatch
+// (readPointFile) must read the same file to the same points.
+template <class Read>
+void checkPointFileInput(const char* name, const uint8_t* data, size_t size, Read&& read, const char* reader) {
+  const auto file = writeScratchFile(name, data, size);
+  expectInputError([&] {
+    const data::PointCloud cloud = read(file);
+    checkCloud(cloud, reader);
+    if (data::readPointFile(file).points != cloud.points) fail(std::string(reader) + ": readPointFile differs");
+  });
 }
 
 }  // namespace lightloc::fuzz
