@@ -5,6 +5,7 @@ set(LIGHTLOC_TRAIN_SOURCES
   scr_step.cpp
   rsd.cpp
   row_store.cpp
+  frame_screening.cpp
   training_set.cpp
   data_fingerprint.cpp
   training_features.cpp

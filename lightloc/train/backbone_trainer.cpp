@@ -105,12 +105,25 @@ BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene
   config_.validate();
   if (scenes_.empty()) throw InputError("backbone trainer: no scene");
   size_t largest = 0;
-  for (const BackboneScene& scene : scenes_) {
+  const FrameScreeningLimits limits{config_.voxels.voxel_size, config_.augment.enabled ? config_.augment.shift_m : 0.0};
+  for (BackboneScene& scene : scenes_) {
     if (scene.frames() == 0) throw InputError("backbone trainer: scene '" + scene.name + "' has no frame");
+    scene.skipped = screenTrainingFrames(scene.sequences, limits, "train-backbone: scene '" + scene.name + "'");
     auto& index = frame_index_.emplace_back();
-    for (size_t s = 0; s < scene.sequences.size(); ++s)
-      for (size_t f = 0; f < scene.sequences[s].size(); ++f) index.emplace_back(s, f);
-    largest = std::max(largest, scene.frames());
+    size_t next = 0;  // skipped frames are in (sequence, frame) order
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t s = 0; s < scene.sequences.size(); ++s) {
+      for (size_t f = 0; f < scene.sequences[s].size(); ++f) {
+        if (next < scene.skipped.size() && scene.skipped[next].sequence == s && scene.skipped[next].index == f) {
+          ++next;
+          continue;
+        }
+        index.emplace_back(s, f);
+        sum += scene.sequences[s].frame(f).sensor_to_world.translation();
+      }
+    }
+    if (!scene.skipped.empty()) scene.mean = sum / double(index.size());  // the mean of the frames trained
+    largest = std::max(largest, index.size());
   }
   steps_per_epoch_ = config_.steps_per_epoch
                          ? config_.steps_per_epoch

@@ -14,6 +14,7 @@
 #include "lightloc/model/encoder.h"
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/regressor_head.h"
+#include "lightloc/train/frame_screening.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
 #include "ops/schedule.h"
@@ -36,7 +37,8 @@ struct BackboneScene {
   std::string name;
   std::vector<data::Sequence> sequences;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  // Frames over all sequences.
+  std::vector<SkippedFrame> skipped;  // set by BackboneTrainer: frames it cannot train on, left out
+  // Frames over all sequences (skipped ones included).
   size_t frames() const;
 };
 
@@ -95,12 +97,16 @@ class BackboneTrainer {
   // Builds the trainable encoder (config.encoder, seed config.encoder.seed) and one head per
   // scene (C = encoder out channels, H = 2C), the optimizer and the clipper. InputError for no
   // scene, an empty scene or a bad config. Scenes are copied (sequences are light metadata).
+  // Every frame is loaded once first: unusable ones are skipped (warned, listed in the scene's
+  // `skipped`, its mean taken over the rest), too many refuse the scene (frame_screening.h).
   BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes, const BackboneConfig& config);
 
   const BackboneConfig& config() const { return config_; }
   model::Encoder& encoder() { return *encoder_; }
   model::RegressorHead& head(size_t scene) { return *heads_.at(scene); }
   size_t scenes() const { return scenes_.size(); }
+  // Scene `i` as trained: its skipped frames and the mean of its usable ones.
+  const BackboneScene& scene(size_t i) const { return scenes_.at(i); }
   uint64_t stepsPerEpoch() const { return steps_per_epoch_; }
   uint64_t totalSteps() const { return steps_per_epoch_ * config_.epochs; }
   uint64_t stepsDone() const { return steps_done_; }

@@ -108,8 +108,16 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     validateRsdConfig(rsd);
   }
 
-  // Data and labels.
+  // Data and labels. Unusable frames are skipped now, before K-means and the mean see them.
   TrainingSet set = TrainingSet::fromManifest(manifest);
+  FrameScreeningLimits screening;
+  screening.voxel_size = config.voxel_size.value_or(static_cast<float>(manifest.voxel_size));
+  screening.augment_shift_m = config.features.augment.enabled ? config.features.augment.shift_m : 0.0;
+  set.skipUnusableFrames(screening, manifest.file.string() + ": train");
+  if (!set.skipped.empty()) {
+    say("Skipped " + std::to_string(set.skipped.size()) + " unusable training frame(s) of " +
+        std::to_string(set.frames.size() + set.skipped.size()) + " (warnings above name them)");
+  }
   if (set.frames.size() < config.classes) {
     throw InputError(manifest.file.string() + ": " + std::to_string(set.frames.size()) + " training frames for " +
                      std::to_string(config.classes) + " classes; use fewer classes (--classes)");
@@ -233,6 +241,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     log["scene"] = manifest.name;
     log["manifest"] = manifest.file.string();
     log["frames"] = set.frames.size();
+    log["skipped_frames"] = skippedFramesJson(set.skipped);
     log["settings"] = fingerprint;
     log["scg"] = nlohmann::json::array();
     log["scr"] = nlohmann::json::array();

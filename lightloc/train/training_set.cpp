@@ -28,6 +28,24 @@ TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
   return set;
 }
 
+void TrainingSet::skipUnusableFrames(const FrameScreeningLimits& limits, const std::string& what) {
+  skipped = screenTrainingFrames(sequences, limits, what);
+  if (skipped.empty()) return;
+  size_t next = 0;
+  std::vector<TrainingFrame> kept;
+  for (const TrainingFrame& f : frames) {
+    if (next < skipped.size() && skipped[next].sequence == f.sequence && skipped[next].index == f.index) {
+      ++next;  // both lists are in (sequence, frame) order
+      continue;
+    }
+    kept.push_back(f);
+  }
+  frames = std::move(kept);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const TrainingFrame& f : frames) sum += f.sensor_to_world.translation();
+  mean = sum / static_cast<double>(frames.size());  // screening leaves at least one frame
+}
+
 std::vector<Eigen::Vector3d> TrainingSet::positions() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(frames.size());

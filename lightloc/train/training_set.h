@@ -5,6 +5,7 @@
 
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
+#include "lightloc/train/frame_screening.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -25,9 +26,13 @@ struct TrainingSet {
   std::vector<data::Sequence> sequences;
   std::vector<TrainingFrame> frames;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // of the training translations
+  std::vector<SkippedFrame> skipped;               // frames left out by skipUnusableFrames
 
   // Opens the manifest's training sequences (InputError naming the manifest when there are none).
   static TrainingSet fromManifest(const data::Manifest& manifest);
+  // Screens every frame (frame_screening.h), removes the unusable ones from `frames` into `skipped`
+  // and recomputes `mean` over the rest; InputError naming `what` when too many are unusable.
+  void skipUnusableFrames(const FrameScreeningLimits& limits, const std::string& what);
   // Mean-centred sensor positions, one per frame.
   std::vector<Eigen::Vector3d> positions() const;
   // Loads the points of frame i (thread-safe).

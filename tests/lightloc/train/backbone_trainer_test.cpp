@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <memory>
@@ -223,6 +224,53 @@ TEST_F(BackboneTrainerTest, RefusesACheckpointOfOtherData) {
   }
   BackboneTrainer same(context(), scenes(), tinyConfig(1, 2));
   same.loadCheckpoint(dir / "good.ckpt");  // the same data still resumes
+}
+
+// `scene` with the frames in `broken` unreadable (their loads throw InputError, as a corrupt scan does).
+BackboneScene withUnreadableFrames(BackboneScene scene, std::vector<size_t> broken,
+                                   std::shared_ptr<std::vector<size_t>> loads) {
+  const data::Sequence good = scene.sequences[0];
+  auto loader = [good, broken, loads](const data::FrameInfo& frame) {
+    const size_t i = static_cast<size_t>(frame.timestamp);  // syntheticScene: timestamp = index
+    loads->push_back(i);
+    if (std::find(broken.begin(), broken.end(), i) != broken.end()) {
+      throw InputError(frame.file.string() + ": size 7 bytes is not a multiple of the 16-byte record");
+    }
+    return good.loadPoints(i);
+  };
+  scene.sequences[0] = data::Sequence(good.name(), good.frames(), loader);
+  return scene;
+}
+
+// Issue 18 item 2 follow-up: an unreadable frame stopped pre-training when a step drew it. It is
+// now found before training, skipped (listed in the scene, left out of every step) and the mean
+// taken over the rest; two of ten (more than 10 %) refuse the scene, naming the files.
+TEST_F(BackboneTrainerTest, UnreadableFramesAreSkippedBeforeTraining) {
+  auto loads = std::make_shared<std::vector<size_t>>();
+  std::vector<BackboneScene> one = {withUnreadableFrames(syntheticScene("alpha", 1, 10), {4}, loads)};
+  BackboneTrainer trainer(context(), one, tinyConfig(1, 0));
+  ASSERT_EQ(trainer.scene(0).skipped.size(), 1u);
+  EXPECT_EQ(trainer.scene(0).skipped[0].file, "alpha/4.bin");
+  EXPECT_NE(trainer.scene(0).skipped[0].reason.find("not a multiple"), std::string::npos);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < 10; ++i) {
+    if (i != 4) sum += one[0].sequences[0].frame(i).sensor_to_world.translation();
+  }
+  EXPECT_LT((trainer.scene(0).mean - sum / 9.0).norm(), 1e-9);
+  EXPECT_EQ(trainer.stepsPerEpoch(), 5u);  // 9 frames, 2 per step
+  loads->clear();
+  trainer.train({});
+  EXPECT_EQ(trainer.epochsDone(), 1u);
+  EXPECT_EQ(std::count(loads->begin(), loads->end(), size_t{4}), 0) << "the skipped frame was loaded in training";
+
+  std::vector<BackboneScene> two = {withUnreadableFrames(syntheticScene("alpha", 1, 10), {2, 7}, loads)};
+  try {
+    BackboneTrainer refused(context(), two, tinyConfig(1, 0));
+    FAIL() << "2 of 10 unreadable frames were accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("2 of 10 training frames cannot be used"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("alpha/2.bin"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(BackboneTrainerTest, RejectsBadSetups) {

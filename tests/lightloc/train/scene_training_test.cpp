@@ -4,6 +4,7 @@
 #include "lightloc/train/scene_training.h"
 
 #include "lightloc/data/sim/dataset_writer.h"
+#include "lightloc/data/warnings.h"
 #include "lightloc/data/sim/simulation.h"
 #include "ops/tensor_file.h"
 #include "runtime/error.h"
@@ -260,8 +261,9 @@ TEST_F(SceneTrainingTest, LateChecksComeBeforeTheEncoderPasses) {
 }
 
 // Issue 18: a frame the voxel grid cannot hold failed training naming neither file nor frame (the
-// row was counted across the batch); the error now names the batch's frames and their files.
-TEST_F(SceneTrainingTest, AnUnpackableBatchIsNamedByItsFramesAndFiles) {
+// row was counted across the batch); now every frame is screened first, and when (nearly) all are
+// unusable the run is refused naming frames, their files and the reason.
+TEST_F(SceneTrainingTest, UnpackableFramesAreNamedByFrameAndFile) {
   const auto dir = test::makeTempDir();
   SceneTrainingConfig config = tinyConfig(dir / "m.llt");
   config.voxel_size = 0.001f;  // 40 m of range is 40,000 voxels: beyond the packable +-32767
@@ -270,11 +272,45 @@ TEST_F(SceneTrainingTest, AnUnpackableBatchIsNamedByItsFramesAndFiles) {
     FAIL() << "trained on unpackable frames";
   } catch (const InputError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("training batch of "), std::string::npos) << m;
+    EXPECT_NE(m.find("training frames cannot be used"), std::string::npos) << m;
     EXPECT_NE(m.find(" frame 0 ("), std::string::npos) << m;
     EXPECT_NE(m.find(".bin)"), std::string::npos) << m;
     EXPECT_NE(m.find("packable range"), std::string::npos) << m;
   }
+}
+
+// Issue 18 item 2 follow-up: one unreadable scan stopped the whole training run. It is now skipped
+// with a warning naming its file and the reason, counted in the log, and a run interrupted and
+// resumed on the same data still finishes (the skipped set is decided before K-means, every time).
+TEST_F(SceneTrainingTest, AnUnreadableScanIsSkippedNamedAndCounted) {
+  const auto dir = test::makeTempDir();
+  std::filesystem::copy(manifest().file.parent_path(), dir / "data", std::filesystem::copy_options::recursive);
+  const data::Manifest copy = data::readManifest(dir / "data" / manifest().file.filename());
+  const TrainingSet full = TrainingSet::fromManifest(copy);
+  const std::filesystem::path broken = full.sequences[0].frame(5).file;
+  ASSERT_EQ(broken.string().rfind((dir / "data").string(), 0), 0u) << broken << ": not in the copy";
+  std::filesystem::resize_file(broken, 7);  // not a whole 16-byte KITTI record
+
+  std::vector<std::string> warnings;
+  const auto previous = data::setWarningHandler([&](const std::string& m) { warnings.push_back(m); });
+  SceneTrainingConfig config = tinyConfig(dir / "m.llt");
+  config.features.passes = 1;
+  config.scg.epochs = 2;
+  config.scr.epochs = 1;
+  config.scr.rsd.enabled = false;
+  TrainingEvents stop;
+  stop.epoch_done = [](const std::string&, const nlohmann::json&) { return false; };
+  EXPECT_FALSE(trainScene(context(), copy, config, stop).finished);
+  const SceneTrainingSummary s = trainScene(context(), copy, config);
+  data::setWarningHandler(previous);
+  ASSERT_TRUE(s.finished);
+  ASSERT_EQ(s.log["skipped_frames"].size(), 1u) << s.log["skipped_frames"].dump();
+  EXPECT_EQ(s.log["skipped_frames"][0]["file"], broken.string());
+  EXPECT_NE(s.log["skipped_frames"][0]["reason"].get<std::string>().find("not a multiple"), std::string::npos);
+  EXPECT_EQ(s.log["frames"].get<size_t>(), full.frames.size() - 1);
+  bool named = false;
+  for (const std::string& w : warnings) named |= w.find(broken.string()) != std::string::npos;
+  EXPECT_TRUE(named) << "no warning names " << broken;
 }
 
 }  // namespace

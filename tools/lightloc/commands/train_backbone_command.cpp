@@ -69,7 +69,10 @@ void writeLog(const std::filesystem::path& path, train::BackboneTrainer& trainer
               const std::vector<std::string>& scene_names, double seconds) {
   nlohmann::json epochs = nlohmann::json::array();
   for (const train::BackboneEpochLog& e : trainer.history()) epochs.push_back(e.toJson());
+  nlohmann::json skipped = nlohmann::json::object();
+  for (size_t s = 0; s < trainer.scenes(); ++s) skipped[trainer.scene(s).name] = train::skippedFramesJson(trainer.scene(s).skipped);
   const nlohmann::json log = {{"scenes", scene_names},
+                              {"skipped_frames", skipped},
                               {"config", trainer.config().toJson()},
                               {"steps_done", trainer.stepsDone()},
                               {"training_seconds", seconds},
@@ -118,6 +121,11 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
 
   auto context = rt::Context::create();
   train::BackboneTrainer trainer(*context, std::move(scenes), config);
+  for (size_t s = 0; s < trainer.scenes(); ++s) {
+    if (trainer.scene(s).skipped.empty()) continue;
+    std::fprintf(stderr, "train-backbone: scene %s: skipped %zu unusable frame(s) of %zu (warnings above name them)\n",
+                 trainer.scene(s).name.c_str(), trainer.scene(s).skipped.size(), trainer.scene(s).frames());
+  }
   std::fprintf(stderr, "train-backbone: encoder %llu parameters, %zu heads, %llu steps/epoch x %u epochs, %u frames "
                "per scene and step\n",
                static_cast<unsigned long long>(trainer.encoder().parameterCount()), trainer.scenes(),

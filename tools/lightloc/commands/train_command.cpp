@@ -120,6 +120,10 @@ int runTrain(TrainArgs& args) {
   std::printf("trained %s in %.1f s: encoder passes %.1f s (%.1f frames/s), SCG %.1f s, SCR %.1f s\n",
               manifest.name.c_str(), total, log["encode"].value("seconds", 0.0),
               log["encode"].value("frames_per_second", 0.0), scg_s, scr_s);
+  if (log.contains("skipped_frames") && !log["skipped_frames"].empty()) {
+    std::printf("skipped %zu unusable training frame(s) (named in the log's skipped_frames)\n",
+                log["skipped_frames"].size());
+  }
   if (!log["scg"].empty()) {
     std::printf("SCG: final loss %.4f, accuracy %.1f %%\n", log["scg"].back().value("loss", 0.0),
                 100.0 * log["scg"].back().value("accuracy", 0.0));
