@@ -1,12 +1,13 @@
 // The hierarchical classification end to end on a tiny simulated street: a small model with a
 // level-2 head is trained on the first half of the training drive; its confidence c = p1 * p2 is
 // high on the trained half and low on the untrained half, and fusing its fine centres with
-// artificially drifting odometry (Kalman filter, Eq. 3-5) removes most drift. The scans are the
-// training drive's (the tiny random-encoder model does not yet generalise to the test drive 0.8 m
+// artificially drifting odometry (Kalman filter, Eq. 3-5, through localize::fuseSequence) removes
+// most drift. The scans are the training drive's (the tiny random-encoder model does not yet generalise to the test drive 0.8 m
 // beside it: measured fused error there is worse than the odometry's).
 #include "lightloc/data/sim/dataset_writer.h"
 #include "lightloc/data/sim/simulation.h"
 #include "lightloc/localize/localizer.h"
+#include "lightloc/localize/sequence_fusion.h"
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
@@ -138,25 +139,21 @@ TEST_F(HierarchicalFusionTest, ConfidenceIsHighNearTrainingFramesAndLowFarFromTh
 TEST_F(HierarchicalFusionTest, FusionRemovesMostOfTheOdometryDrift) {
   const Fixture& f = fixture();
   localize::Localizer localizer(context(), f.model);
-  std::vector<Eigen::Isometry3d> truth;
-  const auto results = classify(localizer, f.half, true, &truth);
   // The trained stretch of the training drive, with odometry drifting 20 mrad/m in heading and
-  // 10 % in scale (tens of metres off after 120 m, LOAM-on-QEOxford-sized drift).
-  std::vector<Eigen::Isometry3d> gt(truth.begin(), truth.begin() + kTrainedFrames);
-  DriftOptions drift;
-  drift.yaw_bias_per_metre = 0.02;
-  drift.scale_error = 0.1;
-  const std::vector<Eigen::Isometry3d> odometry = addDrift(gt, drift);
-  std::vector<PositionMeasurement> measurements(gt.size());
-  for (size_t i = 0; i < gt.size(); ++i) {
-    measurements[i] = {results[i].fine_centre, results[i].hierarchical_confidence, true};
-  }
+  // 10 % in scale (tens of metres off after 120 m, LOAM-on-QEOxford-sized drift), fused by the
+  // library call `lightloc fuse` runs.
+  const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(f.half.train.at(0)), {});
+  ASSERT_EQ(selected.sequence.size(), kTrainedFrames);
+  std::vector<Eigen::Isometry3d> gt;
+  for (const data::FrameInfo& info : selected.sequence.frames()) gt.push_back(info.sensor_to_world);
+  localize::SequenceFusionOptions options;
+  options.drift = DriftOptions{0.02, 0.1};
   // Nine fine clusters over 120 m put frames up to ~7 m from their centre: V = 25 m^2 * (1 - c)
   // (docs/slam.md, tuning).
-  FusionOptions options;
-  options.kalman.measurement_variance_scale = 25.0;
-  const std::vector<Eigen::Isometry3d> fused = fuseTrajectory(odometry, measurements, options);
-  const double odo = meanPositionError(odometry, gt), fus = meanPositionError(fused, gt);
+  options.fusion.kalman.measurement_variance_scale = 25.0;
+  const localize::SequenceFusion r = localize::fuseSequence(localizer, selected, gt, options);
+  ASSERT_TRUE(r.frames.at(0).localization && r.frames[0].localization->hierarchical);
+  const double odo = r.odometry_mean_error_m, fus = r.fused_mean_error_m;
   std::printf("mean position error: odometry %.2f m, fused %.2f m\n", odo, fus);
   EXPECT_GT(odo, 5.0) << "the drift must be large enough to matter";
   EXPECT_LT(fus, 0.5 * odo);

@@ -8,11 +8,11 @@
 #include "lightloc/data/sequence.h"
 #include "lightloc/localize/evaluation_report.h"
 #include "lightloc/localize/localizer.h"
+#include "lightloc/localize/sequence_fusion.h"
 #include "lightloc/localize/sequence_localization.h"
 #include "lightloc/localize/svg_plot.h"
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
-#include "lightloc/slam/icp_odometry.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
 #include "runtime/error.h"
@@ -51,47 +51,6 @@ slam::DriftOptions parseDrift(const std::string& text) {
     throw InputError("--drift: expected YAW_PER_METRE[,SCALE_ERROR] (e.g. 0.002,0.05), got '" + text + "'");
   }
   return d;
-}
-
-// Odometry poses of every frame: the built-in ICP on the scans, or a pose file.
-std::vector<Eigen::Isometry3d> readOdometry(const FuseArgs& args, const localize::SelectedFrames& selected) {
-  std::vector<Eigen::Isometry3d> poses;
-  if (args.odometry == "icp") {
-    slam::IcpOdometry icp{slam::IcpConfig{}};
-    ProgressBar bar(selected.sequence.name() + " icp", selected.sequence.size(), "frames");
-    const auto start = std::chrono::steady_clock::now();
-    for (size_t i = 0; i < selected.sequence.size(); ++i) {
-      const data::PointCloud cloud = selected.sequence.loadPoints(i);
-      std::vector<Eigen::Vector3f> xyz;
-      xyz.reserve(cloud.points.size());
-      for (const Eigen::Vector4f& p : cloud.points) xyz.push_back(p.head<3>());
-      poses.push_back(icp.registerFrame(xyz));
-      bar.update(i + 1, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    }
-    return poses;
-  }
-  for (const localize::TrajectoryFrame& f : localize::readTrajectoryForSequence(args.odometry, selected)) {
-    if (!f.sensor_to_world) {
-      throw InputError("--odometry: " + args.odometry + " has no pose for frame " + std::to_string(f.frame) +
-                       " of " + selected.sequence.name() + " (odometry must cover every frame)");
-    }
-    poses.push_back(*f.sensor_to_world);
-  }
-  return poses;
-}
-
-// Pearson correlation of two equally long series (NaN when either is constant or empty).
-double correlation(const std::vector<double>& a, const std::vector<double>& b) {
-  const double n = static_cast<double>(a.size());
-  double ma = 0, mb = 0;
-  for (size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
-  double sab = 0, saa = 0, sbb = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    sab += (a[i] - ma) * (b[i] - mb);
-    saa += (a[i] - ma) * (a[i] - ma);
-    sbb += (b[i] - mb) * (b[i] - mb);
-  }
-  return sab / std::sqrt(saa * sbb);
 }
 
 // Per-frame table: errors of the odometry and the fused pose, and the measurement used.
@@ -169,74 +128,50 @@ int runFuse(const FuseArgs& args) {
   nlohmann::json summary = nlohmann::json::object();
   std::printf("%-24s %8s %14s %12s %10s %12s\n", "sequence", "frames", "odometry [m]", "fused [m]", "better",
               "corr(e, c)");
+  localize::SequenceFusionOptions options;
+  options.fusion = fusion;
+  options.drift = drift;
+  options.measurements =
+      args.measurements == "pose" ? localize::FusionMeasurementKind::kPose : localize::FusionMeasurementKind::kCentre;
   for (const data::SequenceSpec& spec : specs) {
     const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(spec), {});
-    std::vector<Eigen::Isometry3d> truth;
-    for (const data::FrameInfo& info : selected.sequence.frames()) truth.push_back(info.sensor_to_world);
-    // Odometry starts at the ground-truth pose of frame 0, as the paper's filter starts from a known pose.
-    std::vector<Eigen::Isometry3d> odometry = readOdometry(args, selected);
-    const Eigen::Isometry3d anchor = truth.front() * odometry.front().inverse();
-    for (Eigen::Isometry3d& p : odometry) p = anchor * p;
-    if (drift) {
-      odometry = slam::addDrift(odometry, *drift);
+    std::vector<Eigen::Isometry3d> odometry;
+    {
+      std::optional<ProgressBar> icp_bar;  // only the built-in ICP takes long enough to show one
+      if (args.odometry == "icp") icp_bar.emplace(spec.name + " icp", selected.sequence.size(), "frames");
+      const auto start = std::chrono::steady_clock::now();
+      odometry = localize::sequenceOdometry(args.odometry, selected, [&](size_t d, size_t) {
+        if (icp_bar) icp_bar->update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      });
     }
-
     ProgressBar bar(spec.name + " classify", selected.sequence.size(), "frames");
     const auto start = std::chrono::steady_clock::now();
-    std::vector<localize::TrajectoryFrame> frames = localize::localizeSequence(localizer, selected, [&](size_t d, size_t) {
-      bar.update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    });
-    std::vector<slam::PositionMeasurement> measurements(frames.size());
-    std::vector<double> centre_error(frames.size());
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const localize::LocalizationResult& r = *frames[i].localization;
-      if (args.measurements == "pose") {
-        // The localized position; its confidence the map overlap (memory models) or the classifier's.
-        measurements[i].centre = r.sensor_to_world.translation();
-        measurements[i].confidence = r.map_overlap >= 0 ? r.map_overlap : r.confidence;
-        measurements[i].valid = r.ok();
-      } else {
-        measurements[i].centre = r.hierarchical ? r.fine_centre : r.class_centre;
-        measurements[i].confidence = r.hierarchical ? r.hierarchical_confidence : r.confidence;
-        measurements[i].valid = true;
-      }
-      centre_error[i] = (measurements[i].centre - truth[i].translation()).norm();
-    }
-    const std::vector<Eigen::Isometry3d> fused = slam::fuseTrajectory(odometry, measurements, fusion);
-    const std::vector<double> odometry_error = slam::positionErrors(odometry, truth);
-    const std::vector<double> fused_error = slam::positionErrors(fused, truth);
-    std::vector<double> confidence;
-    size_t used = 0;
-    for (const auto& m : measurements) {
-      confidence.push_back(m.confidence);
-      used += m.confidence >= args.gate ? 1 : 0;
-    }
+    const localize::SequenceFusion r =
+        localize::fuseSequence(localizer, selected, std::move(odometry), options, [&](size_t d, size_t) {
+          bar.update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+        });
 
-    std::vector<localize::TrajectoryFrame> fused_frames = frames, odometry_frames = frames;
-    for (size_t i = 0; i < frames.size(); ++i) {
-      fused_frames[i].sensor_to_world = fused[i];
-      odometry_frames[i].sensor_to_world = odometry[i];
-    }
-    fused_report.addSequence(spec.name, fused_frames, truth);
-    odometry_report.addSequence(spec.name, odometry_frames, truth);
+    std::vector<localize::TrajectoryFrame> fused_frames = r.fusedFrames(), odometry_frames = r.odometryFrames();
+    fused_report.addSequence(spec.name, fused_frames, r.truth);
+    odometry_report.addSequence(spec.name, odometry_frames, r.truth);
     localize::writeTrajectories(args.out, spec.name, fused_frames);
     localize::writeTrajectories(args.out, spec.name, odometry_frames, ".odometry");
-    localize::writeGroundTruthTrajectories(args.out, spec.name, fused_frames, truth);
-    writeFuseCsv(localize::sequenceOutputPath(args.out, spec.name, ".fuse.csv"), frames, odometry_error, fused_error,
-                 measurements, centre_error);
-    writeConfidencePlot(localize::sequenceOutputPath(args.out, spec.name, ".confidence.svg"), spec.name, measurements,
-                        centre_error);
-    writePathPlot(localize::sequenceOutputPath(args.out, spec.name, ".fused.svg"), spec.name, odometry, fused, truth);
+    localize::writeGroundTruthTrajectories(args.out, spec.name, fused_frames, r.truth);
+    writeFuseCsv(localize::sequenceOutputPath(args.out, spec.name, ".fuse.csv"), r.frames, r.odometry_error,
+                 r.fused_error, r.measurements, r.centre_error);
+    writeConfidencePlot(localize::sequenceOutputPath(args.out, spec.name, ".confidence.svg"), spec.name,
+                        r.measurements, r.centre_error);
+    writePathPlot(localize::sequenceOutputPath(args.out, spec.name, ".fused.svg"), spec.name, r.odometry, r.fused,
+                  r.truth);
 
-    const double odo = slam::meanPositionError(odometry, truth), fus = slam::meanPositionError(fused, truth);
-    const double corr = correlation(centre_error, confidence);
-    summary[spec.name] = {{"frames", frames.size()},
+    const double odo = r.odometry_mean_error_m, fus = r.fused_mean_error_m, corr = r.error_confidence_correlation;
+    summary[spec.name] = {{"frames", r.frames.size()},
                           {"odometry_mean_error_m", odo},
                           {"fused_mean_error_m", fus},
                           {"improvement", odo > 0 ? 1.0 - fus / odo : 0.0},
-                          {"measurements_above_gate", used},
+                          {"measurements_above_gate", r.measurements_above_gate},
                           {"centre_error_confidence_correlation", std::isfinite(corr) ? nlohmann::json(corr) : nlohmann::json()}};
-    std::printf("%-24s %8zu %14.3f %12.3f %9.1f%% %12.3f\n", spec.name.c_str(), frames.size(), odo, fus,
+    std::printf("%-24s %8zu %14.3f %12.3f %9.1f%% %12.3f\n", spec.name.c_str(), r.frames.size(), odo, fus,
                 odo > 0 ? 100.0 * (1.0 - fus / odo) : 0.0, corr);
   }
 
