@@ -3,6 +3,9 @@
 
 #include "runtime/error.h"
 
+#include <set>
+#include <utility>
+
 namespace lightloc::train {
 
 TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
@@ -31,14 +34,11 @@ TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
 void TrainingSet::skipUnusableFrames(const FrameScreeningLimits& limits, const std::string& what) {
   skipped = screenTrainingFrames(sequences, limits, what);
   if (skipped.empty()) return;
-  size_t next = 0;
+  std::set<std::pair<uint32_t, uint32_t>> bad;
+  for (const SkippedFrame& s : skipped) bad.emplace(s.sequence, s.index);
   std::vector<TrainingFrame> kept;
   for (const TrainingFrame& f : frames) {
-    if (next < skipped.size() && skipped[next].sequence == f.sequence && skipped[next].index == f.index) {
-      ++next;  // both lists are in (sequence, frame) order
-      continue;
-    }
-    kept.push_back(f);
+    if (!bad.count({f.sequence, f.index})) kept.push_back(f);
   }
   frames = std::move(kept);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
