@@ -3,6 +3,9 @@
 
 #include "runtime/error.h"
 
+#include <set>
+#include <utility>
+
 namespace lightloc::train {
 
 TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
@@ -26,6 +29,21 @@ TrainingSet TrainingSet::fromManifest(const data::Manifest& manifest) {
   if (set.frames.empty()) throw InputError(manifest.file.string() + ": the training sequences hold no frame");
   set.mean = sum / static_cast<double>(set.frames.size());
   return set;
+}
+
+void TrainingSet::skipUnusableFrames(const FrameScreeningLimits& limits, const std::string& what) {
+  skipped = screenTrainingFrames(sequences, limits, what);
+  if (skipped.empty()) return;
+  std::set<std::pair<uint32_t, uint32_t>> bad;
+  for (const SkippedFrame& s : skipped) bad.emplace(s.sequence, s.index);
+  std::vector<TrainingFrame> kept;
+  for (const TrainingFrame& f : frames) {
+    if (!bad.count({f.sequence, f.index})) kept.push_back(f);
+  }
+  frames = std::move(kept);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const TrainingFrame& f : frames) sum += f.sensor_to_world.translation();
+  mean = sum / static_cast<double>(frames.size());  // screening leaves at least one frame
 }
 
 std::vector<Eigen::Vector3d> TrainingSet::positions() const {
