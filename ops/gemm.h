@@ -1,5 +1,5 @@
 // General matrix multiply on the device: C = op(A) * op(B) [+ C] [+ bias] [ReLU], fp32.
-// Tuned per device through specialization constants (ops/gemm_tiles.cpp); large operands are
+// Tuned per device through specialization constants (gemmTiles in ops/gemm.cpp); large operands are
 // processed in chunks that respect the device's binding limits.
 #pragma once
 

@@ -1,6 +1,6 @@
 // C = op(A) * op(B) [+ C] [+ bias] [ReLU], row-major fp32, one shader for the three transposes:
 //   NN: A is M x K, B is K x N        NT: A is M x K, B is N x K        TN: A is K x M, B is K x N
-// Built for lavapipe first (shaders/README.md, ../shared/reference/lavapipe-perf.md): one subgroup
+// Built for lavapipe first (../shared/reference/lavapipe-perf.md): one subgroup
 // per workgroup, each lane owns a vec4 of output columns over TM rows; A and B are read through
 // uniform texel buffers, A is fetched cooperatively and shared with subgroupShuffle (never
 // subgroupBroadcast, never shared memory). Rows are padded to a multiple of 4 floats and the
