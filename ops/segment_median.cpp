@@ -57,7 +57,11 @@ void segmentMedian(rt::Stream& stream, const Tensor& values, const Tensor& offse
   if (segments == 0) return;
   rt::Context& ctx = values.context();
   const uint32_t sg = ctx.limits().subgroup_size;
-  const uint32_t wg = medianWorkgroup(values.cols(), sg, ctx.limits().max_workgroup_invocations);
+  // With a required subgroup size a workgroup holds at most maxComputeWorkgroupSubgroups subgroups.
+  const uint32_t subgroups = ctx.description().features.max_compute_workgroup_subgroups;
+  const uint32_t max_wg = subgroups ? std::min(ctx.limits().max_workgroup_invocations, subgroups * sg)
+                                    : ctx.limits().max_workgroup_invocations;
+  const uint32_t wg = medianWorkgroup(values.cols(), sg, max_wg);
   if (ctx.isLavapipe() && laneIterations(values.cols(), wg, sg) > kLoopBudget) {
     throw Error("segmentMedian: values " + describe(values) +
                 " has too many entries for lavapipe's loop-iteration limit; split the segments over several calls");

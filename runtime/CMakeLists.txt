@@ -3,7 +3,9 @@ add_library(lightloc_runtime STATIC
   allocator.cpp
   buffer.cpp
   context.cpp
+  context_adopt.cpp
   device_info.cpp
+  device_requirements.cpp
   env.cpp
   pipeline.cpp
   shader_registry.cpp

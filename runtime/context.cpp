@@ -2,6 +2,7 @@
 #include "runtime/context.h"
 
 #include "runtime/allocator.h"
+#include "runtime/device_requirements.h"
 #include "runtime/env.h"
 #include "runtime/pipeline.h"
 #include "runtime/vk_check.h"
@@ -55,7 +56,13 @@ ContextOptions ContextOptions::fromEnvironment() {
 
 std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   applyLavapipeWidth();
-  const uint32_t device_index = selectDevice(listDevices(), options.device);
+  const std::vector<DeviceDescription> devices = listDevices();
+  const uint32_t device_index = selectDevice(devices, options.device);
+  // Refuse at device choice, naming the device and everything it lacks, not at first use.
+  if (const auto missing = missingRequirements(devices[device_index]); !missing.empty()) {
+    throw DeviceError("device '" + devices[device_index].name + "' cannot run LightLoc-VK; it lacks " +
+                      joinReasons(missing) + " (`lightloc devices` lists every device and what it lacks)");
+  }
   std::unique_ptr<Context> ctx(new Context());
   ctx->options_ = options;
   const bool validate = options.validation;
@@ -65,7 +72,7 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "lightloc";
   app.pEngineName = "LightLoc-VK";
-  app.apiVersion = VK_API_VERSION_1_2;
+  app.apiVersion = instanceApiVersion();
   std::vector<const char*> layers, extensions;
   VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messenger_info.messageSeverity =
@@ -75,10 +82,20 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   messenger_info.pUserData = ctx.get();
   VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   info.pApplicationInfo = &app;
+  // LIGHTLOC_SYNC_VALIDATION=1 adds the layer's synchronization validation (hazards between
+  // commands and submits that lavapipe forgives); VK_EXT_validation_features comes with the layer.
+  const VkValidationFeatureEnableEXT sync_enable = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+  VkValidationFeaturesEXT validation_features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+  validation_features.enabledValidationFeatureCount = 1;
+  validation_features.pEnabledValidationFeatures = &sync_enable;
   if (validate) {
     layers.push_back("VK_LAYER_KHRONOS_validation");
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     info.pNext = &messenger_info;  // also reports problems during instance creation
+    if (environment().sync_validation) {
+      extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
+      messenger_info.pNext = &validation_features;
+    }
   }
   info.enabledLayerCount = static_cast<uint32_t>(layers.size());
   info.ppEnabledLayerNames = layers.data();
@@ -92,12 +109,12 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
     if (!create) throw DeviceError("vkCreateDebugUtilsMessengerEXT is not available");
     LL_VK_CHECK(create(ctx->instance_, &messenger_info, nullptr, &ctx->messenger_));
   }
-  ctx->initDevice(device_index);
+  ctx->initDevice(device_index, app.apiVersion);
   ctx->finishInit();
   return ctx;
 }
 
-void Context::initDevice(uint32_t device_index) {
+void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
   uint32_t count = 0;
   LL_VK_CHECK(vkEnumeratePhysicalDevices(instance_, &count, nullptr));
   std::vector<VkPhysicalDevice> physical(count);
@@ -107,7 +124,7 @@ void Context::initDevice(uint32_t device_index) {
                      std::to_string(count) + " devices)");
   }
   physical_ = physical[device_index];
-  description_ = describeDevice(physical_, device_index);
+  description_ = describeDevice(physical_, device_index, instance_api_version);
 
   uint32_t family_count = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(physical_, &family_count, nullptr);
@@ -128,61 +145,53 @@ void Context::initDevice(uint32_t device_index) {
   queue_info.queueCount = 1;
   queue_info.pQueuePriorities = &priority;
 
-  VkPhysicalDeviceShaderAtomicInt64Features atomics{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
-  atomics.shaderBufferInt64Atomics = description_.features.buffer_int64_atomics;
-  VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
-  storage16.storageBuffer16BitAccess = description_.features.storage_16bit;
-  storage16.pNext = &atomics;
-  VkPhysicalDeviceShaderFloat16Int8Features f16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
-  f16.shaderFloat16 = description_.features.shader_float16;
-  f16.pNext = &storage16;
+  // Enable what the shaders need (runtime/device_requirements.h), nothing else; structures and
+  // extensions only where the device's usable version needs them.
+  const DeviceRequirements& needs = shaderRequirements();
+  const bool v12 = description_.vk_api_version >= VK_API_VERSION_1_2;
+  const bool v13 = description_.vk_api_version >= VK_API_VERSION_1_3;
+  std::vector<const char*> extensions;
   VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
-  features.features.shaderInt64 = description_.features.shader_int64;
-  features.pNext = &f16;
+  features.features.shaderInt64 = needs.shader_int64;
+  VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
+  storage16.storageBuffer16BitAccess = needs.storage_16bit;
+  VkPhysicalDeviceShaderAtomicInt64Features atomics{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
+  atomics.shaderBufferInt64Atomics = needs.buffer_int64_atomics;
+  VkPhysicalDeviceShaderFloat16Int8Features f16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
+  f16.shaderFloat16 = needs.shader_float16;
+  VkPhysicalDeviceSubgroupSizeControlFeatures size_control{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_FEATURES};
+  size_control.subgroupSizeControl = needs.full_subgroups;
+  size_control.computeFullSubgroups = needs.full_subgroups;
+  features.pNext = &storage16;
+  void** tail = &storage16.pNext;
+  if (needs.buffer_int64_atomics) {
+    *tail = &atomics;
+    tail = &atomics.pNext;
+    if (!v12) extensions.push_back(VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+  }
+  if (needs.shader_float16) {
+    *tail = &f16;
+    tail = &f16.pNext;
+    if (!v12) extensions.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+  }
+  if (needs.full_subgroups) {
+    *tail = &size_control;
+    tail = &size_control.pNext;
+    if (!v13) extensions.push_back(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
+  }
 
   VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   info.pNext = &features;
   info.queueCreateInfoCount = 1;
   info.pQueueCreateInfos = &queue_info;
+  info.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
+  info.ppEnabledExtensionNames = extensions.data();
   LL_VK_CHECK(vkCreateDevice(physical_, &info, nullptr, &device_));
   owns_device_ = true;
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 }
 
-std::unique_ptr<Context> Context::adopt(const ExternalDevice& external, const ContextOptions& options) {
-  if (!external.instance || !external.physical_device || !external.device) {
-    throw InputError("Context::adopt: the host's VkInstance, VkPhysicalDevice and VkDevice must all be set");
-  }
-  std::unique_ptr<Context> ctx(new Context());
-  ctx->options_ = options;
-  ctx->options_.validation = false;
-  ctx->instance_ = external.instance;
-  ctx->physical_ = external.physical_device;
-  ctx->device_ = external.device;
-  ctx->queue_family_ = external.queue_family;
-  ctx->description_ = describeDevice(external.physical_device, 0);
-  uint32_t family_count = 0;
-  vkGetPhysicalDeviceQueueFamilyProperties(ctx->physical_, &family_count, nullptr);
-  std::vector<VkQueueFamilyProperties> families(family_count);
-  vkGetPhysicalDeviceQueueFamilyProperties(ctx->physical_, &family_count, families.data());
-  if (external.queue_family >= family_count || !(families[external.queue_family].queueFlags & VK_QUEUE_COMPUTE_BIT)) {
-    throw InputError("Context::adopt: queue family " + std::to_string(external.queue_family) + " does not support compute");
-  }
-  if (families[external.queue_family].timestampValidBits == 0) ctx->description_.limits.timestamp_period_ns = 0.0f;
-  // The host enabled whatever features it enabled; assume none of the optional ones.
-  ctx->description_.features.buffer_int64_atomics = false;
-  ctx->description_.features.shader_float16 = false;
-  ctx->description_.features.storage_16bit = false;
-  ctx->description_.features.shader_int64 = false;
-  vkGetDeviceQueue(ctx->device_, external.queue_family, external.queue_index, &ctx->queue_);
-  ctx->finishInit();
-  return ctx;
-}
-
 void Context::finishInit() {
-  if (!description_.features.subgroup_shuffle) {
-    throw DeviceError("device '" + description_.name + "' lacks subgroup shuffle in compute shaders, which LightLoc-VK requires");
-  }
   allocator_ = std::make_unique<Allocator>(device_, physical_, description_);
   pipelines_ = std::make_unique<PipelineCache>(*this);
 }

@@ -11,21 +11,43 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace lightloc::rt {
 
 class Allocator;
 class PipelineCache;
 
+// What a host application enabled when it created its instance and VkDevice. Context::adopt
+// checks it against LightLoc-VK's needs (runtime/device_requirements.h; `requiredHostFeatures`
+// lists them) and refuses, naming what is missing; LightLoc-VK uses nothing it is not told of.
+struct HostEnabledFeatures {
+  uint32_t api_version = VK_API_VERSION_1_1;  // VkApplicationInfo::apiVersion of the host's instance
+  bool shader_int64 = false;                  // VkPhysicalDeviceFeatures::shaderInt64
+  bool buffer_int64_atomics = false;          // shaderBufferInt64Atomics (1.2 core / VK_KHR_shader_atomic_int64)
+  bool subgroup_size_control = false;         // subgroupSizeControl (1.3 core / VK_EXT_subgroup_size_control)
+  bool compute_full_subgroups = false;        // computeFullSubgroups (same structure)
+  bool storage_16bit = false;                 // storageBuffer16BitAccess
+  bool shader_float16 = false;                // shaderFloat16
+  std::vector<std::string> extensions;        // VkDeviceCreateInfo::ppEnabledExtensionNames
+};
+
 // Handles of a host application's Vulkan objects; the host keeps them alive for the Context's life.
-// The device must have been created with Vulkan 1.1+ and a queue family supporting compute.
+// The device must have been created with Vulkan 1.1+, a queue family supporting compute, and the
+// features `enabled` declares. The host must not submit to the same VkQueue while LightLoc-VK
+// does (queueMutex() only orders LightLoc-VK's own threads).
 struct ExternalDevice {
   VkInstance instance = VK_NULL_HANDLE;
   VkPhysicalDevice physical_device = VK_NULL_HANDLE;
   VkDevice device = VK_NULL_HANDLE;
   uint32_t queue_family = 0;
   uint32_t queue_index = 0;
+  HostEnabledFeatures enabled;
 };
+
+// What a host must enable on `physical` for Context::adopt to accept it (features and, below the
+// Vulkan versions that made them core, the extensions); `api_version` is the host instance's.
+HostEnabledFeatures requiredHostFeatures(VkPhysicalDevice physical, uint32_t api_version);
 
 // How to create a context; defaults come from the environment (runtime/env.h).
 struct ContextOptions {
@@ -73,7 +95,7 @@ class Context {
 
  private:
   Context() = default;
-  void initDevice(uint32_t device_index);
+  void initDevice(uint32_t device_index, uint32_t instance_api_version);
   void finishInit();
 
   ContextOptions options_;

@@ -26,7 +26,8 @@ const Environment& environment() {
   static const Environment env = [] {
     Environment e;
     e.device = getEnv("LIGHTLOC_DEVICE").value_or("");
-    e.validation = isTrue(getEnv("LIGHTLOC_VALIDATION"));
+    e.sync_validation = isTrue(getEnv("LIGHTLOC_SYNC_VALIDATION"));
+    e.validation = isTrue(getEnv("LIGHTLOC_VALIDATION")) || e.sync_validation;
     e.profile = isTrue(getEnv("LIGHTLOC_PROFILE"));
     e.pipeline_cache = getEnv("LIGHTLOC_PIPELINE_CACHE").value_or(defaultCacheDir());
     e.lavapipe_width = getEnv("LIGHTLOC_LAVAPIPE_WIDTH").value_or("");

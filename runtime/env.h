@@ -10,6 +10,7 @@ namespace lightloc::rt {
 struct Environment {
   std::string device;           // LIGHTLOC_DEVICE: device index or name substring ("" = best device)
   bool validation = false;      // LIGHTLOC_VALIDATION=1: Khronos validation layer + debug messenger
+  bool sync_validation = false; // LIGHTLOC_SYNC_VALIDATION=1: also the layer's synchronization validation (implies validation)
   bool profile = false;         // LIGHTLOC_PROFILE=1: GPU timestamps per dispatch, printed as ms and GFLOP/s
   std::string pipeline_cache;   // LIGHTLOC_PIPELINE_CACHE: directory of the on-disk pipeline cache, "off" disables
   std::string lavapipe_width;   // LIGHTLOC_LAVAPIPE_WIDTH=512: sets LP_NATIVE_VECTOR_WIDTH before instance creation

@@ -2,6 +2,7 @@
 #include "runtime/pipeline.h"
 
 #include "runtime/context.h"
+#include "runtime/device_requirements.h"
 #include "runtime/error.h"
 #include "runtime/shader_registry.h"
 #include "runtime/spirv_reflect.h"
@@ -72,6 +73,31 @@ static void checkInterface(const PipelineDesc& desc, const ShaderInterface& ifac
   }
 }
 
+// A shader with subgroup operations gets a required subgroup size and full subgroups; its
+// workgroup must then be whole subgroups, which the launcher guarantees (checked here).
+static bool needsFullSubgroups(const Context& context, const PipelineDesc& desc, const ShaderInterface& iface) {
+  const DeviceFeatures& f = context.description().features;
+  if (iface.subgroup_operations == 0 || !f.subgroup_size_control || !f.compute_full_subgroups) return false;
+  const std::string who = "shader '" + desc.shader + "': ";
+  if (const uint32_t lacking = iface.subgroup_operations & ~f.subgroup_operations) {
+    throw DeviceError(who + "device '" + context.description().name + "' lacks subgroup operations " +
+                      subgroupOperationNames(lacking));
+  }
+  const uint32_t sg = context.limits().subgroup_size;
+  const uint32_t x = workgroupSize(iface, 0, desc.spec_constants);
+  const uint32_t total = x * workgroupSize(iface, 1, desc.spec_constants) * workgroupSize(iface, 2, desc.spec_constants);
+  if (x % sg != 0) {
+    throw Error(who + "workgroup width " + std::to_string(x) + " is not a multiple of the subgroup size " +
+                std::to_string(sg) + " (a launcher bug)");
+  }
+  if (f.max_compute_workgroup_subgroups && total > uint64_t(f.max_compute_workgroup_subgroups) * sg) {
+    throw DeviceError(who + "workgroup of " + std::to_string(total) + " invocations exceeds " +
+                      std::to_string(f.max_compute_workgroup_subgroups) + " subgroups of " + std::to_string(sg) +
+                      " on device '" + context.description().name + "'");
+  }
+  return true;
+}
+
 std::string PipelineCache::cacheFile() const {
   const std::string& dir = context_.options().pipeline_cache;
   if (dir.empty() || dir == "off" || dir == "0") return "";
@@ -138,7 +164,9 @@ const Pipeline& PipelineCache::get(const PipelineDesc& desc) {
                 " bytes of push constants; the device allows " + std::to_string(context_.limits().max_push_constants));
   }
   const EmbeddedShader& shader = findShader(desc.shader);
-  checkInterface(desc, reflectShader(shader.code, shader.words, desc.shader));
+  const ShaderInterface iface = reflectShader(shader.code, shader.words, desc.shader);
+  checkInterface(desc, iface);
+  const bool full_subgroups = needsFullSubgroups(context_, desc, iface);
   VkDevice dev = context_.device();
   auto p = std::make_unique<Pipeline>();
   p->desc = desc;
@@ -187,6 +215,13 @@ const Pipeline& PipelineCache::get(const PipelineDesc& desc) {
   info.stage.module = module;
   info.stage.pName = "main";
   info.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
+  // Subgroup shaders run as whole subgroups of the size the launchers tiled for (limits().subgroup_size).
+  VkPipelineShaderStageRequiredSubgroupSizeCreateInfo required{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_REQUIRED_SUBGROUP_SIZE_CREATE_INFO};
+  if (full_subgroups) {
+    required.requiredSubgroupSize = context_.limits().subgroup_size;
+    info.stage.pNext = &required;
+    info.stage.flags = VK_PIPELINE_SHADER_STAGE_CREATE_REQUIRE_FULL_SUBGROUPS_BIT;
+  }
   info.layout = p->layout;
   VkResult r = vkCreateComputePipelines(dev, vk_cache_, 1, &info, nullptr, &p->pipeline);
   vkDestroyShaderModule(dev, module, nullptr);

@@ -48,7 +48,9 @@ void Stream::begin() {
   info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   LL_VK_CHECK(vkBeginCommandBuffer(cmd_, &info));
   recording_ = true;
-  needs_barrier_ = false;
+  // Earlier submits (other streams, one-shot fills and copies) wrote memory this recording may
+  // touch; a fence wait orders nothing on the device, so start with the same global barrier.
+  needs_barrier_ = true;
   if (timing_ && context_.limits().timestamp_period_ns > 0.0f) {
     if (!query_pool_) {
       VkQueryPoolCreateInfo q{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};

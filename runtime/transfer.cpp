@@ -22,7 +22,21 @@ void checkRange(const Buffer& buffer, uint64_t offset, uint64_t bytes, const cha
   }
 }
 
-// Records `record` into a fresh command buffer, submits it and waits.
+// The global barrier of the sync policy (docs/architecture.md): every earlier compute or transfer
+// write, in this or an earlier submit, before any later compute or transfer access.
+void deviceBarrier(VkCommandBuffer cmd) {
+  VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+  barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_UNIFORM_READ_BIT |
+                          VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
+  vkCmdPipelineBarrier(cmd, stages, stages, 0, 1, &barrier, 0, nullptr, 0, nullptr);
+}
+
+// Records `record` into a fresh command buffer, submits it and waits. The copy or fill is ordered
+// after every earlier submit's writes (a leading barrier: a fence wait orders nothing on the
+// device) and its writes are made visible to the host (a trailing barrier) and, through the next
+// recording's leading barrier, to later device work.
 void runOneShot(Context& ctx, const std::function<void(VkCommandBuffer)>& record) {
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pool_info.queueFamilyIndex = ctx.queueFamily();
@@ -40,7 +54,13 @@ void runOneShot(Context& ctx, const std::function<void(VkCommandBuffer)>& record
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     LL_VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
+    deviceBarrier(cmd);
     record(cmd);
+    VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr,
+                         0, nullptr);
     LL_VK_CHECK(vkEndCommandBuffer(cmd));
     VkFenceCreateInfo fence_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     LL_VK_CHECK(vkCreateFence(ctx.device(), &fence_info, nullptr, &fence));
@@ -109,12 +129,7 @@ void readBuffer(const Buffer& buffer, uint64_t offset, void* data, uint64_t byte
   Staging staging(buffer.context(), bytes, buffer.name());
   runOneShot(buffer.context(), [&](VkCommandBuffer cmd) {
     VkBufferCopy region{offset, 0, bytes};
-    vkCmdCopyBuffer(cmd, buffer.handle(), staging.buffer, 1, &region);
-    VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-    barrier.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-    barrier.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &barrier, 0, nullptr,
-                         0, nullptr);
+    vkCmdCopyBuffer(cmd, buffer.handle(), staging.buffer, 1, &region);  // runOneShot's barriers order it
   });
   std::memcpy(data, staging.allocation.mapped, bytes);
 }

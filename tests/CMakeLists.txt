@@ -4,7 +4,7 @@ target_link_libraries(lightloc_test_support PUBLIC lightloc_headers GTest::gtest
 target_compile_definitions(lightloc_test_support PUBLIC LIGHTLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # GPU test support (the Vulkan context fixture that fails a test on validation messages).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/support/gpu_test.cpp)
-  add_library(lightloc_gpu_test_support STATIC support/gpu_test.cpp)
+  add_library(lightloc_gpu_test_support STATIC support/gpu_test.cpp support/host_device.cpp)
   target_link_libraries(lightloc_gpu_test_support PUBLIC lightloc_ops lightloc_test_support)
 endif()
 

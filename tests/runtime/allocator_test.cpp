@@ -52,7 +52,13 @@ TEST_F(AllocatorTest, LargeRequestsGetDedicatedMemory) {
   req.size = 40ull << 20;
   Allocation a = alloc.allocate(req, MemoryUsage::Device, "dedicated");
   EXPECT_EQ(a.offset, 0u);
-  EXPECT_NE(a.mapped, nullptr);  // lavapipe memory is host-visible
+  // Device memory is mapped exactly where the device's memory is unified (lavapipe, integrated
+  // GPUs); discrete GPUs get device-only memory and transfers go through staging.
+  if (context().description().unified_memory) {
+    EXPECT_NE(a.mapped, nullptr) << context().description().name;
+  } else {
+    EXPECT_EQ(a.mapped, nullptr) << context().description().name;
+  }
   alloc.release(a);
 }
 

@@ -1,6 +1,8 @@
-// `lightloc devices`: lists every Vulkan device with its type, driver, subgroup size and the
-// limits LightLoc-VK enforces, and marks the one LIGHTLOC_DEVICE selects.
+// `lightloc devices`: lists every Vulkan device with its type, driver, subgroup size, the limits
+// LightLoc-VK enforces, whether it can run LightLoc-VK (and what it lacks), and marks the one
+// LIGHTLOC_DEVICE selects.
 #include "runtime/device_info.h"
+#include "runtime/device_requirements.h"
 #include "runtime/env.h"
 #include "tools/lightloc/command.h"
 
@@ -28,9 +30,16 @@ std::function<int()> setupDevices(CLI::App& app) {
       std::printf("      max workgroups %u x %u x %u, max invocations %u, push constants %u B, timestamps %s\n",
                   l.max_workgroup_count[0], l.max_workgroup_count[1], l.max_workgroup_count[2],
                   l.max_workgroup_invocations, l.max_push_constants, l.timestamp_period_ns > 0 ? "yes" : "no");
-      std::printf("      int64 %s, int64 atomics %s, fp16 %s, subgroup shuffle %s\n",
-                  d.features.shader_int64 ? "yes" : "no", d.features.buffer_int64_atomics ? "yes" : "no",
-                  d.features.shader_float16 ? "yes" : "no", d.features.subgroup_shuffle ? "yes" : "no");
+      const auto& f = d.features;
+      std::printf("      int64 %s, int64 atomics %s, fp16 %s, 16-bit storage %s\n", f.shader_int64 ? "yes" : "no",
+                  f.buffer_int64_atomics ? "yes" : "no", f.shader_float16 ? "yes" : "no", f.storage_16bit ? "yes" : "no");
+      std::printf("      subgroup operations (compute): %s\n", rt::subgroupOperationNames(f.subgroup_operations).c_str());
+      std::printf("      subgroup size control %s, full subgroups %s, sizes %u..%u\n",
+                  f.subgroup_size_control && rt::hasSubgroupSizeControlApi(d) ? "yes" : "no",
+                  f.compute_full_subgroups ? "yes" : "no", f.min_subgroup_size, f.max_subgroup_size);
+      const auto missing = rt::missingRequirements(d);
+      if (missing.empty()) std::printf("      can run LightLoc-VK: yes\n");
+      else std::printf("      can run LightLoc-VK: no, it lacks %s\n", rt::joinReasons(missing).c_str());
     }
     std::printf("(* = the device LightLoc-VK uses; set LIGHTLOC_DEVICE=<index|name substring> to choose)\n");
     return 0;
