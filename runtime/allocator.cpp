@@ -37,6 +37,9 @@ uint32_t Allocator::chooseType(uint32_t type_bits, MemoryUsage usage) const {
   const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   std::vector<VkMemoryPropertyFlags> wanted;
   if (usage == MemoryUsage::Device) {
+    // Mapped device memory is read by the host on every download: prefer a cached type (Mali and
+    // Adreno also offer uncached ones, slow for the CPU to read).
+    if (device_mapped_) wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
     if (device_mapped_) wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host);
     wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
   } else {

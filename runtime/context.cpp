@@ -94,7 +94,8 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
     info.pNext = &messenger_info;  // also reports problems during instance creation
     if (environment().sync_validation) {
       extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
-      messenger_info.pNext = &validation_features;
+      validation_features.pNext = &messenger_info;  // messenger_info is reused alone below
+      info.pNext = &validation_features;
     }
   }
   info.enabledLayerCount = static_cast<uint32_t>(layers.size());

@@ -45,15 +45,20 @@ constexpr uint32_t kWorkgroup = 64;
 
 using K = rt::BindingKind;
 
+// Bytes one binding may span: a storage buffer, a vec4 texel binding (16-byte texels: features,
+// weights) and a 32-bit texel binding (4-byte texels: kernel-map tables), each counted in its
+// own element size.
 struct Limits {
-  uint64_t storage, texel;
+  uint64_t storage, texel, texel32;
 };
 
 Limits bindingLimits(const rt::Context& ctx, uint64_t override_bytes) {
-  Limits l{ctx.limits().max_storage_buffer_range, ctx.limits().max_texel_buffer_elements * 16};
+  const uint64_t texels = ctx.limits().max_texel_buffer_elements;
+  Limits l{ctx.limits().max_storage_buffer_range, texels * rt::texelBytes(K::TexelVec4), texels * rt::texelBytes(K::TexelInt)};
   if (override_bytes) {
     l.storage = std::min(l.storage, override_bytes);
     l.texel = std::min(l.texel, override_bytes);
+    l.texel32 = std::min(l.texel32, override_bytes);
   }
   return l;
 }
@@ -128,7 +133,8 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   // Permuted rows scatter over the whole output, so the ordered path binds it whole.
   const uint64_t out_step =
       order ? out.rows()
-            : rowsPerChunk(std::min(lim.storage, lim.texel), std::max(out.stride(), nbr.stride()) * 4, tm);
+            : std::min(rowsPerChunk(std::min(lim.storage, lim.texel), out.stride() * 4, tm),
+                       rowsPerChunk(lim.texel32, nbr.stride() * 4, tm));
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   const uint64_t in_rows = std::max<uint64_t>(in.rows(), 1);  // an empty input still binds (all -1)
   const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
@@ -204,7 +210,8 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
                                                {sg, tc}});
   if (order) checkMap(op, *order, grad_out.rows(), 1);
   const uint64_t out_step =
-      order ? grad_out.rows() : rowsPerChunk(lim.texel, std::max(grad_out.stride(), nbr.stride()) * 4, 1);
+      order ? grad_out.rows()
+            : std::min(rowsPerChunk(lim.texel, grad_out.stride() * 4, 1), rowsPerChunk(lim.texel32, nbr.stride() * 4, 1));
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   bool first = true;
   for (uint64_t o0 = 0; o0 < grad_out.rows(); o0 += out_step) {
@@ -277,7 +284,7 @@ bool isPlainGemm(const SparseConvSpec& spec) { return spec.kernel_size == 1 && s
 const TiledTable* usableTiled(const TiledTable& t, const Tensor& whole, const SparseConvOptions& o) {
   if (o.natural_order || !t.defined()) return nullptr;
   const Limits lim = bindingLimits(whole.context(), o.max_binding_bytes);
-  if (whole.bytes() > std::min(lim.storage, lim.texel) || t.nbr.bytes() > lim.texel) return nullptr;
+  if (whole.bytes() > std::min(lim.storage, lim.texel) || t.nbr.bytes() > lim.texel32) return nullptr;
   return &t;
 }
 

@@ -2,3 +2,11 @@ lightloc_add_test(lightloc_runtime_test
   SOURCES context_test.cpp allocator_test.cpp
   LIBS lightloc_ops
   GPU)
+# The runtime tests again with the layer's synchronization validation (docs/environment.md,
+# LIGHTLOC_SYNC_VALIDATION): it must stay silent, and it must see a deliberate hazard.
+add_test(NAME runtime.sync_validation
+  COMMAND lightloc_runtime_test
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(runtime.sync_validation PROPERTIES
+  ENVIRONMENT "LIGHTLOC_SYNC_VALIDATION=1;LP_NUM_THREADS=1"
+  TIMEOUT 600)

@@ -140,6 +140,32 @@ TEST(ValidationTest, MisuseIsReportedByTheLayer) {
   if (buffer) vkDestroyBuffer(ctx->device(), buffer, nullptr);
 }
 
+// With LIGHTLOC_SYNC_VALIDATION=1 (ctest: runtime.sync_validation) the layer's synchronization
+// validation is on: two fills of one buffer without a barrier between them are a reported hazard.
+TEST(SyncValidationTest, ReportsAWriteAfterWriteHazard) {
+  if (!environment().sync_validation) GTEST_SKIP() << "run with LIGHTLOC_SYNC_VALIDATION=1";
+  auto ctx = Context::create(quietOptions());
+  ops::Tensor t(*ctx, "t", 64, 64);
+  VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  pi.queueFamilyIndex = ctx->queueFamily();
+  VkCommandPool pool;
+  ASSERT_EQ(vkCreateCommandPool(ctx->device(), &pi, nullptr, &pool), VK_SUCCESS);
+  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+  ai.commandPool = pool;
+  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+  ai.commandBufferCount = 1;
+  VkCommandBuffer cmd;
+  ASSERT_EQ(vkAllocateCommandBuffers(ctx->device(), &ai, &cmd), VK_SUCCESS);
+  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
+  const uint64_t before = ctx->validationMessageCount();
+  vkCmdFillBuffer(cmd, t.view().buffer->handle(), 0, VK_WHOLE_SIZE, 1u);
+  vkCmdFillBuffer(cmd, t.view().buffer->handle(), 0, VK_WHOLE_SIZE, 2u);  // no barrier: WRITE_AFTER_WRITE
+  EXPECT_GT(ctx->validationMessageCount(), before) << "synchronization validation did not report the hazard";
+  ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+  vkDestroyCommandPool(ctx->device(), pool, nullptr);
+}
+
 class RuntimeTest : public GpuTest {};
 
 TEST_F(RuntimeTest, StorageBindingLimitNamesTheTensor) {

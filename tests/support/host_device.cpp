@@ -35,15 +35,21 @@ HostDevice::HostDevice(uint32_t api_version, const rt::HostEnabledFeatures& enab
   mi.pfnUserCallback = onMessage;
   mi.pUserData = this;
   const char* layer = "VK_LAYER_KHRONOS_validation";
-  const char* ext = VK_EXT_DEBUG_UTILS_EXTENSION_NAME;
+  const char* instance_exts[] = {VK_EXT_DEBUG_UTILS_EXTENSION_NAME, VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME};
+  const VkValidationFeatureEnableEXT sync = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+  VkValidationFeaturesEXT vf{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+  vf.enabledValidationFeatureCount = 1;
+  vf.pEnabledValidationFeatures = &sync;
+  vf.pNext = &mi;
   VkInstanceCreateInfo ii{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   ii.pApplicationInfo = &app;
   if (validate) {
-    ii.pNext = &mi;
+    const bool with_sync = rt::environment().sync_validation;
+    ii.pNext = with_sync ? static_cast<const void*>(&vf) : &mi;
     ii.enabledLayerCount = 1;
     ii.ppEnabledLayerNames = &layer;
-    ii.enabledExtensionCount = 1;
-    ii.ppEnabledExtensionNames = &ext;
+    ii.enabledExtensionCount = with_sync ? 2 : 1;
+    ii.ppEnabledExtensionNames = instance_exts;
   }
   LL_VK_CHECK(vkCreateInstance(&ii, nullptr, &instance_));
   if (validate) {

@@ -11,3 +11,11 @@ add_test(NAME ops.sparse.subgroup16
 set_tests_properties(ops.sparse.subgroup16 PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LP_NATIVE_VECTOR_WIDTH=512"
   TIMEOUT 600)
+# Voxelization, kernel maps, convolution and the adopted-device path with the layer's
+# synchronization validation (LIGHTLOC_SYNC_VALIDATION, docs/environment.md): it must stay silent.
+add_test(NAME ops.sparse.sync_validation
+  COMMAND lightloc_sparse_test --gtest_filter=CoordinateMapTest.*:SparseConvTest.ForwardAndGradientsMatchDenseConvolution:SparseConvTest.HandBuiltWeightLayout:AdoptedDeviceTest.*
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(ops.sparse.sync_validation PROPERTIES
+  ENVIRONMENT "LIGHTLOC_SYNC_VALIDATION=1;LP_NUM_THREADS=1"
+  TIMEOUT 600)
