@@ -10,7 +10,12 @@ set(tmp ${CMAKE_CURRENT_BINARY_DIR})
 file(WRITE ${tmp}/bad_manifest.json "{\"name\": \"x\", \"train\": [{\"path\": \"nowhere\"}]}")
 
 add_test(NAME cli.devices_lists_lavapipe COMMAND ${cli} devices)
-set_tests_properties(cli.devices_lists_lavapipe PROPERTIES PASS_REGULAR_EXPRESSION "llvmpipe.*\n.*type cpu")
+set_tests_properties(cli.devices_lists_lavapipe PROPERTIES PASS_REGULAR_EXPRESSION "llvmpipe.*\n.*type cpu"
+  LABELS lavapipe-only)
+# Every device says whether it can run LightLoc-VK; the chosen one (*) must be able to.
+add_test(NAME cli.devices_say_whether_they_can_run COMMAND ${cli} devices)
+set_tests_properties(cli.devices_say_whether_they_can_run PROPERTIES
+  PASS_REGULAR_EXPRESSION "\\* \\[[0-9]+\\][^\n]*\n(      [^\n]*\n)*      can run LightLoc-VK: yes")
 
 add_test(NAME cli.help_lists_commands COMMAND ${cli} --help)
 set_tests_properties(cli.help_lists_commands PROPERTIES PASS_REGULAR_EXPRESSION "devices.*simulate|simulate.*devices")

@@ -12,6 +12,7 @@
 #include "runtime/error.h"
 #include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
+#include "tests/support/host_device.h"
 #include "tests/support/test_paths.h"
 
 #include <gmock/gmock.h>
@@ -94,6 +95,32 @@ TEST_F(LocalizerTest, RepeatedCallsAndInstancesGiveIdenticalResults) {
   rt::ContextOptions own = context().options();
   Localizer second(own, model_file_);
   expectSameResult(second.localize(scan), a);
+}
+
+// The embedding path end to end: a host creates its instance and device as a renderer would,
+// enabling what LightLoc-VK documents (README, "A program that already renders with Vulkan");
+// LightLoc-VK adopts it and localizes a scan exactly as on its own device, and the host's
+// validation layer stays silent.
+TEST_F(LocalizerTest, LocalizesAScanOnAnAdoptedDevice) {
+  rt::HostEnabledFeatures enable;
+  enable.shader_int64 = true;
+  enable.buffer_int64_atomics = true;
+  enable.subgroup_size_control = true;
+  enable.compute_full_subgroups = true;
+  test::HostDevice host(VK_API_VERSION_1_3, enable);
+  const std::vector<Eigen::Vector4f> scan = syntheticScan(1, {0.3f, -0.2f, 0.0f});
+  const LocalizationResult own = Localizer(context(), model_file_).localize(scan);
+  {
+    rt::ContextOptions options = context().options();
+    options.pipeline_cache = "off";
+    auto adopted = rt::Context::adopt(host.external(), options);
+    Localizer on_host(*adopted, model_file_);
+    const LocalizationResult r = on_host.localize(scan);
+    EXPECT_GE(r.correspondences, 10u);
+    expectSameResult(r, own);
+  }
+  EXPECT_EQ(vkDeviceWaitIdle(host.device()), VK_SUCCESS);
+  EXPECT_EQ(host.validationMessages(), 0u);
 }
 
 TEST_F(LocalizerTest, PoseIsTheSolverPoseOnPredictionsPlusMean) {
