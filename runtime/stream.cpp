@@ -1,6 +1,7 @@
 // Command recording, the barrier policy, descriptor sets and timestamp profiling.
 #include "runtime/stream.h"
 
+#include "runtime/barrier.h"
 #include "runtime/context.h"
 #include "runtime/env.h"
 #include "runtime/error.h"
@@ -65,12 +66,7 @@ void Stream::begin() {
 
 void Stream::barrierIfNeeded() {
   if (!needs_barrier_) return;
-  VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_UNIFORM_READ_BIT |
-                          VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-  vkCmdPipelineBarrier(cmd_, stages, stages, 0, 1, &barrier, 0, nullptr, 0, nullptr);
+  recordGlobalBarrier(cmd_);
   needs_barrier_ = false;
 }
 

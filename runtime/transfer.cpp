@@ -2,6 +2,7 @@
 #include "runtime/transfer.h"
 
 #include "runtime/allocator.h"
+#include "runtime/barrier.h"
 #include "runtime/buffer.h"
 #include "runtime/context.h"
 #include "runtime/error.h"
@@ -20,17 +21,6 @@ void checkRange(const Buffer& buffer, uint64_t offset, uint64_t bytes, const cha
     throw Error(std::string(what) + " of " + std::to_string(bytes) + " bytes at offset " + std::to_string(offset) +
                 " is outside tensor '" + buffer.name() + "' (" + std::to_string(buffer.size()) + " bytes)");
   }
-}
-
-// The global barrier of the sync policy (docs/architecture.md): every earlier compute or transfer
-// write, in this or an earlier submit, before any later compute or transfer access.
-void deviceBarrier(VkCommandBuffer cmd) {
-  VkMemoryBarrier barrier{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_UNIFORM_READ_BIT |
-                          VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  const VkPipelineStageFlags stages = VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT;
-  vkCmdPipelineBarrier(cmd, stages, stages, 0, 1, &barrier, 0, nullptr, 0, nullptr);
 }
 
 // Records `record` into a fresh command buffer, submits it and waits. The copy or fill is ordered
@@ -54,7 +44,7 @@ void runOneShot(Context& ctx, const std::function<void(VkCommandBuffer)>& record
     VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     LL_VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
-    deviceBarrier(cmd);
+    recordGlobalBarrier(cmd);
     record(cmd);
     VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
