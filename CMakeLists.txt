@@ -11,12 +11,42 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# compile_commands.json for clang-tidy (`make lint`).
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 # -Wno-missing-field-initializers: the Vulkan idiom `VkFooInfo info{VK_STRUCTURE_TYPE_FOO_INFO};`
 # value-initializes the remaining members on purpose.
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
+# Warnings are errors in CI builds (docs/testing.md, "Build checks"): ON by default when the
+# environment variable CI is set (CI services and .ci/run set it; the Makefile passes it on every
+# configure). Only the project's own code is affected: every third-party header comes from an
+# imported target, whose include directories are system (-isystem) directories without warnings.
+if(DEFINED ENV{CI})
+  set(lightloc_werror_default ON)
+else()
+  set(lightloc_werror_default OFF)
+endif()
+option(LIGHTLOC_WERROR "Treat compiler warnings as errors (default: ON when \$CI is set)" ${lightloc_werror_default})
+if(LIGHTLOC_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+# Sanitizer build (`make test SANITIZE=address,undefined`, docs/testing.md, "Sanitizers"): every
+# project target compiled and linked with -fsanitize=<list>; a UBSan report aborts the test (a
+# failure ctest sees) instead of printing and going on. Use its own build folder.
+set(LIGHTLOC_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined (empty: none)")
+if(LIGHTLOC_SANITIZE)
+  if(LIGHTLOC_FUZZ)
+    message(FATAL_ERROR "LIGHTLOC_FUZZ already builds with ASan and UBSan: leave LIGHTLOC_SANITIZE empty")
+  endif()
+  add_compile_options(-fsanitize=${LIGHTLOC_SANITIZE} -fno-omit-frame-pointer)
+  if(LIGHTLOC_SANITIZE MATCHES "undefined")
+    add_compile_options(-fno-sanitize-recover=undefined)
+  endif()
+  add_link_options(-fsanitize=${LIGHTLOC_SANITIZE})
+endif()
 
 option(LIGHTLOC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LIGHTLOC_BUILD_TOOLS "Build the lightloc CLI and benchmarks" ON)

@@ -2,21 +2,51 @@
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
+# Warnings are errors in CI (the variable CI set, as .ci/run does): passed on every configure, so a
+# build folder made outside CI turns them on when CI reuses it. WERROR=ON|OFF overrides.
+WERROR ?= $(if $(CI),ON,OFF)
+# `make test SANITIZE=address,undefined`: a separate build in $(SANITIZE_DIR) of only what
+# `ctest -L cpu` needs (target cpu_tests), then that label (docs/testing.md, "Sanitizers").
+SANITIZE ?=
+SANITIZE_DIR ?= build-asan
 
-.PHONY: deps configure build test demo bench fuzz clean
+.PHONY: deps configure build test test-sanitize lint demo bench fuzz clean
 
 deps:
 	@bash scripts/install-deps.sh
 
 configure: deps
-	@cmake -S . -B $(BUILD_DIR) $(CMAKE_FLAGS) > $(BUILD_DIR).configure.log 2>&1 || (cat $(BUILD_DIR).configure.log; exit 1)
+	@cmake -S . -B $(BUILD_DIR) $(CMAKE_FLAGS) -DLIGHTLOC_WERROR=$(WERROR) > $(BUILD_DIR).configure.log 2>&1 \
+	  || (cat $(BUILD_DIR).configure.log; exit 1)
 
 build: configure
 	@cmake --build $(BUILD_DIR) -j$(JOBS)
 
-# The whole suite on lavapipe with the validation layer on (set per test by cmake/Testing.cmake).
+# The whole suite on lavapipe with the validation layer on (set per test by cmake/Testing.cmake);
+# with SANITIZE set, the cpu label of the sanitizer build instead.
+ifeq ($(SANITIZE),)
 test: build
 	@cd $(BUILD_DIR) && ctest -j$(JOBS) --output-on-failure --timeout 900
+else
+test: test-sanitize
+endif
+
+# RelWithDebInfo: optimized as the release build is, with line numbers in the reports. The
+# suppressions are the fuzz build's (a libhdf5 leak on corrupt files, tests/fuzz/lsan.supp).
+test-sanitize: deps
+	@mkdir -p $(SANITIZE_DIR)
+	@cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIGHTLOC_SANITIZE=$(SANITIZE) \
+	  -DLIGHTLOC_WERROR=$(WERROR) > $(SANITIZE_DIR)/configure.log 2>&1 || (cat $(SANITIZE_DIR)/configure.log; exit 1)
+	@cmake --build $(SANITIZE_DIR) -j$(JOBS) --target cpu_tests
+	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/fuzz/lsan.supp ctest -L cpu -j$(JOBS) --output-on-failure --timeout 900
+
+# clang-format on the C++ files changed against $(LINT_BASE) (LINT_FILES=all: every file), then
+# clang-tidy (.clang-tidy) on the library sources through the build's compile_commands.json.
+LINT_BASE ?= main
+LINT_FILES ?= changed
+lint: configure
+	@bash scripts/lint.sh $(BUILD_DIR) $(LINT_BASE) $(LINT_FILES)
 
 # libFuzzer with ASan + UBSan on every reader of untrusted files (docs/testing.md, "Fuzzing"): a clang
 # build in $(FUZZ_DIR), then each target for FUZZ_RUNS executions or FUZZ_SECONDS, whichever first.
@@ -28,7 +58,7 @@ fuzz:
 	@bash scripts/install-deps.sh --fuzz
 	@mkdir -p $(FUZZ_DIR)
 	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_DIR) -DLIGHTLOC_FUZZ=ON -DLIGHTLOC_BUILD_TESTS=OFF \
-	  -DLIGHTLOC_BUILD_TOOLS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > $(FUZZ_DIR)/configure.log 2>&1 \
+	  -DLIGHTLOC_BUILD_TOOLS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIGHTLOC_WERROR=OFF > $(FUZZ_DIR)/configure.log 2>&1 \
 	  || (cat $(FUZZ_DIR)/configure.log; exit 1)
 	@cmake --build $(FUZZ_DIR) -j$(JOBS) --target $(addsuffix _fuzz,$(FUZZ_TARGETS))
 	@FUZZ_RUNS=$(FUZZ_RUNS) FUZZ_SECONDS=$(FUZZ_SECONDS) bash scripts/fuzz.sh $(FUZZ_DIR) $(FUZZ_TARGETS)

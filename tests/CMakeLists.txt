@@ -18,3 +18,10 @@ foreach(dir ${LIGHTLOC_TEST_DIRS})
 endforeach()
 # Fuzz targets of the readers: replayed on their corpora here, fuzzed by `make fuzz` (LIGHTLOC_FUZZ).
 add_subdirectory(fuzz)
+# Every test is cpu or gpu (cmake/Testing.cmake); this test fails when one is neither.
+lightloc_add_label_check()
+# What `ctest -L cpu` runs besides the cpu GoogleTest executables: the CLI (tests/tools) and the replays.
+if(TARGET lightloc_cli)
+  lightloc_cpu_test_target(lightloc_cli)
+endif()
+lightloc_add_cpu_tests_target()

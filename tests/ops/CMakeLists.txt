@@ -3,7 +3,8 @@ file(GLOB LIGHTLOC_OPS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 lightloc_add_test(lightloc_ops_test
   SOURCES ${LIGHTLOC_OPS_TEST_SOURCES}
   LIBS lightloc_ops
-  GPU)
+  GPU
+  SLOW GemmEpilogueTest.MaskAndASumsOnAwkwardShapes GemmEpilogueTest.ASumsOverChunkedReductionAndRows)
 # The GEMM tests again at lavapipe's 512-bit width, where a subgroup has 16 lanes.
 add_test(NAME ops.gemm.subgroup16
   COMMAND lightloc_ops_test --gtest_filter=GemmTest.AwkwardShapesAllTransposes:GemmTest.BiasReluAccumulate:GemmTest.MoreThan65535WorkgroupsAlongOneAxis:GemmTest.ExpectedSubgroupSize
@@ -11,3 +12,4 @@ add_test(NAME ops.gemm.subgroup16
 set_tests_properties(ops.gemm.subgroup16 PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LP_NATIVE_VECTOR_WIDTH=512;LIGHTLOC_EXPECT_SUBGROUP=16"
   TIMEOUT 600)
+lightloc_label_tests(gpu SLOW TESTS ops.gemm.subgroup16)

@@ -97,3 +97,18 @@ add_test(NAME cli.train_bad_rsd_exits_2_before_encoding COMMAND sh -c
   "out=$(\"$@\" 2>&1); rc=$?; printf '%s\\n' \"$out\"; test $rc -eq 2 && printf '%s' \"$out\" | grep -q 'RSD config' && ! printf '%s' \"$out\" | grep -q Encoding"
   lightloc-cli ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out ${tmp}/never.llt --random-encoder --scr-epochs 6)
 set_tests_properties(cli.train_bad_rsd_exits_2_before_encoding PROPERTIES TIMEOUT 60)
+
+# Labels (cmake/Testing.cmake): every test here is e2e; cpu where the command opens no Vulkan
+# device on its way to the result (checked by running them with no Vulkan driver), gpu otherwise.
+lightloc_label_tests(gpu E2E TESTS
+  cli.devices_lists_lavapipe cli.unknown_device_exits_2 cli.end_to_end_simulate_train_localize_eval
+  cli.localize_missing_model_exits_2 cli.eval_missing_model_exits_2
+  cli.train_too_many_classes_exits_2 cli.train_unwritable_out_exits_2 cli.train_bad_rsd_exits_2_before_encoding
+  cli.reliability_setup cli.reliability_eval_goes_on cli.reliability_dataset_flags cli.reliability_out_is_folder
+  cli.reliability_stale_temporaries)
+lightloc_label_tests(cpu E2E TESTS
+  cli.help_lists_commands cli.bad_manifest_exits_2 cli.missing_manifest_exits_2 cli.missing_scene_exits_2
+  cli.balm_manifest_summary cli.help_lists_localize_and_eval cli.eval_trajectory_prints_table
+  cli.eval_needs_model_or_trajectory_exits_2 cli.eval_short_trajectory_exits_2 cli.eval_unknown_sequence_exits_2
+  cli.train_missing_encoder_exits_2 cli.train_bad_manifest_exits_2 cli.dataset_folder_manifest_exits_2
+  cli.eval_out_is_a_file_exits_2)

@@ -6,7 +6,10 @@ lightloc_add_test(lightloc_slam_tests
 lightloc_add_test(lightloc_slam_gpu_tests
   SOURCES hierarchical_fusion_test.cpp ../data/sim/sim_test_scene.cpp
   LIBS lightloc_slam lightloc_train lightloc_localize lightloc_sim
-  GPU)
+  GPU
+  SLOW HierarchicalFusionTest.FusionRemovesMostOfTheOdometryDrift
+       HierarchicalFusionTest.ConfidenceIsHighNearTrainingFramesAndLowFarFromThem
+       HierarchicalFusionTest.TrainingReportsTheLevelTwoStage)
 
 # `lightloc fuse` refuses bad input with exit 2 and a message naming it (checked in the shell, as
 # tests/tools does). The model check needs no GPU work: the arguments are validated first.
@@ -35,4 +38,8 @@ if(TARGET lightloc_cli)
   lightloc_fuse_error_test(cli.fuse_empty_split_exits_2 "fuse_manifest.json"
     ${fuse_cli} fuse --model ${fuse_tmp}/fuse_not_a_model.llt --manifest ${fuse_tmp}/fuse_manifest.json
     --odometry icp --out ${fuse_tmp}/fuse_out)
+  # The arguments are checked before the Localizer opens a device; the model and the split after.
+  lightloc_label_tests(cpu E2E TESTS
+    cli.fuse_missing_odometry_file_exits_2 cli.fuse_bad_drift_exits_2 cli.fuse_bad_gate_exits_2)
+  lightloc_label_tests(gpu E2E TESTS cli.fuse_missing_model_exits_2 cli.fuse_empty_split_exits_2)
 endif()

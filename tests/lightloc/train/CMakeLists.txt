@@ -20,4 +20,5 @@ lightloc_add_test(lightloc_scene_training_tests
 lightloc_add_test(lightloc_scene_memory_tests
   SOURCES scene_memory_training_test.cpp ../data/sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim lightloc_localize
-  GPU)
+  GPU
+  SLOW SceneMemoryTrainingTest.LocalizesThreeTimesBetterThanTheClassCentreAndFailsWithoutDescriptors)

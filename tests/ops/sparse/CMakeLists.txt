@@ -11,3 +11,4 @@ add_test(NAME ops.sparse.subgroup16
 set_tests_properties(ops.sparse.subgroup16 PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LP_NATIVE_VECTOR_WIDTH=512"
   TIMEOUT 600)
+lightloc_label_tests(gpu TESTS ops.sparse.subgroup16)

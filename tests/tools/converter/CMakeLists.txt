@@ -26,4 +26,5 @@ foreach(check FullWidthInference Refusals CommandLine Inputs)
   add_test(NAME converter.${check}
            COMMAND ${torch_python} ${CMAKE_CURRENT_SOURCE_DIR}/converter_test.py -v ${check}Test)
   set_tests_properties(converter.${check} PROPERTIES TIMEOUT 300)
+  lightloc_label_tests(cpu E2E TESTS converter.${check})
 endforeach()
