@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # `make lint` (docs/testing.md, "Lint"): clang-format, then clang-tidy.
 # Usage: scripts/lint.sh <build dir> <base ref> <changed|all>
-#   clang-format --dry-run --Werror (.clang-format) on the C++ files changed against <base ref>
-#   (committed, staged or not, and untracked), or on every tracked C++ file with `all`: until the
-#   tree is reformatted in one commit, `all` fails on about 1,100 old lines, so the default checks
-#   only what a branch touches.
+#   clang-format (.clang-format): with `changed`, on the lines changed against <base ref> (committed,
+#   staged or not; clang-format-diff) and on untracked C++ files; with `all`, on every tracked C++
+#   file. Until the tree is reformatted in one commit, `all` fails on about 1,100 old lines, so the
+#   default checks only the lines a branch touches (a fix in an old file does not force
+#   reformatting the whole file).
 #   clang-tidy (.clang-tidy: its checks, warnings as errors) on every library source (runtime/,
 #   ops/, lightloc/), through <build dir>/compile_commands.json. LINT_TIDY=0 skips it;
 #   LINT_JOBS (default: nproc) runs that many clang-tidy processes.
@@ -21,22 +22,28 @@ status=0
 cxx='\.(cpp|h)$'
 if [ "$which_files" = all ]; then
   files=$(git ls-files | grep -E "$cxx")
-else
-  # Files deleted on the branch are not there to format.
-  files=$( { git diff --name-only --diff-filter=d "$(git merge-base "$base" HEAD)"; \
-             git ls-files --others --exclude-standard; } | grep -E "$cxx" | sort -u)
-fi
-if [ -n "$files" ]; then
-  count=$(echo "$files" | wc -l)
   # shellcheck disable=SC2086  # one file name per word; the tree has no spaces in C++ file names
   if clang-format --dry-run --Werror $files; then
-    echo "lint: clang-format clean on $count file(s) ($which_files)"
+    echo "lint: clang-format clean on $(echo "$files" | wc -l) file(s)"
   else
-    echo "lint: clang-format would change the file(s) above: run clang-format -i on them"
+    echo "lint: clang-format would change the file(s) above"
     status=1
   fi
 else
-  echo "lint: no C++ file changed against $base"
+  changes=$(git diff -U0 --no-color --diff-filter=d "$(git merge-base "$base" HEAD)" -- '*.cpp' '*.h' \
+            | clang-format-diff -p1)
+  new_files=$(git ls-files --others --exclude-standard | grep -E "$cxx")
+  if [ -n "$new_files" ]; then
+    # shellcheck disable=SC2086
+    changes+=$(clang-format --dry-run $new_files 2>&1)
+  fi
+  if [ -z "$changes" ]; then
+    echo "lint: clang-format clean on the lines changed against $base"
+  else
+    printf '%s\n' "$changes"
+    echo "lint: clang-format would change the above (clang-format-diff -p1 -i applies it to the changed lines)"
+    status=1
+  fi
 fi
 
 if [ "${LINT_TIDY:-1}" != 0 ]; then

@@ -38,7 +38,6 @@ void EmbreeDevice::check(const char* what) const {
   if (code != RTC_ERROR_NONE) throw Error(std::string("Embree: ") + what + ": " + errorName(code));
 }
 
-static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "vertices are copied as packed float3");
 static_assert(sizeof(std::array<uint32_t, 3>) == 3 * sizeof(unsigned), "triangles are copied as packed uint3");
 
 EmbreeScene::EmbreeScene(const EmbreeDevice& device, const TriangleMesh& mesh) : surfaces_(mesh.surfaces()) {
@@ -53,7 +52,13 @@ EmbreeScene::EmbreeScene(const EmbreeDevice& device, const TriangleMesh& mesh) :
     auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
                                                                    3 * sizeof(unsigned), mesh.triangleCount()));
     device.check("rtcSetNewGeometryBuffer");
-    std::memcpy(vertices, mesh.vertices().data(), mesh.vertices().size() * 3 * sizeof(float));
+    // Coordinate by coordinate: Eigen::Vector3f is not trivially copyable, so a memcpy of the
+    // vertex array is undefined behaviour (clang-tidy bugprone-undefined-memory-manipulation).
+    for (const Eigen::Vector3f& v : mesh.vertices()) {
+      *vertices++ = v.x();
+      *vertices++ = v.y();
+      *vertices++ = v.z();
+    }
     std::memcpy(indices, mesh.triangles().data(), mesh.triangleCount() * 3 * sizeof(unsigned));
     rtcCommitGeometry(geometry);
     rtcAttachGeometry(scene_, geometry);
