@@ -102,8 +102,7 @@ set_tests_properties(cli.train_bad_rsd_exits_2_before_encoding PROPERTIES TIMEOU
 # device on its way to the result (checked by running them with no Vulkan driver), gpu otherwise.
 lightloc_label_tests(gpu E2E TESTS
   cli.devices_lists_lavapipe cli.unknown_device_exits_2 cli.end_to_end_simulate_train_localize_eval
-  cli.localize_missing_model_exits_2 cli.eval_missing_model_exits_2
-  cli.train_too_many_classes_exits_2 cli.train_unwritable_out_exits_2 cli.train_bad_rsd_exits_2_before_encoding
+  cli.train_too_many_classes_exits_2 cli.train_bad_rsd_exits_2_before_encoding
   cli.reliability_setup cli.reliability_eval_goes_on cli.reliability_dataset_flags cli.reliability_out_is_folder
   cli.reliability_stale_temporaries)
 lightloc_label_tests(cpu E2E TESTS
@@ -111,4 +110,5 @@ lightloc_label_tests(cpu E2E TESTS
   cli.balm_manifest_summary cli.help_lists_localize_and_eval cli.eval_trajectory_prints_table
   cli.eval_needs_model_or_trajectory_exits_2 cli.eval_short_trajectory_exits_2 cli.eval_unknown_sequence_exits_2
   cli.train_missing_encoder_exits_2 cli.train_bad_manifest_exits_2 cli.dataset_folder_manifest_exits_2
-  cli.eval_out_is_a_file_exits_2)
+  cli.eval_out_is_a_file_exits_2 cli.localize_missing_model_exits_2 cli.eval_missing_model_exits_2
+  cli.train_unwritable_out_exits_2)

@@ -38,8 +38,8 @@ if(TARGET lightloc_cli)
   lightloc_fuse_error_test(cli.fuse_empty_split_exits_2 "fuse_manifest.json"
     ${fuse_cli} fuse --model ${fuse_tmp}/fuse_not_a_model.llt --manifest ${fuse_tmp}/fuse_manifest.json
     --odometry icp --out ${fuse_tmp}/fuse_out)
-  # The arguments are checked before the Localizer opens a device; the model and the split after.
+  # All refused before the Localizer opens a device (checked with no Vulkan driver).
   lightloc_label_tests(cpu E2E TESTS
-    cli.fuse_missing_odometry_file_exits_2 cli.fuse_bad_drift_exits_2 cli.fuse_bad_gate_exits_2)
-  lightloc_label_tests(gpu E2E TESTS cli.fuse_missing_model_exits_2 cli.fuse_empty_split_exits_2)
+    cli.fuse_missing_odometry_file_exits_2 cli.fuse_bad_drift_exits_2 cli.fuse_bad_gate_exits_2
+    cli.fuse_missing_model_exits_2 cli.fuse_empty_split_exits_2)
 endif()
