@@ -10,3 +10,4 @@ add_test(NAME runtime.sync_validation
 set_tests_properties(runtime.sync_validation PROPERTIES
   ENVIRONMENT "LIGHTLOC_SYNC_VALIDATION=1;LP_NUM_THREADS=1"
   TIMEOUT 600)
+lightloc_label_tests(gpu TESTS runtime.sync_validation)

@@ -19,3 +19,4 @@ add_test(NAME ops.sparse.sync_validation
 set_tests_properties(ops.sparse.sync_validation PROPERTIES
   ENVIRONMENT "LIGHTLOC_SYNC_VALIDATION=1;LP_NUM_THREADS=1"
   TIMEOUT 600)
+lightloc_label_tests(gpu TESTS ops.sparse.subgroup16 ops.sparse.sync_validation)
