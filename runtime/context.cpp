@@ -50,6 +50,7 @@ ContextOptions ContextOptions::fromEnvironment() {
   ContextOptions o;
   o.device = env.device;
   o.validation = env.validation;
+  o.sync_validation = env.sync_validation;
   o.pipeline_cache = env.pipeline_cache;
   return o;
 }
@@ -82,7 +83,7 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   messenger_info.pUserData = ctx.get();
   VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   info.pApplicationInfo = &app;
-  // LIGHTLOC_SYNC_VALIDATION=1 adds the layer's synchronization validation (hazards between
+  // sync_validation (LIGHTLOC_SYNC_VALIDATION=1) adds the layer's synchronization validation (hazards between
   // commands and submits that lavapipe forgives); VK_EXT_validation_features comes with the layer.
   const VkValidationFeatureEnableEXT sync_enable = VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
   VkValidationFeaturesEXT validation_features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
@@ -92,7 +93,7 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
     layers.push_back("VK_LAYER_KHRONOS_validation");
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     info.pNext = &messenger_info;  // also reports problems during instance creation
-    if (environment().sync_validation) {
+    if (options.sync_validation) {
       extensions.push_back(VK_EXT_VALIDATION_FEATURES_EXTENSION_NAME);
       validation_features.pNext = &messenger_info;  // messenger_info is reused alone below
       info.pNext = &validation_features;

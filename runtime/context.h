@@ -53,6 +53,7 @@ HostEnabledFeatures requiredHostFeatures(VkPhysicalDevice physical, uint32_t api
 struct ContextOptions {
   std::string device;           // index or name substring; "" = best device
   bool validation = false;      // Khronos validation layer + debug messenger
+  bool sync_validation = false; // also the layer's synchronization validation (with validation only)
   std::string pipeline_cache;   // directory of the on-disk pipeline cache; "" or "off" = none
   // The options the LIGHTLOC_* environment variables ask for.
   static ContextOptions fromEnvironment();

@@ -143,8 +143,11 @@ TEST(ValidationTest, MisuseIsReportedByTheLayer) {
 // With LIGHTLOC_SYNC_VALIDATION=1 (ctest: runtime.sync_validation) the layer's synchronization
 // validation is on: two fills of one buffer without a barrier between them are a reported hazard.
 TEST(SyncValidationTest, ReportsAWriteAfterWriteHazard) {
-  if (!environment().sync_validation) GTEST_SKIP() << "run with LIGHTLOC_SYNC_VALIDATION=1";
-  auto ctx = Context::create(quietOptions());
+  // Its own context with synchronization validation on, whatever the environment asks for.
+  ContextOptions o = quietOptions();
+  o.validation = true;
+  o.sync_validation = true;
+  auto ctx = Context::create(o);
   ops::Tensor t(*ctx, "t", 64, 64);
   VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pi.queueFamilyIndex = ctx->queueFamily();
