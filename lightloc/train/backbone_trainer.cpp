@@ -74,7 +74,7 @@ void BackboneConfig::validate() const {
 }
 
 nlohmann::json BackboneConfig::toJson() const {
-  return {{"conv_planes", encoder.conv_planes},
+  nlohmann::json j = {{"conv_planes", encoder.conv_planes},
           {"in_channels", encoder.in_channels},
           {"encoder_seed", encoder.seed},
           {"voxel_size", voxels.voxel_size},
@@ -92,6 +92,9 @@ nlohmann::json BackboneConfig::toJson() const {
                      {"weight_decay", adamw.weight_decay}}},
           {"max_lr", max_lr},
           {"seed", seed}};
+  // Only a non-default initialisation is recorded, so checkpoints written before the option resume.
+  if (encoder.init == model::EncoderInit::kHeNormal) j["encoder_init"] = "he";
+  return j;
 }
 
 nlohmann::json BackboneEpochLog::toJson() const {

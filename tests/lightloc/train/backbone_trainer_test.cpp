@@ -199,6 +199,13 @@ TEST_F(BackboneTrainerTest, RefusesCorruptTruncatedAndForeignCheckpoints) {
   other.max_lr = 1e-3;
   BackboneTrainer different(context(), scenes(), other);
   EXPECT_THROW(different.loadCheckpoint(dir / "good.ckpt"), InputError);
+  // Another initialisation is another run (the He start of scripts/pretrain-encoder.sh).
+  BackboneConfig he = tinyConfig(1, 2);
+  he.encoder.init = model::EncoderInit::kHeNormal;
+  BackboneTrainer he_trainer(context(), scenes(), he);
+  EXPECT_THROW(he_trainer.loadCheckpoint(dir / "good.ckpt"), InputError);
+  EXPECT_EQ(he.toJson().value("encoder_init", ""), "he");
+  EXPECT_FALSE(tinyConfig(1, 2).toJson().contains("encoder_init"));
   // An encoder file is not a checkpoint.
   trainer.saveEncoderFile(dir / "encoder.llt", 0.0);
   EXPECT_THROW(trainer.loadCheckpoint(dir / "encoder.llt"), InputError);

@@ -31,6 +31,7 @@ struct TrainBackboneArgs {
   std::vector<std::string> manifests;
   std::string out;
   std::string widths;
+  std::string encoder_init = "minkowski";
   uint32_t epochs = 10;
   uint32_t frames_per_step = 4;
   uint32_t voxels_per_frame = 256;
@@ -103,6 +104,7 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
   config.max_lr = args.max_lr;
   config.seed = args.seed;
   config.encoder.seed = args.seed;
+  config.encoder.init = args.encoder_init == "he" ? model::EncoderInit::kHeNormal : model::EncoderInit::kMinkowski;
 
   std::vector<train::BackboneScene> scenes;
   std::vector<std::string> names;
@@ -182,6 +184,10 @@ std::function<int()> setupTrainBackbone(CLI::App& app) {
       ->required()->check(CLI::ExistingFile);
   app.add_option("--out", args->out, "Output encoder file (.llt)")->required();
   app.add_option("--widths", args->widths, "The 9 encoder widths, comma-separated (default: the released ones)");
+  app.add_option("--encoder-init", args->encoder_init,
+                 "Initial weights: minkowski (as released) or he (features that still depend on the input "
+                 "after 11 layers; docs/pretraining.md)")
+      ->capture_default_str()->check(CLI::IsMember({"he", "minkowski"}));
   app.add_option("--epochs", args->epochs, "Epochs")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--frames-per-step", args->frames_per_step, "Frames per scene and step")
       ->capture_default_str()->check(CLI::Range(1, 1024));
