@@ -13,6 +13,7 @@ set(LIGHTLOC_TRAIN_SOURCES
   scr_trainer.cpp
   training_checkpoint.cpp
   scene_training.cpp
+  scene_training_phases.cpp
   scene_map_training.cpp
   fine_classification.cpp
   backbone_trainer.cpp

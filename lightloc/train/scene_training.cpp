@@ -7,6 +7,7 @@
 #include "lightloc/train/scene_map_training.h"
 #include "lightloc/train/fine_classification.h"
 #include "lightloc/train/kmeans.h"
+#include "lightloc/train/scene_training_phases.h"
 #include "lightloc/train/rsd.h"
 #include "lightloc/train/training_checkpoint.h"
 #include "runtime/error.h"
@@ -14,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 namespace lightloc::train {
 
@@ -31,6 +33,84 @@ nlohmann::json rsdJson(const RsdConfig& c) {
   return {{"enabled", c.enabled},          {"prune_ratio", c.prune_ratio}, {"start_ratio", c.start_ratio},
           {"window_ratio", c.window_ratio}, {"stop_ratio", c.stop_ratio},   {"reweight", c.reweight},
           {"second_stage", c.second_stage == RsdSecondStage::kReleased ? "released" : "intended"}};
+}
+
+// Checks (and clears of a killed run's temporaries) the model, checkpoint and log files before any
+// work, filling in the default checkpoint and log names.
+void prepareOutputs(SceneTrainingConfig& config, const std::function<void(const std::string&)>& say) {
+  if (config.output.empty()) throw InputError("train: no output model file given");
+  if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
+  if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
+  for (const auto& [file, what] : {std::pair{config.output, "train: --out"},
+                                   std::pair{config.checkpoint, "train: checkpoint"},
+                                   std::pair{config.log, "train: log"}}) {
+    data::checkOutputFile(file, what);
+    for (const auto& stale : data::removeStaleTemporaries(file)) {
+      say("Removed " + stale.string() + " (left by a killed run)");
+    }
+  }
+  if (config.regressor == model::RegressorKind::kMlp) {
+    RsdConfig rsd = config.scr.rsd;
+    rsd.epochs = config.scr.epochs;
+    validateRsdConfig(rsd);
+  }
+}
+
+// What the epoch loops share: the progress a checkpoint saves (its log included), the checkpoint
+// writer and the caller's events.
+struct EpochLoop {
+  TrainingProgress& progress;
+  std::function<void()> checkpoint;
+  const TrainingEvents& events;
+};
+
+// Runs SCG's remaining epochs with a checkpoint after each; false when epoch_done asked to stop.
+bool runScgEpochs(ScgTrainer& scg, uint32_t epochs, EpochLoop& loop) {
+  for (uint32_t e = loop.progress.scg_next_epoch; e < epochs; ++e) {
+    const ScgEpoch r = scg.runEpoch(e, [&](uint64_t done, uint64_t total, double loss) {
+      if (loop.events.progress) loop.events.progress("scg", e * total + done, epochs * total, loss);
+    });
+    const nlohmann::json line = {{"epoch", e},       {"loss", r.loss}, {"accuracy", r.accuracy},
+                                 {"steps", r.steps}, {"lr", r.lr_end}, {"seconds", r.seconds}};
+    loop.progress.log["scg"].push_back(line);
+    loop.progress.scg_next_epoch = e + 1;
+    loop.progress.scg_steps = scg.stepsDone();
+    loop.checkpoint();
+    if (loop.events.epoch_done && !loop.events.epoch_done("scg", line)) return false;
+  }
+  return true;
+}
+
+// Runs SCR's remaining epochs (MLP regressor) with a checkpoint after each; false when epoch_done
+// asked to stop.
+bool runScrEpochs(ScrTrainer& scr, uint32_t epochs, EpochLoop& loop,
+                  const std::function<void(const std::string&)>& say) {
+  scr.computeClassFeatures();
+  const uint64_t total = scr.estimatedSteps(loop.progress.scr_next_epoch);
+  uint64_t done = 0;
+  for (uint32_t e = loop.progress.scr_next_epoch; e < epochs; ++e) {
+    const ScrEpoch r = scr.runEpoch(e, [&](uint64_t, uint64_t, double loss) {
+      ++done;
+      if (loop.events.progress) loop.events.progress("scr", std::min(done, total), total, loss);
+    });
+    if (!r.rsd_message.empty()) say(r.rsd_message);
+    const nlohmann::json line = {{"epoch", e},
+                                 {"loss", r.loss},
+                                 {"frames", r.frames},
+                                 {"steps", r.steps},
+                                 {"rows", r.rows},
+                                 {"lr", r.lr_end},
+                                 {"seconds", r.seconds},
+                                 {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
+                                 {"rsd", r.rsd_message}};
+    loop.progress.log["scr"].push_back(line);
+    loop.progress.scr_next_epoch = e + 1;
+    loop.progress.scr_steps = scr.step().stepsDone();
+    loop.progress.rsd_state = scr.rsd().state();
+    loop.checkpoint();
+    if (loop.events.epoch_done && !loop.events.epoch_done("scr", line)) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -90,23 +170,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   auto say = [&](const std::string& line) {
     if (events.message) events.message(line);
   };
-  if (config.output.empty()) throw InputError("train: no output model file given");
-  if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
-  if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
-  // Everything that can be checked without the encoder is checked now, not after its passes.
-  for (const auto& [file, what] : {std::pair{config.output, "train: --out"},
-                                   std::pair{config.checkpoint, "train: checkpoint"},
-                                   std::pair{config.log, "train: log"}}) {
-    data::checkOutputFile(file, what);
-    for (const auto& stale : data::removeStaleTemporaries(file)) {
-      say("Removed " + stale.string() + " (left by a killed run)");
-    }
-  }
-  if (config.regressor == model::RegressorKind::kMlp) {
-    RsdConfig rsd = config.scr.rsd;
-    rsd.epochs = config.scr.epochs;
-    validateRsdConfig(rsd);
-  }
+  prepareOutputs(config, say);  // everything checkable without the encoder is checked before its passes
 
   // Data and labels. Unusable frames are skipped now, before K-means and the mean see them.
   TrainingSet set = TrainingSet::fromManifest(manifest);
@@ -118,45 +182,14 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     say("Skipped " + std::to_string(set.skipped.size()) + " unusable training frame(s) of " +
         std::to_string(set.frames.size() + set.skipped.size()) + " (warnings above name them)");
   }
-  if (set.frames.size() < config.classes) {
-    throw InputError(manifest.file.string() + ": " + std::to_string(set.frames.size()) + " training frames for " +
-                     std::to_string(config.classes) + " classes; use fewer classes (--classes)");
-  }
-  KMeansOptions km;
-  km.seed = 0;
-  km.what = manifest.file.string() + " training positions";
-  const bool hierarchical = config.hierarchical_k2 > 0;
-  if (hierarchical && !config.class_guidance) {
-    throw InputError("train: hierarchical classification needs the level-1 classifier (class guidance on)");
-  }
-  Clustering clusters;
-  HierarchicalClustering fine_clusters;
-  if (hierarchical) {
-    fine_clusters = kmeansHierarchical(set.positions(), static_cast<int>(config.classes),
-                                       static_cast<int>(config.hierarchical_k2), km);
-    clusters.centres = fine_clusters.level1_centres;
-    clusters.labels = fine_clusters.level1_labels;
-    say("Hierarchical K-means: " + std::to_string(config.classes) + " x " + std::to_string(config.hierarchical_k2) +
-        " clusters of " + std::to_string(set.frames.size()) + " training frames");
-  } else {
-    clusters = kmeans(set.positions(), static_cast<int>(config.classes), km);
-    say("K-means: " + std::to_string(config.classes) + " clusters of " + std::to_string(set.frames.size()) +
-        " training frames");
-  }
+  const SceneClusters labels = clusterTrainingFrames(set, config, manifest.file.string());
+  const Clustering& clusters = labels.clusters;
+  const bool hierarchical = labels.hierarchical;
+  say(labels.summary);
 
   // The model around the frozen encoder.
-  model::VoxelConfig voxels;
-  voxels.voxel_size = config.voxel_size.value_or(static_cast<float>(manifest.voxel_size));
-  voxels.flip_z = config.flip_z;
-  voxels.input = config.encoder_input;
-  if (!config.encoder_file.empty() && model::readEncoderInfo(config.encoder_file).voxels.input != voxels.input) {
-    throw InputError(config.encoder_file.string() + ": the encoder was made for input '" +
-                     model::encoderInputName(model::readEncoderInfo(config.encoder_file).voxels.input) +
-                     "', not '" + model::encoderInputName(voxels.input) + "' (--encoder-input)");
-  }
-  model::EncoderConfig encoder_config = config.encoder_config;
-  if (!config.encoder_file.empty()) encoder_config = model::readEncoderInfo(config.encoder_file).config;
-  config.encoder_config = encoder_config;
+  const model::VoxelConfig voxels = sceneVoxelConfig(config, manifest.voxel_size);
+  config.encoder_config = sceneEncoderConfig(config);
 
   // The checkpoint must be of these settings and this data; refused before any encoder pass.
   const nlohmann::json fingerprint = config.fingerprint();
@@ -169,45 +202,12 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     RsdSampler(rsd, std::vector<int>(clusters.labels.begin(), clusters.labels.end()), config.scr.seed + 8191)
         .restore(resumed->progress.rsd_state, config.checkpoint.string());
   }
-  model::ModelConfig mc = model::ModelConfig::released(encoder_config, config.classes);
-  mc.voxels = voxels;
-  mc.pooling = config.pooling;
-  mc.class_guidance = config.class_guidance;
-  mc.regressor_kind = config.regressor;
-  if (hierarchical) {
-    model::HierarchicalHeadConfig hc;
-    hc.in_features = mc.classifier.in_features;
-    hc.level1_classes = config.classes;
-    hc.classes = config.hierarchical_k2;
-    hc.hyper_hidden = config.fine_hyper_hidden;
-    hc.hidden = config.fine_hidden;
-    mc.hierarchy = hc;
-  }
-  if (config.coordinate_scale) {
-    mc.coordinate_scale = *config.coordinate_scale;
-  } else {
-    double sq = 0.0;
-    for (const Eigen::Vector3d& p : set.positions()) sq += p.squaredNorm();
-    mc.coordinate_scale = static_cast<float>(std::max(1.0, std::ceil(std::sqrt(sq / set.frames.size()))));
-  }
+  const model::ModelConfig mc = sceneModelConfig(config, config.encoder_config, voxels, set);
   config.features.coordinate_scale = mc.coordinate_scale;
   say("Regressor coordinate unit: " + std::to_string(mc.coordinate_scale) + " m");
   model::LightLocModel model(context, mc);
-  if (!config.encoder_file.empty()) model::loadEncoderWeights(config.encoder_file, model.encoder());
-  if (config.encoder_file.empty() && config.calibration_frames > 0) {
-    const double rms = encoderOutputRms(context, model.encoder(), set, voxels, config.calibration_frames);
-    const double norm = rms * std::sqrt(double(model.encoder().outChannels()));
-    if (norm > 0.0) model.encoder().scaleOutput(static_cast<float>(1.0 / norm));
-    char text[112];
-    std::snprintf(text, sizeof text, "Fresh encoder: descriptor RMS norm %.3g on %u frames, scaled to 1", norm,
-                  std::min<uint32_t>(config.calibration_frames, static_cast<uint32_t>(set.frames.size())));
-    say(text);
-  }
-  model.mean = set.mean;
-  for (uint32_t c = 0; c < config.classes; ++c) model.centres[c] = clusters.centres.row(c).transpose();
-  if (hierarchical) {
-    for (size_t c = 0; c < model.fine_centres.size(); ++c) model.fine_centres[c] = fine_clusters.centres.row(c).transpose();
-  }
+  const std::string initialised = initialiseSceneModel(context, model, config, set, voxels, labels);
+  if (!initialised.empty()) say(initialised);
 
   // Encoder passes.
   config.features.pooling = config.pooling;
@@ -257,31 +257,21 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   };
   SceneTrainingSummary summary;
 
+  EpochLoop loop{progress, checkpoint, events};
+  auto stopped = [&]() {
+    summary.seconds = secondsSince(start);
+    summary.log = log;
+    return summary;
+  };
+
   // SCG.
-  if (config.class_guidance) {
-    for (uint32_t e = progress.scg_next_epoch; e < config.scg.epochs; ++e) {
-      const ScgEpoch r = scg.runEpoch(e, [&](uint64_t done, uint64_t total, double loss) {
-        if (events.progress) events.progress("scg", e * total + done, config.scg.epochs * total, loss);
-      });
-      const nlohmann::json line = {{"epoch", e},          {"loss", r.loss}, {"accuracy", r.accuracy},
-                                   {"steps", r.steps},    {"lr", r.lr_end}, {"seconds", r.seconds}};
-      log["scg"].push_back(line);
-      progress.scg_next_epoch = e + 1;
-      progress.scg_steps = scg.stepsDone();
-      checkpoint();
-      if (events.epoch_done && !events.epoch_done("scg", line)) {
-        summary.seconds = secondsSince(start);
-        summary.log = log;
-        return summary;
-      }
-    }
-  }
+  if (config.class_guidance && !runScgEpochs(scg, config.scg.epochs, loop)) return stopped();
 
   // Part 2 of the hierarchical classification: once, after the whole of SCG (a resumed run whose
   // log has it finds the trained head in the checkpoint).
   if (hierarchical && !log.contains("fine")) {
     std::vector<int32_t> level2(features.pooled_frame.size());
-    for (size_t i = 0; i < level2.size(); ++i) level2[i] = fine_clusters.level2_labels[features.pooled_frame[i]];
+    for (size_t i = 0; i < level2.size(); ++i) level2[i] = labels.fine.level2_labels[features.pooled_frame[i]];
     const FineTrainingResult r = trainFineClassifier(
         context, model.classifier(), model.fineClassifier(), *features.pooled, std::move(level2), config.fine,
         [&](uint64_t done, uint64_t total, double loss) {
@@ -295,20 +285,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
 
   if (config.regressor == model::RegressorKind::kMemory) {
     // The scene memory: the cached descriptors with their targets (in metres) and frames' classes.
-    const auto start_memory = std::chrono::steady_clock::now();
-    const std::vector<float> descriptors = features.descriptors->download();
-    std::vector<float> coordinates = features.targets->download();
-    for (float& v : coordinates) v *= mc.coordinate_scale;
-    std::vector<uint32_t> row_class(features.descriptors->rows(), 0);
-    for (const CachedFrame& entry : features.cached) {
-      const auto cls = static_cast<uint32_t>(config.class_guidance ? clusters.labels[entry.frame] : 0);
-      for (uint64_t r = 0; r < entry.rows; ++r) row_class[entry.first_row + r] = cls;
-    }
-    model.memory = model::SceneMemory::build(model.encoder().outChannels(), config.classes, descriptors, coordinates,
-                                             row_class, config.memory_dims);
-    const double memory_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_memory).count();
-    log["memory"] = {{"rows", model.memory.rows()}, {"dims", model.memory.dims()}, {"seconds", memory_seconds}};
+    log["memory"] = buildSceneMemory(model, features, cachedRowClasses(features, labels, config.class_guidance), config);
     say("Scene memory: " + std::to_string(model.memory.rows()) + " voxels of " + std::to_string(set.frames.size()) +
         " frames x " + std::to_string(config.features.scr_passes) + " passes, " + std::to_string(model.memory.dims()) +
         " dims");
@@ -326,35 +303,8 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   }
 
   // SCR (the MLP regressor only).
-  if (config.regressor == model::RegressorKind::kMlp) scr.computeClassFeatures();
-  const uint64_t scr_total = scr.estimatedSteps(progress.scr_next_epoch);
-  uint64_t scr_done = 0;
-  for (uint32_t e = progress.scr_next_epoch; config.regressor == model::RegressorKind::kMlp && e < config.scr.epochs;
-       ++e) {
-    const ScrEpoch r = scr.runEpoch(e, [&](uint64_t, uint64_t, double loss) {
-      ++scr_done;
-      if (events.progress) events.progress("scr", std::min(scr_done, scr_total), scr_total, loss);
-    });
-    if (!r.rsd_message.empty()) say(r.rsd_message);
-    const nlohmann::json line = {{"epoch", e},
-                                 {"loss", r.loss},
-                                 {"frames", r.frames},
-                                 {"steps", r.steps},
-                                 {"rows", r.rows},
-                                 {"lr", r.lr_end},
-                                 {"seconds", r.seconds},
-                                 {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
-                                 {"rsd", r.rsd_message}};
-    log["scr"].push_back(line);
-    progress.scr_next_epoch = e + 1;
-    progress.scr_steps = scr.step().stepsDone();
-    progress.rsd_state = scr.rsd().state();
-    checkpoint();
-    if (events.epoch_done && !events.epoch_done("scr", line)) {
-      summary.seconds = secondsSince(start);
-      summary.log = log;
-      return summary;
-    }
+  if (config.regressor == model::RegressorKind::kMlp && !runScrEpochs(scr, config.scr.epochs, loop, say)) {
+    return stopped();
   }
 
   const double seconds = secondsSince(start);

@@ -13,7 +13,7 @@ lightloc_add_test(lightloc_backbone_tests
   GPU)
 # Training pipeline: the chunked row store and end-to-end scene training on a tiny simulated street.
 lightloc_add_test(lightloc_scene_training_tests
-  SOURCES row_store_test.cpp scene_training_test.cpp ../data/sim/sim_test_scene.cpp
+  SOURCES row_store_test.cpp scene_training_test.cpp scene_training_phases_test.cpp ../data/sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim
   GPU)
 # A model that localizes: the scene memory trained on a small simulated street (<= 120 s).
