@@ -43,8 +43,11 @@ slam::PositionMeasurement fusionMeasurement(const TrajectoryFrame& frame, Fusion
   const LocalizationResult& r = *frame.localization;
   if (kind == FusionMeasurementKind::kPose) {
     m.centre = r.sensor_to_world.translation();
-    m.confidence = r.map_overlap >= 0 ? r.map_overlap : r.confidence;
+    // The refinement's fitness where it ran: it separates right from wrong poses best (every
+    // right BALM pose refines to 0.77 or more, docs/localization.md); else the map overlap.
+    m.confidence = r.refine_fitness >= 0 ? r.refine_fitness : r.map_overlap >= 0 ? r.map_overlap : r.confidence;
     m.valid = r.ok();
+    if (m.valid) m.orientation = Eigen::Quaterniond(r.sensor_to_world.rotation());
   } else {
     // The classifier's output exists even when the pose solver failed.
     m.centre = r.hierarchical ? r.fine_centre : r.class_centre;
@@ -74,6 +77,7 @@ SequenceFusion fuseLocalizedSequence(const std::string& name, std::vector<Trajec
   std::vector<double> confidence;
   for (size_t i = 0; i < frames.size(); ++i) {
     out.measurements[i] = fusionMeasurement(frames[i], options.measurements);
+    if (!options.fuse_orientation) out.measurements[i].orientation.reset();
     out.centre_error[i] = (out.measurements[i].centre - truth[i].translation()).norm();
     confidence.push_back(out.measurements[i].confidence);
     out.measurements_above_gate += out.measurements[i].confidence >= options.fusion.kalman.min_confidence ? 1 : 0;

@@ -24,13 +24,17 @@ namespace lightloc::localize {
 // What the filter fuses with the odometry.
 enum class FusionMeasurementKind {
   kCentre,  // the (fine) cluster centre and the classifier's confidence: the paper's Sec. 3.2
-  kPose     // the localized position; confidence = map overlap (memory models) or the classifier's
+  kPose     // the localized pose (position and orientation); confidence = the refinement's fitness,
+            // else the map overlap (memory models), else the classifier's
 };
 
 struct SequenceFusionOptions {
   slam::FusionOptions fusion;
   FusionMeasurementKind measurements = FusionMeasurementKind::kCentre;
   std::optional<slam::DriftOptions> drift;  // added to the anchored odometry when set
+  // kPose: also fuse the localized orientation (false: position only, the orientation follows
+  // the odometry as in the paper's filter).
+  bool fuse_orientation = true;
 };
 
 // Everything the fusion of one sequence gives, one entry per frame in each vector.

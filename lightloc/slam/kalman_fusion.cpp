@@ -23,6 +23,10 @@ void validate(const KalmanOptions& o) {
   requireNonNegative(o.measurement_variance_scale, "measurement_variance_scale");
   requireNonNegative(o.max_innovation_m, "max_innovation_m");
   requireNonNegative(o.max_mahalanobis, "max_mahalanobis");
+  requireNonNegative(o.initial_orientation_variance, "initial_orientation_variance");
+  requireNonNegative(o.orientation_process_variance_per_metre, "orientation_process_variance_per_metre");
+  requireNonNegative(o.orientation_measurement_variance_scale, "orientation_measurement_variance_scale");
+  requireNonNegative(o.max_orientation_innovation_rad, "max_orientation_innovation_rad");
   if (!(o.min_measurement_variance > 0.0) || !std::isfinite(o.min_measurement_variance)) {
     throw InputError("KalmanOptions.min_measurement_variance must be finite and > 0");
   }
@@ -30,7 +34,9 @@ void validate(const KalmanOptions& o) {
     throw InputError("KalmanOptions.min_confidence must lie in [0, 1]");
   }
   if (!std::isfinite(o.initial_variance) || !std::isfinite(o.process_variance_per_metre) ||
-      !std::isfinite(o.process_variance_per_step) || !std::isfinite(o.measurement_variance_scale)) {
+      !std::isfinite(o.process_variance_per_step) || !std::isfinite(o.measurement_variance_scale) ||
+      !std::isfinite(o.initial_orientation_variance) || !std::isfinite(o.orientation_process_variance_per_metre) ||
+      !std::isfinite(o.orientation_measurement_variance_scale)) {
     throw InputError("KalmanOptions: variances must be finite");
   }
 }
@@ -45,7 +51,8 @@ KalmanFusion::KalmanFusion(const Eigen::Isometry3d& initial_pose, const KalmanOp
     : options_(options),
       position_(initial_pose.translation()),
       orientation_(initial_pose.rotation()),
-      covariance_(Eigen::Matrix3d::Identity() * options.initial_variance) {
+      covariance_(Eigen::Matrix3d::Identity() * options.initial_variance),
+      orientation_variance_(options.initial_orientation_variance) {
   validate(options_);
   requireFinitePose(initial_pose, "KalmanFusion: initial pose");
   orientation_.normalize();
@@ -58,6 +65,7 @@ void KalmanFusion::predict(const Eigen::Isometry3d& odom_delta) {
   orientation_ = (orientation_ * Eigen::Quaterniond(odom_delta.rotation())).normalized();
   covariance_ += Eigen::Matrix3d::Identity() *
                  (options_.process_variance_per_metre * distance + options_.process_variance_per_step);
+  orientation_variance_ += options_.orientation_process_variance_per_metre * distance;
 }
 
 UpdateResult KalmanFusion::update(const Eigen::Vector3d& z, double confidence) {
@@ -85,6 +93,26 @@ UpdateResult KalmanFusion::update(const Eigen::Vector3d& z, double confidence) {
   return UpdateResult::kApplied;
 }
 
+UpdateResult KalmanFusion::updateOrientation(const Eigen::Quaterniond& measured, double confidence) {
+  if (!(confidence >= 0.0 && confidence <= 1.0)) {
+    throw InputError("KalmanFusion::updateOrientation: confidence " + std::to_string(confidence) + " outside [0, 1]");
+  }
+  if (!measured.coeffs().allFinite() || measured.norm() < 0.5) {
+    throw InputError("KalmanFusion::updateOrientation: measured orientation is not a finite rotation");
+  }
+  if (confidence < options_.min_confidence) return UpdateResult::kLowConfidence;
+  const Eigen::Quaterniond q = measured.normalized();
+  if (orientation_.angularDistance(q) > options_.max_orientation_innovation_rad) {
+    return UpdateResult::kInnovationTooLarge;
+  }
+  const double v = std::max(options_.orientation_measurement_variance_scale * (1.0 - confidence),
+                            options_.min_measurement_variance);
+  const double gain = orientation_variance_ / (orientation_variance_ + v);
+  orientation_ = orientation_.slerp(gain, q).normalized();
+  orientation_variance_ *= 1.0 - gain;
+  return UpdateResult::kApplied;
+}
+
 Eigen::Isometry3d KalmanFusion::pose() const {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.linear() = orientation_.toRotationMatrix();
@@ -109,7 +137,9 @@ std::vector<Eigen::Isometry3d> fuseTrajectory(const std::vector<Eigen::Isometry3
     const PositionMeasurement& m = measurements[t];
     if (m.valid) {
       try {
-        filter.update(m.centre, m.confidence);
+        if (filter.update(m.centre, m.confidence) == UpdateResult::kApplied && m.orientation) {
+          filter.updateOrientation(*m.orientation, m.confidence);
+        }
       } catch (const InputError& e) {
         throw InputError("fuseTrajectory: measurement " + std::to_string(t) + ": " + e.what());
       }

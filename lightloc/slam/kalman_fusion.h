@@ -25,6 +25,13 @@ struct KalmanOptions {
   // (sqrt of e^T (P^ + V)^-1 e); an implausibly far centre is a misclassification.
   double max_innovation_m = std::numeric_limits<double>::infinity();
   double max_mahalanobis = std::numeric_limits<double>::infinity();
+  // Orientation, fused only from measurements that carry one (localized poses, not cluster
+  // centres): the same filter on the rotation error, isotropic, one variance [rad^2]. Without
+  // it a drifting odometry heading turns every predicted step the wrong way between measurements.
+  double initial_orientation_variance = 1e-2;
+  double orientation_process_variance_per_metre = 1e-5;
+  double orientation_measurement_variance_scale = 1e-3;  // V_r = scale * (1 - c), floored as V_t
+  double max_orientation_innovation_rad = std::numeric_limits<double>::infinity();
 };
 
 // Why update() did or did not apply a measurement.
@@ -44,18 +51,24 @@ class KalmanFusion {
   // Eq. 4-5: fuses a cluster-centre measurement z with confidence c in [0, 1]
   // (InputError outside it or for non-finite z); returns whether the gates let it through.
   UpdateResult update(const Eigen::Vector3d& z, double confidence);
+  // Fuses a measured orientation with confidence c: slerp towards it by the gain
+  // P_r / (P_r + V_r); InputError for c outside [0, 1] or a non-finite quaternion.
+  UpdateResult updateOrientation(const Eigen::Quaterniond& measured, double confidence);
 
   // The fused pose: filtered position, odometry-propagated orientation.
   Eigen::Isometry3d pose() const;
   // Current position estimate x and its covariance P.
   const Eigen::Vector3d& position() const { return position_; }
   const Eigen::Matrix3d& covariance() const { return covariance_; }
+  // Variance of the orientation estimate [rad^2].
+  double orientationVariance() const { return orientation_variance_; }
 
  private:
   KalmanOptions options_;
   Eigen::Vector3d position_;
   Eigen::Quaterniond orientation_;  // Renormalised after every step so that long runs stay rotations.
   Eigen::Matrix3d covariance_;
+  double orientation_variance_ = 0.0;
 };
 
 // One classifier output per frame: the predicted cluster centre and its confidence; frames
@@ -64,6 +77,8 @@ struct PositionMeasurement {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   double confidence = 0.0;
   bool valid = false;
+  // A localized pose's orientation (sensor to world), fused after an applied position update.
+  std::optional<Eigen::Quaterniond> orientation;
 };
 
 struct FusionOptions {
@@ -74,7 +89,7 @@ struct FusionOptions {
 };
 
 // Runs the filter over a whole sequence: predict with each odometry increment, then update with
-// that frame's measurement if valid. Returns one fused pose per odometry pose; throws InputError
+// that frame's measurement if valid (and its orientation, if it has one and the position passed). Returns one fused pose per odometry pose; throws InputError
 // when the sizes differ.
 std::vector<Eigen::Isometry3d> fuseTrajectory(const std::vector<Eigen::Isometry3d>& odometry,
                                               const std::vector<PositionMeasurement>& measurements,

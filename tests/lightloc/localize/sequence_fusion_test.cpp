@@ -82,6 +82,27 @@ TEST(SequenceFusion, MeasurementKindsAndFramesWithoutAResult) {
   EXPECT_FALSE(pose(2).valid);
   EXPECT_DOUBLE_EQ(pose(0).confidence, 0.8);  // the map overlap when there is one
   EXPECT_NEAR((pose(0).centre - d.truth[0].translation()).norm(), 0.3, 1e-9);
+  ASSERT_TRUE(pose(0).orientation.has_value());  // a pose carries its orientation, a centre none
+  EXPECT_TRUE(pose(0).orientation->isApprox(Eigen::Quaterniond(d.truth[0].rotation()), 1e-12));
+  EXPECT_FALSE(centre(0).orientation.has_value());
+  d.frames[0].localization->refined = true;
+  d.frames[0].localization->refine_fitness = 0.93;
+  EXPECT_DOUBLE_EQ(pose(0).confidence, 0.93);  // the refinement's fitness where it ran
+}
+
+TEST(SequenceFusion, LocalizedOrientationsCorrectADriftingHeading) {
+  const Drive d = drive(60);
+  SequenceFusionOptions options;
+  options.measurements = FusionMeasurementKind::kPose;
+  options.drift = slam::DriftOptions{0.01, 0.0};  // 10 mrad/m of heading
+  const SequenceFusion both = fuseLocalizedSequence("s", d.frames, d.truth, localOdometry(d.truth), options);
+  options.fuse_orientation = false;
+  const SequenceFusion position_only = fuseLocalizedSequence("s", d.frames, d.truth, localOdometry(d.truth), options);
+  EXPECT_FALSE(position_only.measurements[5].orientation.has_value());
+  // The poses are 0.3 m off in y: fusing their orientations keeps the fused track near that, the
+  // position-only filter lags behind a heading that turns 20 mrad per step.
+  EXPECT_LT(both.fused_mean_error_m, 0.5);
+  EXPECT_LT(both.fused_mean_error_m, position_only.fused_mean_error_m);
 }
 
 TEST(SequenceFusion, RefusesOdometryOfAnotherLength) {

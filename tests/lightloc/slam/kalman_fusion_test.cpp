@@ -168,5 +168,63 @@ TEST(KalmanFusion, ClusterCentresRemoveTheDriftOfAKilometreLoop) {
   EXPECT_LT(fused_error, 5.0);
 }
 
+TEST(KalmanFusion, OrientationUpdateSlerpsByTheHandComputedGain) {
+  KalmanOptions options;
+  options.initial_orientation_variance = 1e-2;
+  options.orientation_measurement_variance_scale = 2e-2;
+  KalmanFusion filter(Eigen::Isometry3d::Identity(), options);
+  // c = 0.5: V_r = 1e-2 = P_r, gain 1/2: half of a 0.4 rad yaw, and P_r halves.
+  const Eigen::Quaterniond measured(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+  EXPECT_EQ(filter.updateOrientation(measured, 0.5), UpdateResult::kApplied);
+  const Eigen::AngleAxisd fused(filter.pose().linear());
+  EXPECT_NEAR(fused.angle(), 0.2, 1e-12);
+  EXPECT_NEAR(std::abs(fused.axis().z()), 1.0, 1e-12);
+  EXPECT_NEAR(filter.orientationVariance(), 5e-3, 1e-15);
+  filter.predict(translation(10.0, 0.0, 0.0));  // the variance grows with the distance moved
+  EXPECT_NEAR(filter.orientationVariance(), 5e-3 + 10.0 * options.orientation_process_variance_per_metre, 1e-15);
+  // The gates and the checks of the position update apply.
+  options.max_orientation_innovation_rad = 0.1;
+  KalmanFusion gated(Eigen::Isometry3d::Identity(), options);
+  EXPECT_EQ(gated.updateOrientation(measured, 0.9), UpdateResult::kInnovationTooLarge);
+  EXPECT_TRUE(gated.pose().linear().isApprox(Eigen::Matrix3d::Identity()));
+  EXPECT_THROW(gated.updateOrientation(measured, 1.5), InputError);
+  EXPECT_THROW(gated.updateOrientation(Eigen::Quaterniond(std::nan(""), 0, 0, 0), 0.5), InputError);
+  options.orientation_process_variance_per_metre = -1.0;
+  EXPECT_THROW(KalmanFusion(Eigen::Isometry3d::Identity(), options), InputError);
+}
+
+// Localized poses (right to centimetres and tenths of a degree) fused with an odometry whose
+// heading drifts: position-only fusion keeps turning every predicted step the odometry's wrong
+// way, fusing the orientation too keeps the fused pose near the measurements.
+TEST(KalmanFusion, LocalizedOrientationsStopTheDriftingHeadingBetweenMeasurements) {
+  const auto truth = test::roundedRectangleLoop(400.0, 150.0, 30.0, 4.0);
+  DriftOptions drift;
+  drift.yaw_bias_per_metre = 2e-3;  // `lightloc fuse --drift 0.002,0.05`
+  drift.scale_error = 0.05;
+  drift.seed = 5;
+  const auto odometry = addDrift(truth, drift);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<PositionMeasurement> with_orientation(truth.size()), position_only(truth.size());
+  for (std::size_t t = 0; t < truth.size(); ++t) {
+    PositionMeasurement m;
+    m.centre = truth[t].translation() + 0.05 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    m.confidence = 0.9;
+    m.valid = t % 2 == 0;  // every second frame localized
+    position_only[t] = m;
+    m.orientation = Eigen::Quaterniond(truth[t].rotation()) *
+                    Eigen::Quaterniond(Eigen::AngleAxisd(0.002 * noise(rng), Eigen::Vector3d::UnitZ()));
+    with_orientation[t] = m;
+  }
+  const double only = meanPositionError(fuseTrajectory(odometry, position_only), truth);
+  const double both = meanPositionError(fuseTrajectory(odometry, with_orientation), truth);
+  std::printf("drifting heading (%.0f m loop): odometry %.2f m, position-only fusion %.2f m, with orientation %.2f m\n",
+              pathLength(truth), meanPositionError(odometry, truth), only, both);
+  // Measured: 3.47 m position-only, 0.20 m with orientation (the odometry's 5 % scale error on
+  // the frames between measurements is most of what is left).
+  EXPECT_LT(both, 0.4);
+  EXPECT_LT(both, 0.25 * only);  // far below what the drifting heading leaves
+}
+
 }  // namespace
 }  // namespace lightloc::slam

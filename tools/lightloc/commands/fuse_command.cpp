@@ -38,6 +38,7 @@ struct FuseArgs {
   std::string model, odometry, out, drift;
   double gate = 0.0;
   double process_per_metre = 0.05;
+  bool position_only = false;          // --measurements pose: do not fuse the localized orientation
   std::string measurements = "centre";  // what the filter fuses: cluster centres (the paper) or poses
 };
 
@@ -133,6 +134,7 @@ int runFuse(const FuseArgs& args) {
   options.drift = drift;
   options.measurements =
       args.measurements == "pose" ? localize::FusionMeasurementKind::kPose : localize::FusionMeasurementKind::kCentre;
+  options.fuse_orientation = !args.position_only;
   for (const data::SequenceSpec& spec : specs) {
     const localize::SelectedFrames selected = localize::selectFrames(data::openSequence(spec), {});
     std::vector<Eigen::Isometry3d> odometry;
@@ -207,8 +209,12 @@ std::function<int()> setupFuse(CLI::App& app) {
                  "Add artificial drift to the odometry (demonstrations): YAW_PER_METRE[,SCALE_ERROR], e.g. 0.002,0.05");
   app.add_option("--measurements", args->measurements,
                  "What the filter fuses with the odometry: centre (the classifier's cluster centre and confidence, the "
-                 "paper's Sec. 3.2) or pose (the localized position, confidence = its map overlap for memory models)")
+                 "paper's Sec. 3.2) or pose (the localized position and orientation, confidence = the refinement's "
+                 "fitness, else the map overlap for memory models)")
       ->capture_default_str()->check(CLI::IsMember({"centre", "pose"}));
+  app.add_flag("--position-only", args->position_only,
+               "With --measurements pose: fuse the position only, the orientation follows the odometry (the paper's "
+               "filter)");
   app.add_option("--gate", args->gate, "Skip measurements with a confidence below this")->capture_default_str();
   app.add_option("--process-noise", args->process_per_metre, "Process variance per metre of motion [m^2/m]")
       ->capture_default_str();
