@@ -34,31 +34,24 @@ Allocator::~Allocator() {
 }
 
 uint32_t Allocator::chooseType(uint32_t type_bits, MemoryUsage usage) const {
-  const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-  std::vector<VkMemoryPropertyFlags> wanted;
-  if (usage == MemoryUsage::Device) {
-    // Mapped device memory is read by the host on every download: prefer a cached type (Mali and
-    // Adreno also offer uncached ones, slow for the CPU to read).
-    if (device_mapped_) wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
-    if (device_mapped_) wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | host);
-    wanted.push_back(VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  } else {
-    wanted.push_back(host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT);
-    wanted.push_back(host);
+  const uint32_t type = chooseMemoryType(props_, type_bits, usage, device_mapped_);
+  if (type == UINT32_MAX) {
+    throw DeviceError("no suitable Vulkan memory type for " +
+                      std::string(usage == MemoryUsage::Device ? "device" : "staging") + " memory");
   }
-  for (VkMemoryPropertyFlags flags : wanted) {
-    for (uint32_t t = 0; t < props_.memoryTypeCount; ++t) {
-      if ((type_bits & (1u << t)) && (props_.memoryTypes[t].propertyFlags & flags) == flags) return t;
-    }
-  }
-  throw DeviceError("no suitable Vulkan memory type for " +
-                    std::string(usage == MemoryUsage::Device ? "device" : "staging") + " memory");
+  return type;
 }
 
 int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name) {
   VkMemoryAllocateInfo info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   info.allocationSize = size;
   info.memoryTypeIndex = type;
+  if (memory_objects_ >= description_.limits.max_memory_allocation_count) {
+    throw DeviceError("tensor '" + name + "' needs a new memory block of " + mib(size) + ", but the device allows " +
+                      std::to_string(description_.limits.max_memory_allocation_count) +
+                      " memory allocations (maxMemoryAllocationCount) and all are in use (" + mib(in_use_) +
+                      " handed out)");
+  }
   Block b;
   VkResult r = vkAllocateMemory(device_, &info, nullptr, &b.memory);
   if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY) {
@@ -73,6 +66,7 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   b.type = type;
   b.dedicated = dedicated;
   b.free[0] = size;
+  ++memory_objects_;
   blocks_.push_back(std::move(b));
   return static_cast<int>(blocks_.size() - 1);
 }
@@ -132,6 +126,7 @@ void Allocator::release(const Allocation& a) {
     if (b.mapped) vkUnmapMemory(device_, b.memory);
     vkFreeMemory(device_, b.memory, nullptr);
     b = Block{};
+    --memory_objects_;
     return;
   }
   auto [it, inserted] = b.free.emplace(a.offset, a.size);
@@ -153,6 +148,11 @@ void Allocator::release(const Allocation& a) {
 uint64_t Allocator::bytesInUse() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return in_use_;
+}
+
+uint32_t Allocator::memoryObjects() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return memory_objects_;
 }
 
 }  // namespace lightloc::rt

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "runtime/device_info.h"
+#include "runtime/memory_types.h"
 
 #include <vulkan/vulkan.h>
 
@@ -14,11 +15,6 @@
 #include <vector>
 
 namespace lightloc::rt {
-
-enum class MemoryUsage {
-  Device,   // tensors: device-local (host-visible too on unified-memory devices)
-  Staging,  // host-visible transfer memory for devices whose device memory is not mappable
-};
 
 // One range handed out by the Allocator; the Allocator owns the memory.
 struct Allocation {
@@ -46,6 +42,9 @@ class Allocator {
   bool deviceMemoryIsMapped() const { return device_mapped_; }
   // Bytes currently handed out.
   uint64_t bytesInUse() const;
+  // VkDeviceMemory objects currently allocated (blocks and dedicated ranges), which the device
+  // caps at maxMemoryAllocationCount.
+  uint32_t memoryObjects() const;
 
  private:
   struct Block {
@@ -66,6 +65,7 @@ class Allocator {
   std::vector<Block> blocks_;
   mutable std::mutex mutex_;
   uint64_t in_use_ = 0;
+  uint32_t memory_objects_ = 0;
 };
 
 }  // namespace lightloc::rt

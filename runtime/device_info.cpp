@@ -101,6 +101,7 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   d.limits.min_storage_offset_alignment = l.minStorageBufferOffsetAlignment;
   d.limits.timestamp_period_ns = l.timestampComputeAndGraphics ? l.timestampPeriod : 0.0f;
   d.limits.max_memory_allocation = m3.maxMemoryAllocationSize;
+  d.limits.max_memory_allocation_count = l.maxMemoryAllocationCount;
 
   VkPhysicalDeviceMemoryProperties mem;
   vkGetPhysicalDeviceMemoryProperties(physical, &mem);

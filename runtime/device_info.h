@@ -14,6 +14,7 @@ struct DeviceLimits {
   uint64_t max_storage_buffer_range = 0;   // bytes of one storage-buffer binding (128 MiB on lavapipe)
   uint64_t max_texel_buffer_elements = 0;  // texels of one texel-buffer binding
   uint64_t max_memory_allocation = 0;      // bytes of one VkDeviceMemory
+  uint32_t max_memory_allocation_count = UINT32_MAX;  // live VkDeviceMemory objects (4,096 on many drivers)
   uint64_t device_local_bytes = 0;         // size of the largest device-local heap
   uint32_t max_workgroup_count[3] = {0, 0, 0};
   uint32_t max_workgroup_invocations = 0;

@@ -1,3 +1,7 @@
+# The memory-type choice on memory layouts of devices not at hand: a pure function, no device.
+lightloc_add_test(lightloc_runtime_cpu_test
+  SOURCES memory_types_test.cpp
+  LIBS lightloc_runtime)
 lightloc_add_test(lightloc_runtime_test
   SOURCES context_test.cpp allocator_test.cpp
   LIBS lightloc_ops

@@ -2,6 +2,7 @@
 #include "runtime/allocator.h"
 
 #include "runtime/context.h"
+#include "runtime/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>
@@ -60,6 +61,33 @@ TEST_F(AllocatorTest, LargeRequestsGetDedicatedMemory) {
     EXPECT_EQ(a.mapped, nullptr) << context().description().name;
   }
   alloc.release(a);
+}
+
+TEST_F(AllocatorTest, RefusesANewBlockBeyondMaxMemoryAllocationCountNamingTheTensor) {
+  // An allocator of its own on the same device whose description allows two memory objects.
+  DeviceDescription description = context().description();
+  description.limits.max_memory_allocation_count = 2;
+  Allocator alloc(context().device(), context().physicalDevice(), description);
+  VkMemoryRequirements req{};
+  req.alignment = 256;
+  req.memoryTypeBits = ~0u;
+  req.size = 40ull << 20;  // dedicated: one memory object each
+  const Allocation a = alloc.allocate(req, MemoryUsage::Device, "first");
+  const Allocation b = alloc.allocate(req, MemoryUsage::Device, "second");
+  EXPECT_EQ(alloc.memoryObjects(), 2u);
+  try {
+    alloc.allocate(req, MemoryUsage::Device, "encoder.res3.weights");
+    FAIL() << "a third memory object was allocated";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("'encoder.res3.weights'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("maxMemoryAllocationCount"), std::string::npos) << e.what();
+  }
+  alloc.release(a);  // a dedicated range frees its memory object: room again
+  EXPECT_EQ(alloc.memoryObjects(), 1u);
+  const Allocation c = alloc.allocate(req, MemoryUsage::Device, "third");
+  alloc.release(b);
+  alloc.release(c);
+  EXPECT_EQ(alloc.memoryObjects(), 0u);
 }
 
 }  // namespace
