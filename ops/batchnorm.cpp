@@ -82,8 +82,8 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
   kinds.insert(kinds.end(), outs.size(), K::Storage);
   const rt::Pipeline& pipe = ctx.pipelines().get({shader, kinds, sizeof(ReduceParams), {kWorkgroup}});
   const uint64_t chunks = (x.rows() + kRowsPerChunk - 1) / kRowsPerChunk;
-  std::vector<std::shared_ptr<Tensor>> partials;
-  for (Tensor* out : outs) partials.push_back(std::make_shared<Tensor>(ctx, out->name() + ".partial", chunks, x.cols()));
+  std::vector<Tensor> partials;
+  for (Tensor* out : outs) partials.emplace_back(ctx, out->name() + ".partial", chunks, x.cols());
   const uint64_t step = std::max<uint64_t>(rowsPerDispatch(ctx, x.stride()) / kRowsPerChunk, 1) * kRowsPerChunk;
   const uint64_t groups_x = (x.stride() / 4 + kWorkgroup - 1) / kWorkgroup;
   for (uint64_t r0 = 0; r0 < x.rows(); r0 += step) {
@@ -93,12 +93,11 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
     std::vector<rt::BufferView> views;
     for (const Tensor* t : row_inputs) views.push_back(t->rowView(r0, n));
     for (const Tensor* t : whole_inputs) views.push_back(t->view());
-    for (auto& partial : partials) views.push_back(partial->rowView(r0 / kRowsPerChunk, n_chunks));
+    for (auto& partial : partials) views.push_back(partial.rowView(r0 / kRowsPerChunk, n_chunks));
     stream.dispatch(pipe, views, &params, groups_x, n_chunks, shader);
   }
   for (size_t i = 0; i < outs.size(); ++i) {
-    sumColumns(stream, *partials[i], *outs[i]);
-    stream.keepAlive(partials[i]);
+    sumColumns(stream, partials[i], *outs[i]);
   }
 }
 
@@ -167,15 +166,13 @@ void batchNormTrainForward(rt::Stream& stream, BatchNorm1d& bn, const Tensor& x,
   if (!saved.stats.defined() || saved.stats.rows() != 4 || saved.stats.cols() != x.cols()) {
     saved.stats = Tensor(ctx, bn.gamma.name() + ".saved_stats", 4, x.cols());
   }
-  auto sum = std::make_shared<Tensor>(ctx, bn.gamma.name() + ".batch_sum", 1, x.cols());
-  auto sq_sum = std::make_shared<Tensor>(ctx, bn.gamma.name() + ".batch_sq_sum", 1, x.cols());
+  Tensor sum(ctx, bn.gamma.name() + ".batch_sum", 1, x.cols());
+  Tensor sq_sum(ctx, bn.gamma.name() + ".batch_sq_sum", 1, x.cols());
   const float inv_count = 1.0f / float(x.rows());
-  columnSums(stream, "batchnorm_sum", {&x}, {}, {sum.get()}, inv_count);
-  columnSums(stream, "batchnorm_centered_squares", {&x}, {sum.get()}, {sq_sum.get()}, inv_count);
-  finalize(stream, bn, sum.get(), sq_sum.get(), x.rows(), true, saved.stats);
+  columnSums(stream, "batchnorm_sum", {&x}, {}, {&sum}, inv_count);
+  columnSums(stream, "batchnorm_centered_squares", {&x}, {&sum}, {&sq_sum}, inv_count);
+  finalize(stream, bn, &sum, &sq_sum, x.rows(), true, saved.stats);
   apply(stream, x, saved.stats, nullptr, nullptr, nullptr, y, relu);
-  stream.keepAlive(sum);
-  stream.keepAlive(sq_sum);
 }
 
 void batchNormInferForward(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& x, Tensor& y, bool relu) {
@@ -183,10 +180,9 @@ void batchNormInferForward(rt::Stream& stream, const BatchNorm1d& bn, const Tens
   checkLayer("batchNormInferForward", bn, x.cols());
   requireSameShape("batchNormInferForward", x, y);
   if (x.rows() == 0) return;
-  auto stats = std::make_shared<Tensor>(x.context(), bn.gamma.name() + ".inference_stats", 4, x.cols());
-  finalize(stream, bn, nullptr, nullptr, x.rows(), false, *stats);
-  apply(stream, x, *stats, nullptr, nullptr, nullptr, y, relu);
-  stream.keepAlive(stats);
+  Tensor stats(x.context(), bn.gamma.name() + ".inference_stats", 4, x.cols());
+  finalize(stream, bn, nullptr, nullptr, x.rows(), false, stats);
+  apply(stream, x, stats, nullptr, nullptr, nullptr, y, relu);
 }
 
 void batchNormBackward(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& x, const BatchNormSaved& saved,
@@ -204,11 +200,11 @@ void batchNormBackward(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& 
   if (x.rows() == 0) return;
   rt::Context& ctx = x.context();
   // The batch's sum(dy) and sum(dy * xhat) are dbeta and dgamma, and dX needs them unaccumulated.
-  auto grad_sum = std::make_shared<Tensor>(ctx, bn.beta.name() + ".batch_grad", 1, x.cols());
-  auto grad_dot = std::make_shared<Tensor>(ctx, bn.gamma.name() + ".batch_grad", 1, x.cols());
-  columnSums(stream, "batchnorm_grad_sums", {&x, &dy}, {&saved.stats}, {grad_sum.get(), grad_dot.get()}, 0.0f);
-  if (grads.input) apply(stream, x, saved.stats, &dy, grad_sum.get(), grad_dot.get(), *grads.input, false);
-  for (auto [target, batch] : {std::pair{grads.beta, grad_sum.get()}, std::pair{grads.gamma, grad_dot.get()}}) {
+  Tensor grad_sum(ctx, bn.beta.name() + ".batch_grad", 1, x.cols());
+  Tensor grad_dot(ctx, bn.gamma.name() + ".batch_grad", 1, x.cols());
+  columnSums(stream, "batchnorm_grad_sums", {&x, &dy}, {&saved.stats}, {&grad_sum, &grad_dot}, 0.0f);
+  if (grads.input) apply(stream, x, saved.stats, &dy, &grad_sum, &grad_dot, *grads.input, false);
+  for (auto [target, batch] : {std::pair{grads.beta, &grad_sum}, std::pair{grads.gamma, &grad_dot}}) {
     if (!target) continue;
     if (grads.accumulate_params) {
       add(stream, *target, *batch, *target);
@@ -216,8 +212,6 @@ void batchNormBackward(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& 
       copy(stream, *batch, *target);
     }
   }
-  stream.keepAlive(grad_sum);
-  stream.keepAlive(grad_dot);
 }
 
 void foldBatchNorm(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& weight, const Tensor* bias,

@@ -76,8 +76,7 @@ void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels
     throw Error("crossEntropy: logits " + describe(logits) + " have too many rows");
   }
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * kPartialBytes, logits.name() + ".ce_partials");
-  stream.keepAlive(scratch);
-  const rt::BufferView partial_view{scratch.get(), 0, partials * kPartialBytes};
+  const rt::BufferView partial_view{scratch, 0, partials * kPartialBytes};
   CrossEntropyParams params{static_cast<uint32_t>(logits.rows()), static_cast<uint32_t>(logits.cols()),
                             static_cast<uint32_t>(logits.stride() / 4), static_cast<uint32_t>(per),
                             static_cast<uint32_t>(partials), grad_logits ? 1u : 0u, label_smoothing};

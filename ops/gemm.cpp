@@ -114,13 +114,11 @@ void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
   const uint64_t kc = transposedChunkRows(d, limit_storage);
   if (d.k > kc && e.relu) throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");
   Tensor scratch(ctx, c.name() + ".tn_transposed", d.m, std::min(kc, d.k));
-  stream.keepAlive(std::make_shared<Tensor>(scratch));
   GemmOptions nn = options;
   nn.tiles = {0, 0};
   for (uint64_t k0 = 0; k0 < d.k; k0 += kc) {
     const uint64_t rows = std::min(kc, d.k - k0);
     Tensor at = rows == scratch.cols() ? scratch : Tensor(ctx, c.name() + ".tn_transposed_tail", d.m, rows);
-    if (rows != scratch.cols()) stream.keepAlive(std::make_shared<Tensor>(at));
     transpose(stream, a.rowSlice(k0, rows), at);
     GemmEpilogue chunk = e;
     if (k0 > 0) chunk = {nullptr, false, true, e.mask, e.a_sums};  // bias and the caller's accumulate apply once

@@ -53,8 +53,7 @@ void l1Loss(rt::Stream& stream, const Tensor& pred, const Tensor& target, Tensor
   const uint64_t partials = (pred.rows() + per - 1) / per;
   if ((partials + sg - 1) / sg > kLossLoopBudget) throw Error("l1Loss: " + describe(pred) + " has too many rows");
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * 4, pred.name() + ".l1_partials");
-  stream.keepAlive(scratch);
-  const rt::BufferView partial_view{scratch.get(), 0, partials * 4};
+  const rt::BufferView partial_view{scratch, 0, partials * 4};
   L1LossParams params{static_cast<uint32_t>(pred.rows()), static_cast<uint32_t>(pred.cols()),
                       static_cast<uint32_t>(pred.stride() / 4), static_cast<uint32_t>(per),
                       static_cast<uint32_t>(partials), grad_pred ? 1u : 0u};

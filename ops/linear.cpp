@@ -70,10 +70,9 @@ void linearBackward(rt::Stream& stream, const Tensor& x, const Tensor& weight, c
       return;
     }
     // sumColumns overwrites its output: sum into a temporary, then add.
-    auto batch = std::make_shared<Tensor>(dy.context(), grads.bias->name() + ".batch", 1, weight.rows());
-    sumColumns(stream, dy, *batch);
-    add(stream, *grads.bias, *batch, *grads.bias);
-    stream.keepAlive(batch);
+    Tensor batch(dy.context(), grads.bias->name() + ".batch", 1, weight.rows());
+    sumColumns(stream, dy, batch);
+    add(stream, *grads.bias, batch, *grads.bias);
   }
 }
 

@@ -54,7 +54,6 @@ void sumColumns(rt::Stream& stream, const Tensor& in, Tensor& out) {
     ReduceColsParams params{static_cast<uint32_t>(current.rows()), static_cast<uint32_t>(stride4), kRowsPerChunk};
     stream.dispatch(p, {current.view(), target.view()}, &params, groups_x, chunks, "sum_columns");
     if (chunks == 1) break;
-    stream.keepAlive(std::make_shared<Tensor>(target));  // partial sums live until the submit
     current = target;
   }
 }

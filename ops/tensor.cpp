@@ -41,7 +41,7 @@ rt::Context& Tensor::context() const {
 
 rt::BufferView Tensor::view() const {
   if (!buffer_) throw Error("use of an undefined tensor");
-  return {buffer_.get(), offset_, bytes()};
+  return {buffer_, offset_, bytes()};
 }
 
 rt::BufferView Tensor::rowView(uint64_t first, uint64_t count) const {
@@ -50,7 +50,7 @@ rt::BufferView Tensor::rowView(uint64_t first, uint64_t count) const {
     throw Error("rows [" + std::to_string(first) + ", " + std::to_string(first + count) + ") are outside tensor '" +
                 name() + "' with " + std::to_string(rows_) + " rows");
   }
-  return {buffer_.get(), offset_ + first * stride_ * 4, count * stride_ * 4};
+  return {buffer_, offset_ + first * stride_ * 4, count * stride_ * 4};
 }
 
 Tensor Tensor::rowSlice(uint64_t first, uint64_t count) const {

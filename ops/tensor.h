@@ -2,7 +2,8 @@
 // multiple of 4 floats so that shaders read rows as vec4 texels. INVARIANT: padding columns are
 // always zero (uploads write them, every kernel stores zeros there), so kernels may read whole
 // vec4s without reading garbage. Vectors are 1 x n. The tensor owns its buffer, shared with its
-// copies and views (rowSlice, subTensor), so a view keeps the memory alive.
+// copies and views (rowSlice, subTensor) and with the BufferViews it hands out, so a view or a
+// stream that recorded one keeps the memory alive.
 #pragma once
 
 #include "runtime/buffer.h"
@@ -47,7 +48,8 @@ class Tensor {
   const std::string& name() const;
   rt::Context& context() const;
 
-  // The whole tensor as a binding.
+  // The whole tensor as a binding; the view shares the buffer, so a stream that records it keeps
+  // the memory alive until that submit completes (runtime/stream.h).
   rt::BufferView view() const;
   // Rows [first, first + count) as a binding (for chunked dispatches).
   rt::BufferView rowView(uint64_t first, uint64_t count) const;
@@ -60,8 +62,9 @@ class Tensor {
   Tensor subTensor(uint64_t first_element, uint64_t rows, uint64_t cols) const;
   // True when this tensor covers only part of its buffer (a rowSlice or subTensor view).
   bool isPartialView() const;
-  // Tensor handles (copies and views, this one included) sharing this tensor's buffer; 0 when
-  // undefined. ParameterArena uses it to refuse memory that another object also holds.
+  // Tensor handles (copies and views, this one included) sharing this tensor's buffer, plus a
+  // stream's hold while a recording that binds it has not completed; 0 when undefined.
+  // ParameterArena uses it to refuse memory that another object also holds.
   long memoryHandles() const { return buffer_.use_count(); }
 
   // Uploads rows * cols floats (row-major, unpadded); synchronous.

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <tuple>
@@ -46,11 +47,29 @@ class Buffer {
   std::map<std::tuple<VkFormat, uint64_t, uint64_t>, VkBufferView> views_;
 };
 
-// A byte range of a Buffer; the Buffer must outlive the view and any stream that uses it.
+// A byte range of a Buffer that shares ownership of it: a Stream that records the view holds the
+// owner until the submit that uses it has completed, so the caller may drop its tensors right
+// after recording (runtime/stream.h). `buffer` is the raw handle the stream binds; `owner` is
+// null only for a borrowed() view, whose Buffer the caller keeps alive itself.
 struct BufferView {
   Buffer* buffer = nullptr;
   uint64_t offset = 0;
   uint64_t size = 0;
+  std::shared_ptr<Buffer> owner;
+
+  BufferView() = default;
+  // A view of [offset, offset + size) of `buffer`, sharing its ownership.
+  BufferView(std::shared_ptr<Buffer> buffer_owner, uint64_t view_offset, uint64_t view_size)
+      : buffer(buffer_owner.get()), offset(view_offset), size(view_size), owner(std::move(buffer_owner)) {}
+  // A view that does not own `buffer` (for a Buffer that is not held by a shared_ptr): the caller
+  // keeps the Buffer alive until every submit that uses the view has completed.
+  static BufferView borrowed(Buffer& buffer, uint64_t offset, uint64_t size) {
+    BufferView v;
+    v.buffer = &buffer;
+    v.offset = offset;
+    v.size = size;
+    return v;
+  }
 
   // The name of the underlying buffer, for error messages.
   const std::string& name() const { return buffer->name(); }

@@ -35,8 +35,15 @@ Stream::Stream(Context& context) : context_(context), timing_(environment().prof
 
 Stream::~Stream() {
   VkDevice dev = context_.device();
-  if (recording_) vkEndCommandBuffer(cmd_);  // recorded but never submitted: discard
-  keep_alive_.clear();
+  if (in_flight_) {
+    // A wait that failed left a submit pending: its buffers must outlive it. A destructor cannot
+    // throw, so a second failure (a lost device, where nothing runs any more) is only reported.
+    const VkResult r = vkWaitForFences(dev, 1, &fence_, VK_TRUE, UINT64_MAX);
+    if (r != VK_SUCCESS) std::fprintf(stderr, "[lightloc] ~Stream: vkWaitForFences failed: %s\n", vkResultName(r));
+  }
+  // Nothing of this stream runs on the device now; a recording never submitted is freed with the
+  // pool (only a pending command buffer blocks vkDestroyCommandPool).
+  owners_.clear();
   for (VkDescriptorPool p : descriptor_pools_) vkDestroyDescriptorPool(dev, p, nullptr);
   if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
   vkDestroyFence(dev, fence_, nullptr);
@@ -45,6 +52,7 @@ Stream::~Stream() {
 
 void Stream::begin() {
   if (recording_) return;
+  waitInFlight();  // the last submit's wait failed: finish it before reusing its command buffer
   VkCommandBufferBeginInfo info{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   LL_VK_CHECK(vkBeginCommandBuffer(cmd_, &info));
@@ -62,6 +70,33 @@ void Stream::begin() {
     }
     vkCmdResetQueryPool(cmd_, query_pool_, 0, query_capacity_);
   }
+}
+
+void Stream::retain(const BufferView& view) {
+  if (!view.owner) return;  // a borrowed view: its caller keeps the buffer alive (runtime/buffer.h)
+  if (view.owner.get() != view.buffer) throw Error("view of tensor '" + view.name() + "' owns another buffer");
+  owners_.try_emplace(view.buffer, view.owner);  // once per buffer, however many commands use it
+}
+
+void Stream::waitInFlight() {
+  if (!in_flight_) return;
+  LL_VK_CHECK(vkWaitForFences(context_.device(), 1, &fence_, VK_TRUE, UINT64_MAX));
+  in_flight_ = false;
+  owners_.clear();  // the submit has completed: nothing on the device uses its buffers any more
+  LL_VK_CHECK(vkResetFences(context_.device(), 1, &fence_));
+  LL_VK_CHECK(vkResetCommandBuffer(cmd_, 0));
+  for (VkDescriptorPool p : descriptor_pools_) LL_VK_CHECK(vkResetDescriptorPool(context_.device(), p, 0));
+  current_pool_ = 0;
+}
+
+void Stream::discardRecording() noexcept {
+  // The recording never reached the queue, so nothing on the device uses its buffers. The command
+  // buffer is reset by the next vkBeginCommandBuffer (the pool allows it) and the descriptor
+  // pools by the next completed submit.
+  recording_ = false;
+  owners_.clear();
+  pending_timings_.clear();
+  pending_dispatches_ = 0;
 }
 
 void Stream::barrierIfNeeded() {
@@ -155,6 +190,7 @@ void Stream::dispatch(const Pipeline& pipeline, const std::vector<BufferView>& b
   }
 
   begin();
+  for (const BufferView& v : bindings) retain(v);
   VkDescriptorSet set = allocateSet(pipeline.set_layout);
   std::vector<VkWriteDescriptorSet> writes(bindings.size());
   std::vector<VkDescriptorBufferInfo> infos(bindings.size());
@@ -211,6 +247,8 @@ void Stream::copy(const BufferView& src, const BufferView& dst) {
   const uint64_t bytes = std::min(src.size, dst.size);
   if (bytes == 0) return;
   begin();
+  retain(src);
+  retain(dst);
   barrierIfNeeded();
   VkBufferCopy region{src.offset, dst.offset, bytes};
   vkCmdCopyBuffer(cmd_, src.buffer->handle(), dst.buffer->handle(), 1, &region);
@@ -220,6 +258,7 @@ void Stream::copy(const BufferView& src, const BufferView& dst) {
 void Stream::fill(const BufferView& dst, uint32_t value) {
   if (dst.size == 0) return;
   begin();
+  retain(dst);
   barrierIfNeeded();
   vkCmdFillBuffer(cmd_, dst.buffer->handle(), dst.offset, dst.size / 4 * 4, value);
   needs_barrier_ = true;
@@ -227,29 +266,45 @@ void Stream::fill(const BufferView& dst, uint32_t value) {
 
 void Stream::submitAndWait() {
   last_timings_.clear();
-  if (!recording_) return;
+  if (!recording_) {
+    waitInFlight();  // a submit whose wait failed before: this call waits for it again
+    return;
+  }
   VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   to_host.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
   vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                        VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
-  LL_VK_CHECK(vkEndCommandBuffer(cmd_));
+  const VkResult ended = vkEndCommandBuffer(cmd_);
+  if (ended != VK_SUCCESS) {
+    discardRecording();
+    checkVk(ended, "vkEndCommandBuffer");
+  }
   recording_ = false;
   VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   submit.commandBufferCount = 1;
   submit.pCommandBuffers = &cmd_;
+  VkResult submitted = VK_SUCCESS;
   {
     std::lock_guard<std::mutex> lock(context_.queueMutex());
-    LL_VK_CHECK(vkQueueSubmit(context_.queue(), 1, &submit, fence_));
+    submitted = vkQueueSubmit(context_.queue(), 1, &submit, fence_);
   }
-  LL_VK_CHECK(vkWaitForFences(context_.device(), 1, &fence_, VK_TRUE, UINT64_MAX));
-  LL_VK_CHECK(vkResetFences(context_.device(), 1, &fence_));
-  LL_VK_CHECK(vkResetCommandBuffer(cmd_, 0));
-  for (VkDescriptorPool p : descriptor_pools_) LL_VK_CHECK(vkResetDescriptorPool(context_.device(), p, 0));
-  current_pool_ = 0;
+  if (submitted != VK_SUCCESS) {
+    discardRecording();
+    checkVk(submitted, "vkQueueSubmit");
+  }
+  // From here until the fence wait succeeds the device may use the retained buffers.
+  in_flight_ = true;
+  try {
+    waitInFlight();
+  } catch (...) {
+    // The buffers stay held: begin(), the next submitAndWait() or the destructor waits again.
+    pending_timings_.clear();
+    pending_dispatches_ = 0;
+    throw;
+  }
   ++total_submits_;
   pending_dispatches_ = 0;
-  keep_alive_.clear();
 
   if (!pending_timings_.empty()) {
     std::vector<uint64_t> stamps(2 * pending_timings_.size());

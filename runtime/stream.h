@@ -4,6 +4,10 @@
 // transfer reads and writes), so recorded commands behave as if run one after another; a final
 // barrier makes results visible to the host when submitAndWait() returns. Barriers cost nothing
 // on lavapipe and little elsewhere; dependent dispatches are the norm in training anyway.
+// LIFETIMES: the stream owns them. Every view it binds, copies or fills shares ownership of its
+// buffer (runtime/buffer.h); the stream keeps one owner per buffer until the submit that uses it
+// has completed (the fence wait in submitAndWait(), or the destructor), so callers may drop
+// their tensors right after recording.
 #pragma once
 
 #include "runtime/buffer.h"
@@ -15,6 +19,7 @@
 #include <initializer_list>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 namespace lightloc::rt {
@@ -58,9 +63,9 @@ class Stream {
   // LIGHTLOC_PROFILE is on. The stream can then record again.
   void submitAndWait();
 
-  // Keeps `resource` (e.g. a temporary tensor used by recorded commands) alive until the next
-  // submitAndWait() has finished.
-  void keepAlive(std::shared_ptr<void> resource) { keep_alive_.push_back(std::move(resource)); }
+  // Buffers the stream holds for commands recorded or submitted and not yet completed (one per
+  // buffer, however many commands use it; tests and leak hunts read it).
+  size_t retainedBuffers() const { return owners_.size(); }
 
   // Turns GPU timestamps on or off for later dispatches (benchmarks use this).
   void enableTiming(bool on) { timing_ = on; }
@@ -78,6 +83,9 @@ class Stream {
   void barrierIfNeeded();
   VkDescriptorSet allocateSet(VkDescriptorSetLayout layout);
   void checkBinding(const Pipeline& p, uint32_t index, const BufferView& view) const;
+  void retain(const BufferView& view);
+  void waitInFlight();
+  void discardRecording() noexcept;
 
   Context& context_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
@@ -91,7 +99,10 @@ class Stream {
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   uint32_t query_capacity_ = 0;
   std::vector<DispatchTiming> pending_timings_, last_timings_;
-  std::vector<std::shared_ptr<void>> keep_alive_;
+  // The owners of the buffers that recorded commands use, keyed by buffer so each is held once;
+  // a held owner keeps its Buffer (and so its address) alive, so the key cannot be reused.
+  std::unordered_map<const Buffer*, std::shared_ptr<Buffer>> owners_;
+  bool in_flight_ = false;  // submitted and not yet waited for (a wait that failed)
   size_t pending_dispatches_ = 0;
   uint64_t total_dispatches_ = 0, total_submits_ = 0;
 };

@@ -151,9 +151,6 @@ ops::sparse::SparseTensor Encoder::runLayer(rt::Stream& stream, ops::sparse::Coo
   const LayerWeights& w = weights_.at(index);
   ops::sparse::SparseTensor out =
       ops::sparse::sparseConvForward(stream, manager, in, layer.conv, w.kernel.value, &w.bias.value, layer.relu);
-  // Building a new kernel map submits the stream, which releases what it kept alive, before the
-  // convolution binding `in` is recorded; forward() then drops `in`, so the stream must hold it.
-  stream.keepAlive(std::make_shared<ops::Tensor>(in.features));
   if (config_.trainable) {
     layer_inputs_[index] = in;
     layer_outputs_[index] = out;
@@ -166,7 +163,6 @@ ops::sparse::SparseTensor Encoder::addFeatures(rt::Stream& stream, const ops::sp
   if (a.map != b.map) throw Error(name + ": the summed features live on different coordinate maps");
   ops::sparse::SparseTensor sum{a.map, ops::Tensor(context_, name, a.features.rows(), a.features.cols())};
   ops::add(stream, a.features, b.features, sum.features);
-  stream.keepAlive(std::make_shared<ops::Tensor>(sum.features));  // res1's sum is dropped before the submit
   return sum;
 }
 
@@ -205,9 +201,6 @@ ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateMa
   LayerWeights& w = weights_.at(index);
   const ops::sparse::SparseConvGradients grads = ops::sparse::sparseConvBackward(
       stream, manager, layer_inputs_.at(index), layers_.at(index).conv, w.kernel.value, grad_out);
-  // A strided layer's first backward builds its transposed map, which submits the stream and ends
-  // the keep-alives recorded so far; the convolution just recorded still reads grad_out.
-  stream.keepAlive(std::make_shared<ops::Tensor>(grad_out));
   if (accumulate) {
     ops::accumulateGradient(stream, grads.weights, w.kernel.grad);
     ops::accumulateGradient(stream, grads.bias, w.bias.grad);
@@ -220,17 +213,15 @@ ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateMa
 
 ops::Tensor Encoder::reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy) {
   const ops::Tensor& y = layer_outputs_.at(index).features;
-  auto dx = std::make_shared<ops::Tensor>(context_, layers_.at(index).name + ".grad_pre_relu", y.rows(), y.cols());
-  ops::reluBackward(stream, dy, y, *dx);
-  stream.keepAlive(dx);
-  return *dx;
+  ops::Tensor dx(context_, layers_.at(index).name + ".grad_pre_relu", y.rows(), y.cols());
+  ops::reluBackward(stream, dy, y, dx);
+  return dx;
 }
 
 ops::Tensor Encoder::sumOf(rt::Stream& stream, const ops::Tensor& a, const ops::Tensor& b, const std::string& name) {
-  auto sum = std::make_shared<ops::Tensor>(context_, name, a.rows(), a.cols());
-  ops::add(stream, a, b, *sum);
-  stream.keepAlive(sum);
-  return *sum;
+  ops::Tensor sum(context_, name, a.rows(), a.cols());
+  ops::add(stream, a, b, sum);
+  return sum;
 }
 
 const ops::Tensor& Encoder::forward(rt::Stream&, const ops::Tensor&, const ops::ForwardContext&) {

@@ -124,7 +124,6 @@ EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& ma
   if (voxelized.encoder_input.rows() > 0) {
     const ops::sparse::SparseTensor fed{input.map, voxelized.encoder_input};
     out.descriptors = encoder.forward(stream, manager, fed);
-    stream.keepAlive(std::make_shared<ops::Tensor>(fed.features));
   } else {
     out.descriptors = encoder.forward(stream, manager, input);
   }
@@ -133,17 +132,11 @@ EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& ma
   // stride-8 floor) but may order them differently, hence the lookup by coordinates.
   const ops::sparse::SparseTensor pooled_lidar = ops::sparse::averagePool(stream, manager, input, 8);
   out.lidar_points = ops::sparse::featuresAtCoordinates(stream, pooled_lidar, query);
-  // The gather binding the pooled features is recorded but not run: the stream must hold them
-  // (after the call, because building the lookup table may submit and release earlier holds).
-  stream.keepAlive(std::make_shared<ops::Tensor>(pooled_lidar.features));
   if (voxelized.world.rows() > 0) {
     const ops::sparse::SparseTensor world_in{input.map, voxelized.world};
     const ops::sparse::SparseTensor pooled_world = ops::sparse::averagePool(stream, manager, world_in, 8);
     out.world_points = ops::sparse::featuresAtCoordinates(stream, pooled_world, query);
-    stream.keepAlive(std::make_shared<ops::Tensor>(pooled_world.features));
-    stream.keepAlive(std::make_shared<ops::Tensor>(world_in.features));
   }
-  stream.keepAlive(std::make_shared<ops::Tensor>(input.features));
   out.frame_offsets = query.batchOffsets();
   if (out.frame_offsets.size() != frames + 1) {
     // A frame can lose every voxel only if it had no point, which add() refuses; guard anyway.

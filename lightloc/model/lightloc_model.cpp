@@ -353,11 +353,6 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
     p.coordinates = ops::Tensor(context, "predict.coordinates", scaled.rows(), 3);
     ops::scale(stream, scaled, model.config().coordinate_scale, p.coordinates);
   }
-  stream.keepAlive(std::make_shared<ops::Tensor>(index.index));
-  stream.keepAlive(std::make_shared<ops::Tensor>(index.offsets));
-  stream.keepAlive(std::make_shared<ops::Tensor>(index.sources));
-  stream.keepAlive(std::make_shared<ops::Tensor>(gathered));
-  stream.keepAlive(std::make_shared<ops::Tensor>(input));
   return p;
 }
 
@@ -365,13 +360,11 @@ const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const o
                                const std::vector<float>& level1_probabilities) {
   HierarchicalHead& head = model.fineClassifier();
   rt::Context& context = stream.context();
-  auto probabilities = std::make_shared<ops::Tensor>(
-      ops::Tensor::fromHost(context, "predict.level1_probabilities", pooled.rows(), model.classes(), level1_probabilities));
-  auto input = std::make_shared<ops::Tensor>(context, "predict.fine_input", pooled.rows(), head.inputWidth());
-  ops::concatColumns(stream, *probabilities, pooled, *input);
-  stream.keepAlive(probabilities);
-  stream.keepAlive(input);
-  return head.forward(stream, *input, {false, nullptr});
+  const ops::Tensor probabilities =
+      ops::Tensor::fromHost(context, "predict.level1_probabilities", pooled.rows(), model.classes(), level1_probabilities);
+  ops::Tensor input(context, "predict.fine_input", pooled.rows(), head.inputWidth());
+  ops::concatColumns(stream, probabilities, pooled, input);
+  return head.forward(stream, input, {false, nullptr});
 }
 
 std::vector<float> memoryCoordinates(const LightLocModel& model, const std::vector<float>& descriptors,

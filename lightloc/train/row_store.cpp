@@ -73,7 +73,6 @@ void RowStore::gather(rt::Stream& stream, const RowGather& plan, ops::Tensor& ou
   for (const RowGather::Part& part : plan.parts) {
     ops::Tensor slice = out.rowSlice(part.first_out, part.index->size());
     ops::gatherRows(stream, chunks_.at(part.chunk), *part.index, slice);
-    stream.keepAlive(part.index);
   }
 }
 

@@ -131,9 +131,9 @@ ScrEpoch ScrTrainer::runEpoch(uint32_t epoch, const std::function<void(uint64_t,
     const RowGather plan = features_.descriptors->plan(rows);
     features_.descriptors->gather(stream, plan, desc_);
     features_.targets->gather(stream, plan, target_);
-    const auto class_index = std::make_shared<ops::GatherIndex>(
-        ops::GatherIndex::build(context_, "scr.row_class", row_class, class_features_.rows()));
-    model::regressorInput(stream, class_features_, *class_index, desc_, row_class_, input_);
+    const ops::GatherIndex class_index =
+        ops::GatherIndex::build(context_, "scr.row_class", row_class, class_features_.rows());
+    model::regressorInput(stream, class_features_, class_index, desc_, row_class_, input_);
     ops::setPhiloxKey(noise_key_, static_cast<uint32_t>(config_.seed + 24601),
                       static_cast<uint32_t>(step_->stepsDone()));
     ops::NoiseOptions noise;
@@ -151,7 +151,6 @@ ScrEpoch ScrTrainer::runEpoch(uint32_t epoch, const std::function<void(uint64_t,
       ops::ensureShape(context_, medians_, "scr.frame_medians", 1, entries.size());
       ops::segmentMedian(stream, step_->rowLoss(), offsets_, medians_);
     }
-    stream.keepAlive(class_index);
     stream.submitAndWait();
     const ScrStepResult r = step_->collect(lr);
     if (recording) {

@@ -107,7 +107,6 @@ TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& en
         out.pooled->append(stream, pooled.rowSlice(i, 1));
         out.pooled_frame.push_back(frames[i]);
       }
-      stream.keepAlive(std::make_shared<ops::Tensor>(pooled));
       if (pass < config.scr_passes) {
         // A random subset of each frame's voxels, kept frame after frame.
         std::vector<int32_t> pick;
@@ -123,27 +122,24 @@ TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& en
           frame_rows.push_back(rows.size());
           pick.insert(pick.end(), rows.begin(), rows.end());
         }
-        const auto index = std::make_shared<ops::GatherIndex>(
-            ops::GatherIndex::build(context, "scr.cache_pick", pick, encoded.descriptors.rows()));
-        auto desc = std::make_shared<ops::Tensor>(context, "scr.cache_descriptors", pick.size(), c);
-        auto targ = std::make_shared<ops::Tensor>(context, "scr.cache_targets", pick.size(), 3);
-        ops::gatherRows(stream, encoded.descriptors.features, *index, *desc);
-        ops::gatherRows(stream, encoded.world_points, *index, *targ);
+        const ops::GatherIndex index =
+            ops::GatherIndex::build(context, "scr.cache_pick", pick, encoded.descriptors.rows());
+        ops::Tensor desc(context, "scr.cache_descriptors", pick.size(), c);
+        ops::Tensor targ(context, "scr.cache_targets", pick.size(), 3);
+        ops::gatherRows(stream, encoded.descriptors.features, index, desc);
+        ops::gatherRows(stream, encoded.world_points, index, targ);
         for (size_t i = 0; i < frames.size(); ++i) {
           if (frame_rows[i] == 0) continue;
           CachedFrame entry;
           entry.frame = frames[i];
           entry.pooled_row = static_cast<uint32_t>(first_pooled + i);
-          entry.first_row = out.descriptors->append(stream, desc->rowSlice(frame_first[i], frame_rows[i]));
-          const uint64_t t = out.targets->append(stream, targ->rowSlice(frame_first[i], frame_rows[i]));
+          entry.first_row = out.descriptors->append(stream, desc.rowSlice(frame_first[i], frame_rows[i]));
+          const uint64_t t = out.targets->append(stream, targ.rowSlice(frame_first[i], frame_rows[i]));
           if (t != entry.first_row) throw Error("training features: descriptor and target stores diverged");
           entry.rows = static_cast<uint32_t>(frame_rows[i]);
           out.frame_cached[frames[i]].push_back(static_cast<uint32_t>(out.cached.size()));
           out.cached.push_back(entry);
         }
-        stream.keepAlive(index);
-        stream.keepAlive(desc);
-        stream.keepAlive(targ);
       }
       stream.submitAndWait();
       out.encoded_frames += frames.size();

@@ -45,7 +45,7 @@ struct Scratch {
         rows(std::make_shared<rt::Buffer>(ctx, std::max<uint64_t>(n, 1) * 4, what + ".rows")),
         status(std::make_shared<rt::Buffer>(ctx, 16, what + ".status")),
         total(std::make_shared<rt::Buffer>(ctx, 16, what + ".total")) {}
-  static rt::BufferView whole(const std::shared_ptr<rt::Buffer>& b) { return {b.get(), 0, b->size()}; }
+  static rt::BufferView whole(const std::shared_ptr<rt::Buffer>& b) { return {b, 0, b->size()}; }
 };
 
 using RecordInserts = std::function<void(const HashTable&, const Scratch&)>;
@@ -60,10 +60,9 @@ MapBuild build(rt::Stream& stream, uint64_t id, uint64_t n, int32_t out_stride, 
   }
   HashTable table(ctx, what + ".hash", n, options);
   Scratch scratch(ctx, n, what);
-  for (const auto& b : {scratch.slots, scratch.flags, scratch.rows, scratch.status, scratch.total}) stream.keepAlive(b);
   table.recordClear(stream);
-  stream.fill({scratch.status.get(), 0, 4}, 0u);
-  stream.fill({scratch.status.get(), 4, 4}, 0xFFFFFFFFu);
+  stream.fill({scratch.status, 0, 4}, 0u);
+  stream.fill({scratch.status, 4, 4}, 0xFFFFFFFFu);
   const rt::BufferView total = Scratch::whole(scratch.total);
   stream.fill(total, 0u);
   if (n > 0) {

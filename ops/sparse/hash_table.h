@@ -43,9 +43,9 @@ class HashTable {
   uint32_t slotMask() const { return static_cast<uint32_t>(capacity_ - 1); }
   uint32_t startMask() const { return start_mask_; }
   // capacity 64-bit keys (two per RGBA32UI texel for lookups).
-  rt::BufferView keys() const { return {keys_.get(), 0, capacity_ * 8}; }
+  rt::BufferView keys() const { return {keys_, 0, capacity_ * 8}; }
   // capacity 32-bit values.
-  rt::BufferView values() const { return {values_.get(), 0, capacity_ * 4}; }
+  rt::BufferView values() const { return {values_, 0, capacity_ * 4}; }
 
  private:
   std::shared_ptr<rt::Buffer> keys_, values_;

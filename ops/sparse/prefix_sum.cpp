@@ -28,8 +28,7 @@ void exclusivePrefixSum(rt::Stream& stream, const rt::BufferView& counts, uint64
   rt::Context& ctx = stream.context();
   const uint64_t blocks = (n + kBlock - 1) / kBlock;
   auto block_sums = std::make_shared<rt::Buffer>(ctx, std::max<uint64_t>(blocks, 1) * 4, "prefix_sum.blocks");
-  stream.keepAlive(block_sums);
-  const rt::BufferView sums{block_sums.get(), 0, block_sums->size()};
+  const rt::BufferView sums{block_sums, 0, block_sums->size()};
   using K = rt::BindingKind;
   const std::vector<K> kinds{K::Storage, K::Storage, K::Storage, K::Storage};
   auto& cache = ctx.pipelines();

@@ -203,7 +203,6 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
   Tensor target = grad_weights;
   if (splits > 1) {
     target = Tensor(ctx, grad_weights.name() + ".slabs", splits * grad_weights.rows(), cout);
-    stream.keepAlive(std::make_shared<Tensor>(target));
   }
   const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad", {K::TexelVec4, K::TexelVec4, K::TexelInt,
                                                K::Storage, K::TexelInt}, sizeof(SparseWgradParams),
@@ -311,17 +310,11 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
   if (isPlainGemm(spec)) {
     Tensor out(ctx, "sparse conv 1x1 output", in.rows(), spec.out_channels);
     gemm(stream, Transpose::NN, in.features, weights, out, epilogue);
-    stream.keepAlive(std::make_shared<Tensor>(in.features));  // safe even if the caller drops them
-    stream.keepAlive(std::make_shared<Tensor>(out));          // before the submit
     return {in.map, std::move(out)};
   }
   const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
   Tensor out(ctx, "sparse conv output", km.out->rows(), spec.out_channels);
   convolveWith(stream, km.nbr, km.tiled, false, in.features, weights, out, epilogue, options);
-  // Building the kernel map may have submitted (and released what the stream held); the recorded
-  // convolution reads `in`, which a caller chaining x = conv(x) drops before the next submit.
-  stream.keepAlive(std::make_shared<Tensor>(in.features));
-  stream.keepAlive(std::make_shared<Tensor>(out));
   return {km.out, std::move(out)};
 }
 
@@ -342,21 +335,18 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   SparseConvGradients g{Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels),
                         Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
                         Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
-  for (const Tensor* t : {&g.input, &g.weights, &g.bias}) stream.keepAlive(std::make_shared<Tensor>(*t));
   sumColumns(stream, grad_out, g.bias);
   if (plain) {
     gemm(stream, Transpose::NT, grad_out, weights, g.input);
     gemm(stream, Transpose::TN, in.features, grad_out, g.weights);
     return g;
   }
-  auto wt = std::make_shared<Tensor>(ctx, "sparse conv transposed weights",
-                                     uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
-  stream.keepAlive(wt);
-  transposeKernelWeights(stream, weights, spec.volume(), *wt);
+  Tensor wt(ctx, "sparse conv transposed weights", uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
+  transposeKernelWeights(stream, weights, spec.volume(), wt);
   if (transposed) {
-    convolveWith(stream, *transposed, km->tiled_transposed, false, grad_out, *wt, g.input, {}, options);
+    convolveWith(stream, *transposed, km->tiled_transposed, false, grad_out, wt, g.input, {}, options);
   } else {
-    convolveWith(stream, km->nbr, km->tiled, true, grad_out, *wt, g.input, {}, options);
+    convolveWith(stream, km->nbr, km->tiled, true, grad_out, wt, g.input, {}, options);
   }
   // Map order: the weight gradient reads grad_out by row, and sequential rows read fastest.
   implicitGemmWeightGradient(stream, km->nbr, in.features, grad_out, g.weights, options);

@@ -79,17 +79,16 @@ Tensor globalPool(rt::Stream& stream, const SparseTensor& in, GlobalPoolMode mod
   const uint32_t batches = in.map->batches();
   Tensor out(ctx, "global pool output", batches, in.channels());
   if (batches == 0 || in.channels() == 0) return out;
-  auto offsets_tensor = std::make_shared<Tensor>(ctx, "global pool offsets", 1, offsets.size(), DType::U32);
+  Tensor offsets_tensor(ctx, "global pool offsets", 1, offsets.size(), DType::U32);
   std::vector<int32_t> host(offsets.begin(), offsets.end());
-  offsets_tensor->uploadInts(host);
-  stream.keepAlive(offsets_tensor);
+  offsets_tensor.uploadInts(host);
   const rt::Pipeline& p = ctx.pipelines().get({mode == GlobalPoolMode::Max ? "sparse_global_pool_max"
                                                                             : "sparse_global_pool_avg",
                                                {K::TexelVec4, K::TexelUint, K::Storage}, sizeof(GlobalPoolParams),
                                                {kWorkgroup}});
   GlobalPoolParams params{batches, static_cast<uint32_t>(out.stride() / 4), static_cast<uint32_t>(out.cols())};
   const uint64_t texels = uint64_t(batches) * params.stride4;
-  stream.dispatchLinear(p, {in.features.view(), offsets_tensor->view(), out.view()}, &params,
+  stream.dispatchLinear(p, {in.features.view(), offsets_tensor.view(), out.view()}, &params,
                         (texels + kWorkgroup - 1) / kWorkgroup, "sparse_global_pool");
   return out;
 }
@@ -101,8 +100,7 @@ Tensor rowsAtCoordinates(rt::Stream& stream, const CoordinateMap& table, const C
 Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, const CoordinateMap& query) {
   requireFeatures("featuresAtCoordinates", source);
   rt::Context& ctx = source.features.context();
-  auto index = std::make_shared<Tensor>(rowsAtCoordinates(stream, *source.map, query));
-  stream.keepAlive(index);
+  const Tensor index = rowsAtCoordinates(stream, *source.map, query);
   Tensor out(ctx, "features at coordinates", query.rows(), source.channels());
   if (out.rows() == 0 || out.cols() == 0) return out;
   const rt::Pipeline& p = ctx.pipelines().get(
@@ -119,7 +117,7 @@ Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, con
                         i0 == 0 ? 1u : 0u};
     const rt::BufferView in_view = source.rows() ? source.features.rowView(i0, window) : source.features.view();
     const uint64_t texels = out.rows() * params.stride4;
-    stream.dispatchLinear(p, {in_view, index->view(), out.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
+    stream.dispatchLinear(p, {in_view, index.view(), out.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
                           "sparse_gather");
   }
   return out;

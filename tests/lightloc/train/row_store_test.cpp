@@ -24,7 +24,6 @@ TEST_F(RowStoreTest, BlocksNeverStraddleChunksAndGathersMatchTheHost) {
     blocks.push_back(test::randomFloats(n * kCols, 10 + n + blocks.size()));
     const ops::Tensor t = ops::Tensor::fromHost(context(), "block", n, kCols, blocks.back());
     firsts.push_back(store.append(s, t));
-    s.keepAlive(std::make_shared<ops::Tensor>(t));
     EXPECT_EQ(store.chunkOf(firsts.back()), store.chunkOf(firsts.back() + n - 1)) << "block straddles a chunk";
   }
   s.submitAndWait();
