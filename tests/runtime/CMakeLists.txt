@@ -1,5 +1,5 @@
 lightloc_add_test(lightloc_runtime_test
-  SOURCES context_test.cpp allocator_test.cpp
+  SOURCES context_test.cpp allocator_test.cpp stream_lifetime_test.cpp
   LIBS lightloc_ops
   GPU)
 # The runtime tests again with the layer's synchronization validation (docs/environment.md,
