@@ -59,8 +59,9 @@ class Stream {
   // Records filling `dst` with the 32-bit pattern `value`.
   void fill(const BufferView& dst, uint32_t value);
 
-  // Submits everything recorded since the last submit, waits for it, and prints the profile when
-  // LIGHTLOC_PROFILE is on. The stream can then record again.
+  // Submits everything recorded since the last submit, waits for it, releases the buffers its
+  // commands held, and prints the profile when LIGHTLOC_PROFILE is on. The stream can then record
+  // again. When the wait fails the buffers stay held until a later wait succeeds (or ~Stream).
   void submitAndWait();
 
   // Buffers the stream holds for commands recorded or submitted and not yet completed (one per
