@@ -23,8 +23,9 @@ class SparseConvLifetimeTest : public GpuTest {};
 // stream's hold of A's bindings); B is recorded after that and reads A's output, which the block
 // drops before the final submit along with B's weights and output. Before the stream owned
 // lifetimes this took the keepAlive calls in sparseConvForward; without them the dropped buffers
-// were destroyed under the recorded command buffer (a validation error at the submit, which fails
-// the test) and their memory went to the clobber tensors, which overwrite it (a wrong result).
+// are destroyed under the recorded command buffer and their memory goes to the clobber tensors,
+// which overwrite it. Checked by disabling Stream::retain(): the layer reports the invalidated
+// command buffer (any message fails the test) and lavapipe crashes in the submit.
 TEST_F(SparseConvLifetimeTest, DroppedInputsWeightsAndOutputsStillComputeTheChain) {
   rt::Context& ctx = context();
   const uint32_t c0 = 5, c1 = 6, c2 = 4;
