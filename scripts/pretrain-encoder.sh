@@ -9,7 +9,7 @@
 # Environment: LIGHTLOC (the CLI binary), PRETRAIN_OUT (simulated scenes), PRETRAIN_ENCODER (output),
 # PRETRAIN_EPOCHS, PRETRAIN_STEPS (steps per epoch, 0: a scene's frames), PRETRAIN_FRAMES (frames
 # per scene and step), PRETRAIN_VOXELS (sampled voxels per frame), PRETRAIN_LR (one-cycle peak).
-# The defaults take about 80 minutes on two idle CPU cores (lavapipe).
+# The defaults take about 90 minutes on two idle CPU cores (lavapipe, 0.5 frames/s, 2,624 frames).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
