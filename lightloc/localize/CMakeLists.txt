@@ -21,6 +21,7 @@ add_library(lightloc_localize STATIC
   baselines.cpp
   point_map.cpp
   pose_refinement.cpp
+  map_pose_search.cpp
   memory_pose_search.cpp
   sequence_fusion.cpp)
 target_link_libraries(lightloc_localize PUBLIC lightloc_model lightloc_data lightloc_slam lightloc_headers)

@@ -32,6 +32,7 @@ void validateOptions(const LocalizerOptions& options, const std::filesystem::pat
       validateConfig(options.solver.sc2pcr);
     }
     validateRefineOptions(options.refine);
+    validateMapSearchOptions(options.map_search);
   } catch (const InputError& e) {
     throw InputError(where + e.what());
   }
@@ -97,6 +98,9 @@ void Localizer::load() {
     // The hypothesis check needs runners-up from the solver.
     if (options_.refine.verify_below_fitness > 0 && options_.refine.hypotheses > 1) {
       options_.solver.sc2pcr.alternatives = options_.refine.alternatives_per_solve;
+      if (options_.map_search.enabled) {
+        map_search_ = std::make_unique<MapPoseSearch>(model_->map.points(), *refiner_, options_.map_search);
+      }
     }
   }
 }
@@ -113,6 +117,21 @@ LocalizationResult Localizer::localizeOracle(std::span<const Eigen::Vector4f> po
   validateOracle(oracle);
   if (!sensor_to_world.matrix().allFinite()) throw InputError("localize oracle: the frame's pose is not finite");
   return run(points, &sensor_to_world, &oracle, frame_key);
+}
+
+double Localizer::truthFitness(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d& sensor_to_world) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (!refiner_ || points.empty()) return -1.0;
+  // The same scan the localizer refines (the LiDAR side as the encoder saw it: flipped when the
+  // model flips, batch.lidar()), in the model's mean-centred frame.
+  model::FrameBatch batch;
+  batch.add(points, nullptr, model_->mean, model::Augmentation{}, model_->config().voxels, "truth fitness: points",
+            model_->config().coordinate_scale);
+  const Eigen::Matrix3Xd scan =
+      PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m, options_.refine.max_points);
+  Eigen::Isometry3d centred = sensor_to_world;
+  centred.translation() -= model_->mean;
+  return refiner_->refine(scan, centred).fitness;
 }
 
 LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d* truth,
@@ -230,9 +249,23 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
         result.map_overlap = chosen.map_overlap;
         result.hypothesis_switched = true;
       }
-      result.refined = refined.accepted;
-      result.refine_fitness = refined.fitness;
-      estimate.pose = refined.pose;
+      RefinedPose chosen = refined;
+      if (map_search_ && refined.fitness < options_.refine.verify_below_fitness) {
+        // No hypothesis lies on the map: search around them all, the refined first.
+        std::vector<Eigen::Isometry3d> around{refined.pose};
+        around.insert(around.end(), runner_up_poses.begin(), runner_up_poses.end());
+        const MapSearchResult searched = map_search_->search(scan, around);
+        result.map_searched = true;
+        // Same rule as the check: the searched pose must lie on the map itself.
+        if (searched.refined.accepted && searched.refined.fitness >= options_.refine.verify_below_fitness &&
+            searched.refined.fitness > refined.fitness) {
+          chosen = searched.refined;
+          result.map_search_switched = true;
+        }
+      }
+      result.refined = chosen.accepted;
+      result.refine_fitness = chosen.fitness;
+      estimate.pose = chosen.pose;
     }
     if (estimate.ok) {
       result.status = LocalizationStatus::kOk;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "lightloc/localize/oracle.h"
+#include "lightloc/localize/map_pose_search.h"
 #include "lightloc/localize/memory_pose_search.h"
 #include "lightloc/localize/pose_refinement.h"
 #include "lightloc/localize/pose_solver.h"
@@ -40,6 +41,9 @@ struct LocalizerOptions {
   MemoryPoseOptions memory;
   // Refinement of the solved pose against the model's scene map (models with a map only).
   RefineOptions refine;
+  // When even the hypothesis check finds no pose on the map: the search around the hypotheses
+  // (MapPoseSearch; models with a map, refinement and the check on).
+  MapSearchOptions map_search;
 };
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
@@ -90,6 +94,13 @@ struct LocalizationResult {
   // and whether a runner-up replaced the solver's pose.
   uint32_t hypotheses_refined = 0;
   bool hypothesis_switched = false;
+  // Whether the map search ran (no refined hypothesis reached verify_below_fitness) and whether its
+  // pose replaced the solver's.
+  bool map_searched = false;
+  bool map_search_switched = false;
+  // eval only: the fitness the refinement reaches from the ground-truth pose (how well the map
+  // covers this scan: below verify_below_fitness even the right pose is refused); -1 when not run.
+  double truth_fitness = -1.0;
   // The class whose memory gave the pose (a memory model searches several); predicted_class otherwise.
   uint32_t searched_class = 0;
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
@@ -132,6 +143,10 @@ class Localizer {
   LocalizationResult localizeOracle(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d& sensor_to_world,
                                     const OracleOptions& oracle, uint64_t frame_key);
 
+  // The refinement's fitness from the pose `sensor_to_world` (world frame) for the scan `points`:
+  // an instrument, how much of the scan even the right pose lays on the map. -1 without a refiner.
+  double truthFitness(std::span<const Eigen::Vector4f> points, const Eigen::Isometry3d& sensor_to_world);
+
   // The loaded model (its mean, centres and config); owned by the localizer.
   const model::LightLocModel& model() const { return *model_; }
   // The options it was built with, the file it loaded, and the context it runs on (its own or the caller's).
@@ -153,6 +168,7 @@ class Localizer {
   std::unique_ptr<model::LightLocModel> model_;
   std::unique_ptr<MemoryPoseSearch> memory_search_;  // memory-regressor models only
   std::unique_ptr<PoseRefiner> refiner_;             // models with a scene map, refinement on
+  std::unique_ptr<MapPoseSearch> map_search_;        // ... and the hypothesis check and the search on
   std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };

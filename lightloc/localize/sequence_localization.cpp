@@ -109,7 +109,8 @@ SelectedFrames selectFrames(const data::Sequence& sequence, const FrameRange& ra
 }
 
 std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const SelectedFrames& selected,
-                                              const FrameProgress& progress, const OracleOptions* oracle) {
+                                              const FrameProgress& progress, const OracleOptions* oracle,
+                                              bool truth_fitness) {
   const data::Sequence& sequence = selected.sequence;
   std::vector<TrajectoryFrame> frames;
   frames.reserve(sequence.size());
@@ -125,6 +126,9 @@ std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const Select
       f.localization = oracle ? localizer.localizeOracle(cloud.points, sequence.frame(i).sensor_to_world, *oracle,
                                                          selected.first_index + i)
                               : localizer.localize(cloud.points);
+      if (truth_fitness && !oracle) {
+        f.localization->truth_fitness = localizer.truthFitness(cloud.points, sequence.frame(i).sensor_to_world);
+      }
     } catch (const InputError& e) {
       std::fprintf(stderr, "warning: sequence %s frame %zu: %s (counted as a failure)\n", sequence.name().c_str(),
                    selected.first_index + i, e.what());

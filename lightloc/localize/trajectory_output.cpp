@@ -14,7 +14,7 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,refined,refine_fitness,hypotheses_refined,hypothesis_switched,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,refined,refine_fitness,hypotheses_refined,hypothesis_switched,map_searched,map_search_switched,truth_fitness,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -72,13 +72,15 @@ std::string csvRow(const TrajectoryFrame& f) {
     if (r.classes_searched > 0) row += std::to_string(r.classes_searched);
     row += std::string(",") + (r.refined ? "1" : "0") + ',';
     if (r.refine_fitness >= 0) row += data::formatDouble(r.refine_fitness);
-    row += ',' + std::to_string(r.hypotheses_refined) + ',' + (r.hypothesis_switched ? "1" : "0");
+    row += ',' + std::to_string(r.hypotheses_refined) + ',' + (r.hypothesis_switched ? "1" : "0") + ',' +
+           (r.map_searched ? "1" : "0") + ',' + (r.map_search_switched ? "1" : "0") + ',';
+    if (r.truth_fitness >= 0) row += data::formatDouble(r.truth_fitness);
     for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
                      r.times.total()}) {
       appendNumber(row, v);
     }
   } else {
-    appendEmpty(row, 20);
+    appendEmpty(row, 23);
   }
   if (f.error) {
     appendNumber(row, f.error->position_m);

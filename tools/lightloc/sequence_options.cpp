@@ -35,6 +35,15 @@ void addSequenceOptions(CLI::App& app, SequenceOptions& options, bool with_frame
   app.add_option("--runners-up", options.refine.alternatives_per_solve,
                  "Models with a scene map: runner-up poses asked of each SC2-PCR solve for that check")
       ->capture_default_str()->check(CLI::Range(0, 1000));
+  app.add_flag("--no-map-search", options.no_map_search,
+               "Models with a scene map: when no hypothesis the check refines lies on the map, keep the best of them "
+               "instead of searching positions and headings around them (docs/localization.md)");
+  app.add_option("--search-radius", options.map_search.radius_m,
+                 "Models with a scene map: that search scores positions within this many metres of the hypotheses")
+      ->capture_default_str()->check(CLI::Range(0.5, 200.0));
+  app.add_option("--search-yaw-step", options.map_search.yaw_step_deg,
+                 "Models with a scene map: degrees between the headings that search scores")
+      ->capture_default_str()->check(CLI::Range(0.5, 180.0));
   app.add_option("--solver", options.solver, "Pose solver")
       ->capture_default_str()
       ->check(CLI::IsMember({"sc2pcr", "ransac"}));
@@ -46,6 +55,8 @@ localize::LocalizerOptions localizerOptions(const SequenceOptions& options) {
   out.memory = options.memory;
   out.refine = options.refine;
   out.refine.enabled = !options.no_refine;
+  out.map_search = options.map_search;
+  out.map_search.enabled = !options.no_map_search;
   return out;
 }
 

@@ -22,6 +22,8 @@ struct SequenceOptions {
   localize::MemoryPoseOptions memory;  // scene-memory models: classes searched, pose choice, fallback
   bool no_refine = false;              // keep the solver's pose (no scene-map refinement)
   localize::RefineOptions refine;      // the scene-map refinement and its hypothesis check
+  bool no_map_search = false;          // no map search when the check finds no pose on the map
+  localize::MapSearchOptions map_search;
 };
 
 // Adds --manifest (required), --split, --sequence, --solver, --seed and, when `with_frames`,

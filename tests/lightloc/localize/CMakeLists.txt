@@ -14,6 +14,7 @@ lightloc_add_test(lightloc_localize_test
     oracle_test.cpp
     point_map_test.cpp
     pose_refinement_test.cpp
+    map_pose_search_test.cpp
     sequence_fusion_test.cpp
   LIBS lightloc_localize)
 # The Localizer and the sequence runner on a small random-weight model (lavapipe).

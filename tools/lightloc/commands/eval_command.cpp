@@ -48,7 +48,7 @@ std::vector<localize::TrajectoryFrame> predictedFrames(const EvalArgs& args, loc
       [&](size_t done, size_t) {
         bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       },
-      args.oracle ? &args.oracle_options : nullptr);
+      args.oracle ? &args.oracle_options : nullptr, /*truth_fitness=*/true);
 }
 
 // The baselines' reference from the model and the manifest's training poses; absent (with a
