@@ -274,6 +274,11 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   ranked[0].localization->confidence = 0.5;
   ranked[0].localization->searched_class = 2;
   ranked[0].true_class = 0;
+  // The map columns: search ran and switched, the fitness at the true pose.
+  ranked[0].localization->hypotheses_refined = 16;
+  ranked[0].localization->map_searched = true;
+  ranked[0].localization->map_search_switched = true;
+  ranked[0].localization->truth_fitness = 0.625;
   writeFrameCsv(dir / "drive.frames.csv", ranked);
   std::ifstream csv(dir / "drive.frames.csv");
   std::stringstream text;
@@ -281,6 +286,11 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   EXPECT_THAT(text.str(), HasSubstr("\n2,10.2,too_few_correspondences,"));
   EXPECT_THAT(text.str(), HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,"));
   EXPECT_THAT(text.str(), HasSubstr(",1,0.5,2,0,3,,,"));  // class 0 is the third most probable
+  EXPECT_THAT(text.str(), HasSubstr("hypothesis_switched,map_searched,map_search_switched,truth_fitness,voxelize_ms"));
+  EXPECT_THAT(text.str(), HasSubstr(",16,0,1,1,0.625,"));
+  // This model has no scene map: no refinement, so no fitness at the true pose either.
+  EXPECT_EQ(frames[0].localization->truth_fitness, -1.0);
+  EXPECT_EQ(localizer.truthFitness(syntheticScan(1, {0, 0, 0}), Eigen::Isometry3d::Identity()), -1.0);
   EXPECT_THAT(text.str(), HasSubstr("\"1 correspondences (stride-8 voxels), fewer than the 3 required\"\n"));
 
   // Scoring files: the TUM file matches by timestamp (frame 2 missing), a KITTI file must cover every frame.
