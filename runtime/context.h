@@ -85,6 +85,11 @@ class Context {
   PipelineCache& pipelines() { return *pipelines_; }
   // Serializes queue submissions from several threads (Vulkan requires external sync on a queue).
   std::mutex& queueMutex() { return queue_mutex_; }
+  // Queue submits made through this context so far (streams and one-off transfers): what a frame
+  // costs in submits is the difference around it (lightloc eval reports it per frame).
+  uint64_t submits() const { return submits_.load(); }
+  // Called by the runtime after each successful vkQueueSubmit.
+  void countSubmit() { submits_.fetch_add(1); }
 
   // The options the context was created with.
   const ContextOptions& options() const { return options_; }
@@ -113,6 +118,7 @@ class Context {
   std::unique_ptr<PipelineCache> pipelines_;
   std::mutex queue_mutex_;
   std::atomic<uint64_t> validation_messages_{0};
+  std::atomic<uint64_t> submits_{0};
 };
 
 }  // namespace lightloc::rt

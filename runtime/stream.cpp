@@ -293,6 +293,7 @@ void Stream::submitAndWait() {
     discardRecording();
     checkVk(submitted, "vkQueueSubmit");
   }
+  context_.countSubmit();
   // From here until the fence wait succeeds the device may use the retained buffers.
   in_flight_ = true;
   try {

@@ -60,6 +60,7 @@ void runOneShot(Context& ctx, const std::function<void(VkCommandBuffer)>& record
     {
       std::lock_guard<std::mutex> lock(ctx.queueMutex());
       LL_VK_CHECK(vkQueueSubmit(ctx.queue(), 1, &submit, fence));
+      ctx.countSubmit();
     }
     LL_VK_CHECK(vkWaitForFences(ctx.device(), 1, &fence, VK_TRUE, UINT64_MAX));
   } catch (...) {

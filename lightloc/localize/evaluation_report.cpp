@@ -19,7 +19,8 @@ nlohmann::json runtimeJson(const RuntimeStatistics& r) {
           {"heads", r.mean.heads_ms},
           {"solver", r.mean.solver_ms},
           {"total", r.mean.total()},
-          {"median_total", r.median_total_ms}};
+          {"median_total", r.median_total_ms},
+          {"submits", r.mean_submits}};
 }
 
 // printf into a std::string; table cells are short.
@@ -62,6 +63,7 @@ RuntimeStatistics summarizeRuntime(const std::vector<TrajectoryFrame>& frames) {
     r.mean.encoder_ms += t.encoder_ms;
     r.mean.heads_ms += t.heads_ms;
     r.mean.solver_ms += t.solver_ms;
+    r.mean_submits += static_cast<double>(f.localization->submits);
     totals.push_back(t.total());
   }
   r.frames = totals.size();
@@ -71,6 +73,7 @@ RuntimeStatistics summarizeRuntime(const std::vector<TrajectoryFrame>& frames) {
     r.mean.encoder_ms /= n;
     r.mean.heads_ms /= n;
     r.mean.solver_ms /= n;
+    r.mean_submits /= n;
   }
   r.median_total_ms = median(std::move(totals));
   return r;
@@ -168,9 +171,9 @@ std::string EvaluationReport::table() const {
   if (!all_timed.empty()) {
     const RuntimeStatistics r = summarizeRuntime(all_timed);
     text += format("runtime per frame (mean ms over %zu frames): voxelize %.2f  encoder %.2f  heads %.2f  "
-                   "solver %.2f  total %.2f (median %.2f)\n",
+                   "solver %.2f  total %.2f (median %.2f); %.1f Vulkan submits per frame\n",
                    r.frames, r.mean.voxelize_ms, r.mean.encoder_ms, r.mean.heads_ms, r.mean.solver_ms,
-                   r.mean.total(), r.median_total_ms);
+                   r.mean.total(), r.median_total_ms, r.mean_submits);
   }
   return text;
 }

@@ -23,6 +23,7 @@ struct RuntimeStatistics {
   std::size_t frames = 0;
   StageTimes mean;
   double median_total_ms = 0.0;
+  double mean_submits = 0.0;  // Vulkan queue submits per frame
 };
 
 // Runtime of the frames that carry a localizer result.

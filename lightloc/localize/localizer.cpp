@@ -143,6 +143,7 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   const model::ModelConfig& config = model.config();
 
   const Clock::time_point start = Clock::now();
+  const uint64_t submits_before = context_.submits();
   model::FrameBatch batch;
   // With a true pose the batch also carries the training targets (mean-centred, in the model's
   // coordinate scale), pooled by the encoder pass onto its own stride-8 cells.
@@ -278,6 +279,7 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   }
   const Clock::time_point solved_at = Clock::now();
 
+  result.submits = context_.submits() - submits_before;
   result.times.voxelize_ms = millisecondsBetween(start, voxelized_at);
   result.times.encoder_ms = millisecondsBetween(voxelized_at, encoded_at);
   result.times.heads_ms = millisecondsBetween(encoded_at, predicted_at);

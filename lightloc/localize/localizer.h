@@ -110,6 +110,7 @@ struct LocalizationResult {
   double hierarchical_confidence = 0.0;    // p(level 1) * p(level 2): the Kalman filter's c
   Eigen::Vector3d fine_centre = Eigen::Vector3d::Zero();  // that fine cluster's centre, world frame
   StageTimes times;
+  uint64_t submits = 0;  // Vulkan queue submits this scan cost (uploads, streams, downloads)
   bool ok() const { return status == LocalizationStatus::kOk; }
 };
 

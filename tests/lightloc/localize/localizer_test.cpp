@@ -290,6 +290,8 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   EXPECT_THAT(text.str(), HasSubstr(",16,0,1,1,0.625,"));
   // This model has no scene map: no refinement, so no fitness at the true pose either.
   EXPECT_EQ(frames[0].localization->truth_fitness, -1.0);
+  // Each localized scan reports what it cost in queue submits (at least the encoder's and heads').
+  EXPECT_GE(frames[0].localization->submits, 2u);
   EXPECT_EQ(localizer.truthFitness(syntheticScan(1, {0, 0, 0}), Eigen::Isometry3d::Identity()), -1.0);
   EXPECT_THAT(text.str(), HasSubstr("\"1 correspondences (stride-8 voxels), fewer than the 3 required\"\n"));
 
