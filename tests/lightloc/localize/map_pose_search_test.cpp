@@ -20,15 +20,9 @@ class MapPoseSearchTest : public ::testing::Test {
  protected:
   void SetUp() override {
     scene_ = structuredScene(0.1);
-    model::SceneMapBuilder builder(0.25);
-    builder.add(scene_);
-    map_ = builder.finish();
+    map_ = mapOf(scene_);
     refiner_ = std::make_unique<PoseRefiner>(map_.points(), RefineOptions{});
-    // Walls and boxes only: on the flat ground any pose of the right height fits.
-    std::vector<Eigen::Index> above_ground;
-    for (Eigen::Index i = 0; i < scene_.cols(); ++i)
-      if (scene_(2, i) > 0.05) above_ground.push_back(i);
-    const std::vector<float> xyz = scanOf(scene_(Eigen::all, above_ground), truth_, 30.0);
+    const std::vector<float> xyz = scanOf(aboveGround(scene_), truth_, 30.0);
     scan_ = PoseRefiner::thin(xyz, xyz.size() / 3, 0.5, 5000);
   }
   Eigen::Matrix3Xd scene_;

@@ -23,9 +23,7 @@ class PoseRefinementTest : public ::testing::Test {
  protected:
   void SetUp() override {
     scene_ = structuredScene(0.1);
-    model::SceneMapBuilder builder(0.25);
-    builder.add(scene_);
-    map_ = builder.finish();
+    map_ = mapOf(scene_);
   }
   Eigen::Matrix3Xd scene_;
   model::SceneMap map_;
@@ -66,11 +64,7 @@ TEST_F(PoseRefinementTest, APoseInEmptySpaceIsNotAcceptedAndStaysAsGiven) {
 
 TEST_F(PoseRefinementTest, TheHypothesisCheckKeepsTheRunnerUpThatLiesOnTheMap) {
   const Eigen::Isometry3d truth = pose(1.0, 2.0, 1.5, 30.0);
-  // Walls and boxes only: on the flat ground any heading fits.
-  std::vector<Eigen::Index> above_ground;
-  for (Eigen::Index i = 0; i < scene_.cols(); ++i)
-    if (scene_(2, i) > 0.05) above_ground.push_back(i);
-  const std::vector<float> xyz = scanOf(scene_(Eigen::all, above_ground), truth, 25.0);
+  const std::vector<float> xyz = scanOf(aboveGround(scene_), truth, 25.0);
   const Eigen::Matrix3Xd scan = PoseRefiner::thin(xyz, xyz.size() / 3, 0.5, 5000);
   // The solver's pose is turned 90 degrees; the runners-up: one in empty space, one near the truth.
   const Eigen::Isometry3d turned = pose(1.0, 2.0, 1.5, 120.0);

@@ -3,6 +3,8 @@
 // helpers.
 #pragma once
 
+#include "lightloc/model/scene_map.h"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -60,6 +62,21 @@ inline std::vector<float> scanOf(const Eigen::Matrix3Xd& scene, const Eigen::Iso
 
 inline double angleDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180 / M_PI;
+}
+
+// The scene map of `scene` at 0.25 m cells, as training would store it.
+inline model::SceneMap mapOf(const Eigen::Matrix3Xd& scene) {
+  model::SceneMapBuilder builder(0.25);
+  builder.add(scene);
+  return builder.finish();
+}
+
+// The points of `scene` above the ground (walls and boxes): on the flat ground any heading fits.
+inline Eigen::Matrix3Xd aboveGround(const Eigen::Matrix3Xd& scene) {
+  std::vector<Eigen::Index> kept;
+  for (Eigen::Index i = 0; i < scene.cols(); ++i)
+    if (scene(2, i) > 0.05) kept.push_back(i);
+  return scene(Eigen::all, kept);
 }
 
 }  // namespace lightloc::localize::testing_scene
