@@ -25,6 +25,13 @@ const IcpConfig& validated(const IcpConfig& c) {
     throw InputError("IcpConfig.min_range must lie in [0, max_range)");
   }
   if (!(c.min_motion >= 0.0) || !std::isfinite(c.min_motion)) throw InputError("IcpConfig.min_motion must be >= 0");
+  if (!(c.initial_search_m >= 0.0) || !std::isfinite(c.initial_search_m)) {
+    throw InputError("IcpConfig.initial_search_m must be finite and >= 0");
+  }
+  if (c.initial_search_m > 0.0) requirePositive(c.initial_search_step_m, "initial_search_step_m");
+  if (c.initial_search_m > 0.0 && c.initial_search_m / c.initial_search_step_m > 100.0) {
+    throw InputError("IcpConfig.initial_search_m / initial_search_step_m must be at most 100");
+  }
   if (c.max_points_per_voxel < 1) throw InputError("IcpConfig.max_points_per_voxel must be >= 1");
   if (c.solver.max_iterations < 1) throw InputError("IcpConfig.solver.max_iterations must be >= 1");
   if (c.solver.num_threads < 1) throw InputError("IcpConfig.solver.num_threads must be >= 1");
@@ -91,9 +98,13 @@ Eigen::Isometry3d IcpOdometry::registerFrame(const std::vector<Eigen::Vector3f>&
   const Eigen::Isometry3d prediction = last * velocity;
 
   const double sigma = threshold_.sigma();
+  Eigen::Isometry3d guess = prediction;
   const Eigen::Isometry3d pose =
-      orthonormalized(alignPointsToMap(source, map_, prediction, 3.0 * sigma, sigma / 3.0, config_.solver));
-  threshold_.update(prediction.inverse() * pose);
+      n == 1 && config_.initial_search_m > 0.0
+          ? orthonormalized(registerSecondFrame(source, last, sigma, guess))
+          : orthonormalized(alignPointsToMap(source, map_, prediction, 3.0 * sigma, sigma / 3.0, config_.solver));
+  // The searched start counts as the prediction: its offset is not a model error.
+  threshold_.update(guess.inverse() * pose);
 
   std::vector<Eigen::Vector3d> world(map_points.size());
   for (std::size_t i = 0; i < map_points.size(); ++i) world[i] = pose * map_points[i];
@@ -101,6 +112,42 @@ Eigen::Isometry3d IcpOdometry::registerFrame(const std::vector<Eigen::Vector3f>&
   map_.removeFar(pose.translation(), config_.max_range);
   poses_.push_back(pose);
   return pose;
+}
+
+Eigen::Isometry3d IcpOdometry::registerSecondFrame(const std::vector<Eigen::Vector3d>& source,
+                                                   const Eigen::Isometry3d& last, double sigma,
+                                                   Eigen::Isometry3d& guess) const {
+  // Scored by the share of the scan within half a map voxel of the map after registration; the
+  // offsets are tried nearest first and a farther one must score strictly higher, so a sensor
+  // that starts at rest keeps the zero offset.
+  const double inlier_sq = 0.25 * config_.voxel_size * config_.voxel_size;
+  auto score = [&](const Eigen::Isometry3d& pose) {
+    std::size_t near = 0;
+    for (const Eigen::Vector3d& p : source) near += map_.nearest(pose * p).second <= inlier_sq ? 1 : 0;
+    return double(near) / double(std::max<std::size_t>(source.size(), 1));
+  };
+  std::vector<Eigen::Vector3d> offsets{Eigen::Vector3d::Zero()};
+  const int steps = static_cast<int>(std::floor(config_.initial_search_m / config_.initial_search_step_m + 1e-9));
+  for (int k = 1; k <= steps; ++k) {
+    const double d = k * config_.initial_search_step_m;
+    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+      offsets.push_back(d * axis);
+      offsets.push_back(-d * axis);
+    }
+  }
+  Eigen::Isometry3d best = last;
+  double best_score = -1.0;
+  for (const Eigen::Vector3d& offset : offsets) {
+    const Eigen::Isometry3d start = last * Eigen::Translation3d(offset);
+    const Eigen::Isometry3d pose = alignPointsToMap(source, map_, start, 3.0 * sigma, sigma / 3.0, config_.solver);
+    const double s = score(pose);
+    if (s > best_score) {
+      best_score = s;
+      best = pose;
+      guess = start;
+    }
+  }
+  return best;
 }
 
 }  // namespace lightloc::slam

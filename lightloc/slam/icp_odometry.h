@@ -19,6 +19,14 @@ struct IcpConfig {
   int max_points_per_voxel = 20;
   double initial_threshold = 2.0;  // Correspondence threshold [m] until the motion model has samples.
   double min_motion = 0.1;         // Model deviations below this [m] do not update the threshold.
+  // The second frame has no velocity to predict from: a sensor already moving several metres per
+  // frame (a fast vehicle, sparse frames) starts outside ICP's reach and the constant-velocity
+  // model then keeps predicting no motion (measured: the default scene's test drive, 4 m per frame,
+  // stayed within 2 m of its start for 200 frames). So that frame is registered from offsets of up
+  // to initial_search_m along the sensor's x and y axes, every initial_search_step_m, and the
+  // offset whose registration lays most of the scan onto the map wins (0 = no search).
+  double initial_search_m = 8.0;
+  double initial_search_step_m = 2.0;
   IcpSolverOptions solver;
 };
 
@@ -58,6 +66,11 @@ class IcpOdometry {
  private:
   IcpConfig config_;
   VoxelHashMap map_;
+  // The second frame's registration, searched over initial offsets (IcpConfig::initial_search_m);
+  // sets `guess` to the offset start the winner came from.
+  Eigen::Isometry3d registerSecondFrame(const std::vector<Eigen::Vector3d>& source, const Eigen::Isometry3d& last,
+                                        double sigma, Eigen::Isometry3d& guess) const;
+
   AdaptiveThreshold threshold_;
   std::vector<Eigen::Isometry3d> poses_;
 };

@@ -112,6 +112,31 @@ TEST(IcpOdometry, TracksASyntheticDriveWithSmallDrift) {
   EXPECT_LT(final_rotation_error, 0.5 * std::numbers::pi / 180.0);
 }
 
+// Frames 4 m apart from the first one on: without the second frame's offset search the constant-
+// velocity model starts at zero motion and ICP, 4 m from the truth, stays near the start (the
+// default scene's test drive did); with it the drive is tracked. A sensor at rest keeps still.
+TEST(IcpOdometry, ASensorAlreadyMovingFourMetresPerFrameIsTracked) {
+  const int frames = 12;
+  const std::vector<Eigen::Isometry3d> truth = test::weavingDrive(frames, 4.0);
+  const test::SyntheticWorld world = test::makeStreetWorld(-60.0, 160.0, 5);
+  auto finalError = [&](const IcpConfig& config) {
+    IcpOdometry odometry(config);
+    for (int i = 0; i < frames; ++i) odometry.registerFrame(test::castScan(world, truth[i], test::LidarModel{}, 300 + i));
+    return (odometry.poses().back().translation() - (truth.front().inverse() * truth.back()).translation()).norm();
+  };
+  const double distance = (truth.back().translation() - truth.front().translation()).norm();
+  ASSERT_GT(distance, 40.0);
+  EXPECT_LT(finalError(IcpConfig{}), 0.01 * distance);
+  IcpConfig no_search;
+  no_search.initial_search_m = 0.0;
+  EXPECT_GT(finalError(no_search), 0.2 * distance);  // the failure the search removes
+
+  // At rest: every frame the same place, and the search must not invent a motion.
+  IcpOdometry still(IcpConfig{});
+  for (int i = 0; i < 4; ++i) still.registerFrame(test::castScan(world, truth.front(), test::LidarModel{}, 400 + i));
+  EXPECT_LT(still.poses().back().translation().norm(), 0.05);
+}
+
 TEST(IcpOdometry, RejectsBadConfigAndEmptyScans) {
   IcpConfig bad;
   bad.voxel_size = 0.0;
@@ -121,6 +146,12 @@ TEST(IcpOdometry, RejectsBadConfigAndEmptyScans) {
   EXPECT_THROW(IcpOdometry{bad}, InputError);
   bad = IcpConfig{};
   bad.solver.num_threads = 0;
+  EXPECT_THROW(IcpOdometry{bad}, InputError);
+  bad = IcpConfig{};
+  bad.initial_search_m = -1.0;
+  EXPECT_THROW(IcpOdometry{bad}, InputError);
+  bad = IcpConfig{};
+  bad.initial_search_step_m = 0.0;
   EXPECT_THROW(IcpOdometry{bad}, InputError);
   IcpOdometry odometry(IcpConfig{});
   const float nan = std::numeric_limits<float>::quiet_NaN();
