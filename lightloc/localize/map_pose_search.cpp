@@ -102,7 +102,10 @@ MapSearchResult MapPoseSearch::search(const Eigen::Matrix3Xd& points,
       const int64_t cy = static_cast<int64_t>(std::llround(c.y() / step));
       for (int64_t dx = -reach; dx <= reach; ++dx)
         for (int64_t dy = -reach; dy <= reach; ++dy) {
-          const double x = double(cx + dx) * step, y = double(cy + dy) * step;
+          // On the lattice of map cells too (the scoring's shortcut needs it; a no-op when the
+          // step is a multiple of the cell).
+          const double x = std::round(double(cx + dx) * step / options_.cell_m) * options_.cell_m;
+          const double y = std::round(double(cy + dy) * step / options_.cell_m) * options_.cell_m;
           if (std::hypot(x - c.x(), y - c.y()) > options_.radius_m) continue;
           const uint64_t k = (uint64_t(cx + dx) & 0xffffffffu) | (uint64_t(cy + dy) << 32);
           if (seen.emplace(k, positions.size()).second) positions.push_back({x, y, c.z()});
@@ -121,7 +124,9 @@ MapSearchResult MapPoseSearch::search(const Eigen::Matrix3Xd& points,
   }
   const double cell = options_.cell_m;
   const double margin_xy = kScoreRange + 2 * cell, margin_z = kScoreHeight + 2 * cell;
-  for (int k = 0; k < 2; ++k) lo[k] -= margin_xy, hi[k] += margin_xy;
+  // The grid's corner on the absolute lattice of cells, so that a position snapped to that lattice
+  // is a whole number of cells from it (the scoring below adds per-point cell offsets).
+  for (int k = 0; k < 2; ++k) lo[k] = std::floor((lo[k] - margin_xy) / cell) * cell, hi[k] += margin_xy;
   lo[2] -= margin_z, hi[2] += margin_z;
   const int64_t nx = static_cast<int64_t>(std::ceil((hi[0] - lo[0]) / cell)) + 1;
   const int64_t ny = static_cast<int64_t>(std::ceil((hi[1] - lo[1]) / cell)) + 1;
@@ -147,33 +152,35 @@ MapSearchResult MapPoseSearch::search(const Eigen::Matrix3Xd& points,
         }
   }
 
-  // Score every (position, heading).
+  // Score every (position, heading). Positions sit on the cell lattice, so a point's cell is the
+  // position's cell plus the point's own offset, computed once per heading: the inner loop is one
+  // add and one byte load per point. The margins keep every horizontal offset inside the grid.
   const uint32_t headings = std::max<uint32_t>(1, static_cast<uint32_t>(std::lround(360.0 / options_.yaw_step_deg)));
-  std::vector<float> rotated(2 * scored.size() * headings);
+  const int64_t row = nx, layer_size = nx * ny;
+  std::vector<int64_t> offsets(scored.size() * headings);
   for (uint32_t h = 0; h < headings; ++h) {
     const double yaw = 2.0 * M_PI * double(h) / double(headings);
     const double cs = std::cos(yaw), sn = std::sin(yaw);
     for (std::size_t j = 0; j < scored.size(); ++j) {
-      rotated[2 * (h * scored.size() + j)] = static_cast<float>(cs * scored[j].x() - sn * scored[j].y());
-      rotated[2 * (h * scored.size() + j) + 1] = static_cast<float>(sn * scored[j].x() + cs * scored[j].y());
+      const double x = cs * scored[j].x() - sn * scored[j].y(), y = sn * scored[j].x() + cs * scored[j].y();
+      offsets[h * scored.size() + j] =
+          static_cast<int64_t>(std::floor(x / cell)) + static_cast<int64_t>(std::floor(y / cell)) * row;
     }
   }
   std::vector<float> scores(positions.size() * headings);
+  std::vector<int64_t> layer(scored.size());
   for (std::size_t p = 0; p < positions.size(); ++p) {
     const Position& at = positions[p];
-    std::vector<int64_t> layer(scored.size());
+    const int64_t cx = std::llround((at.x - lo[0]) / cell), cy = std::llround((at.y - lo[1]) / cell);
     for (std::size_t j = 0; j < scored.size(); ++j) {
-      layer[j] = static_cast<int64_t>(std::floor((at.z + scored[j].z() - lo[2]) / cell));
+      const int64_t iz = static_cast<int64_t>(std::floor((at.z + scored[j].z() - lo[2]) / cell));
+      layer[j] = iz >= 0 && iz < nz ? cx + cy * row + iz * layer_size : -1;  // -1: outside the grid
     }
     for (uint32_t h = 0; h < headings; ++h) {
-      const float* xy = &rotated[2 * h * scored.size()];
+      const int64_t* off = &offsets[h * scored.size()];
       uint32_t hits = 0;
       for (std::size_t j = 0; j < scored.size(); ++j) {
-        const int64_t ix = static_cast<int64_t>(std::floor((at.x + xy[2 * j] - lo[0]) / cell));
-        const int64_t iy = static_cast<int64_t>(std::floor((at.y + xy[2 * j + 1] - lo[1]) / cell));
-        const int64_t iz = layer[j];
-        if (ix < 0 || iy < 0 || iz < 0 || ix >= nx || iy >= ny || iz >= nz) continue;
-        hits += occupied[index(ix, iy, iz)];
+        if (layer[j] >= 0) hits += occupied[static_cast<uint64_t>(layer[j] + off[j])];
       }
       scores[p * headings + h] = float(hits) / float(scored.size());
     }
