@@ -130,7 +130,7 @@ Eigen::Isometry3d IcpOdometry::registerSecondFrame(const std::vector<Eigen::Vect
   const int steps = static_cast<int>(std::floor(config_.initial_search_m / config_.initial_search_step_m + 1e-9));
   for (int k = 1; k <= steps; ++k) {
     const double d = k * config_.initial_search_step_m;
-    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+    for (const Eigen::Vector3d& axis : {Eigen::Vector3d(1.0, 0.0, 0.0), Eigen::Vector3d(0.0, 1.0, 0.0)}) {
       offsets.push_back(d * axis);
       offsets.push_back(-d * axis);
     }
