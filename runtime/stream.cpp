@@ -15,6 +15,7 @@ namespace lightloc::rt {
 namespace {
 constexpr uint32_t kSetsPerPool = 512;
 constexpr uint32_t kMaxTimedDispatches = 4096;
+constexpr uint32_t kMaxMarks = 64;
 
 std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
 }  // namespace
@@ -46,6 +47,7 @@ Stream::~Stream() {
   owners_.clear();
   for (VkDescriptorPool p : descriptor_pools_) vkDestroyDescriptorPool(dev, p, nullptr);
   if (query_pool_) vkDestroyQueryPool(dev, query_pool_, nullptr);
+  if (mark_pool_) vkDestroyQueryPool(dev, mark_pool_, nullptr);
   vkDestroyFence(dev, fence_, nullptr);
   vkDestroyCommandPool(dev, pool_, nullptr);
 }
@@ -97,6 +99,7 @@ void Stream::discardRecording() noexcept {
   owners_.clear();
   pending_timings_.clear();
   pending_dispatches_ = 0;
+  pending_marks_ = 0;
 }
 
 void Stream::barrierIfNeeded() {
@@ -264,8 +267,24 @@ void Stream::fill(const BufferView& dst, uint32_t value) {
   needs_barrier_ = true;
 }
 
+int Stream::recordMark() {
+  if (context_.limits().timestamp_period_ns <= 0.0f || pending_marks_ >= kMaxMarks) return -1;
+  begin();
+  if (!mark_pool_) {
+    VkQueryPoolCreateInfo q{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    q.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    q.queryCount = kMaxMarks;
+    LL_VK_CHECK(vkCreateQueryPool(context_.device(), &q, nullptr, &mark_pool_));
+  }
+  if (pending_marks_ == 0) vkCmdResetQueryPool(cmd_, mark_pool_, 0, kMaxMarks);
+  // Bottom of pipe: written once every earlier command has completed.
+  vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, mark_pool_, pending_marks_);
+  return static_cast<int>(pending_marks_++);
+}
+
 void Stream::submitAndWait() {
   last_timings_.clear();
+  last_marks_ms_.clear();
   if (!recording_) {
     waitInFlight();  // a submit whose wait failed before: this call waits for it again
     return;
@@ -302,10 +321,20 @@ void Stream::submitAndWait() {
     // The buffers stay held: begin(), the next submitAndWait() or the destructor waits again.
     pending_timings_.clear();
     pending_dispatches_ = 0;
+    pending_marks_ = 0;
     throw;
   }
   ++total_submits_;
   pending_dispatches_ = 0;
+  if (pending_marks_ > 0) {
+    std::vector<uint64_t> stamps(pending_marks_);
+    const uint32_t marks = pending_marks_;
+    pending_marks_ = 0;
+    LL_VK_CHECK(vkGetQueryPoolResults(context_.device(), mark_pool_, 0, marks, stamps.size() * sizeof(uint64_t),
+                                      stamps.data(), sizeof(uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
+    const double period = context_.limits().timestamp_period_ns;
+    for (uint64_t t : stamps) last_marks_ms_.push_back(static_cast<double>(t - stamps[0]) * period * 1e-6);
+  }
 
   if (!pending_timings_.empty()) {
     std::vector<uint64_t> stamps(2 * pending_timings_.size());

@@ -72,6 +72,13 @@ class Stream {
   void enableTiming(bool on) { timing_ = on; }
   // Timings of the dispatches of the last submit (empty unless timing is on).
   const std::vector<DispatchTiming>& timings() const { return last_timings_; }
+  // Records a GPU timestamp written once every command recorded before it has completed; returns
+  // its index among this recording's marks, or -1 when the queue has no timestamps (at most 64 per
+  // submit). After the submit, markMs()[i] is mark i's time in ms after mark 0 (stages of one
+  // submit timed apart without a submit each).
+  int recordMark();
+  // The marks of the last submit (empty when it recorded none).
+  const std::vector<double>& markMs() const { return last_marks_ms_; }
   // Dispatches recorded since the last submit.
   size_t pendingDispatches() const { return pending_dispatches_; }
   // Dispatches and submits since the stream was created.
@@ -100,6 +107,9 @@ class Stream {
   VkQueryPool query_pool_ = VK_NULL_HANDLE;
   uint32_t query_capacity_ = 0;
   std::vector<DispatchTiming> pending_timings_, last_timings_;
+  VkQueryPool mark_pool_ = VK_NULL_HANDLE;
+  uint32_t pending_marks_ = 0;
+  std::vector<double> last_marks_ms_;
   // The owners of the buffers that recorded commands use, keyed by buffer so each is held once;
   // a held owner keeps its Buffer (and so its address) alive, so the key cannot be reused.
   std::unordered_map<const Buffer*, std::shared_ptr<Buffer>> owners_;

@@ -12,12 +12,16 @@ layout(constant_id = 0) const uint WG = 64;
 layout(local_size_x_id = 0) in;
 
 layout(push_constant) uniform CompactParams {
-  uint count;  // source rows
+  uint count;    // source rows (capacity when limited)
+  uint limited;  // FLAGS: rows from Limit.device_rows on are unused capacity (flag 0)
 } p;
 
 layout(binding = 0) buffer Slots { uint slots[]; };
 layout(binding = 1) buffer Values { uint values[]; };
 layout(binding = 2) buffer Flags { uint flags[]; };
+#if !SCATTER
+layout(binding = 3) readonly buffer Limit { uint device_rows; };
+#endif
 #if SCATTER
 layout(binding = 3) buffer Rows { uint rows[]; };
 layout(binding = 4) buffer Keys { uint64_t keys[]; };
@@ -38,6 +42,10 @@ void main() {
   source_out[r] = ivec4(int(i), 0, 0, 0);
   values[s] = r;
 #else
+  if (p.limited != 0u && i >= device_rows) {
+    flags[i] = 0u;
+    return;
+  }
   uint s = slots[i];
   flags[i] = (s != NO_SLOT && values[s] == i) ? 1u : 0u;
 #endif

@@ -21,6 +21,7 @@ layout(push_constant) uniform InsertParams {
   int divisor;      // COORDS: output tensor stride
   uint slot_mask;   // capacity - 1
   uint start_mask;  // test hook: masks the first probe position (all ones normally)
+  uint limited;     // COORDS: only the first Limit.device_rows rows exist (a map built in the same submit)
 } p;
 
 #if POINTS
@@ -32,6 +33,11 @@ layout(binding = 1) buffer Keys { uint64_t keys[]; };
 layout(binding = 2) buffer Values { uint values[]; };
 layout(binding = 3) buffer Slots { uint slots[]; };
 layout(binding = 4) buffer Status { uint status_bits; uint first_bad_row; };
+#if !POINTS
+// The row count of the map whose rows `Source` holds, when it is built in the same submit
+// (CoordinateManager::prepare): rows past it are unused capacity.
+layout(binding = 5) readonly buffer Limit { uint device_rows; };
+#endif
 
 const uint NO_SLOT = 0xFFFFFFFFu;
 
@@ -55,6 +61,10 @@ void main() {
   uint batch = p.batch;
   ivec3 c = ivec3(v);
 #else
+  if (p.limited != 0u && local >= device_rows) {
+    slots[row] = NO_SLOT;
+    return;
+  }
   ivec4 src = ivec4(texelFetch(Source, int(local * p.stride4)));
   uint batch = uint(src.x);
   ivec3 c = ivec3(floorDiv(src.y, p.divisor), floorDiv(src.z, p.divisor), floorDiv(src.w, p.divisor)) * p.divisor;

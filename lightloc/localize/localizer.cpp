@@ -151,16 +151,25 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
             config.coordinate_scale);
   // The coordinate manager caches maps per input, so a fresh one per scan keeps memory flat.
   ops::sparse::CoordinateManager manager(context_);
-  const model::VoxelizedBatch voxelized = model::voxelizeBatch(*stream_, manager, batch, config.voxels);
+  // Every map the encoder needs is built here, in two submits; the encoder and the heads then run
+  // in one more (a level-2 head in a fourth): docs/performance.md, "Submits per scan".
+  const model::VoxelizedBatch voxelized =
+      model::voxelizeBatch(*stream_, manager, batch, config.voxels, model.encoder().mapPlan());
   result.input_voxels = voxelized.input_voxels.at(0);
   const Clock::time_point voxelized_at = Clock::now();
 
   const model::EncodedBatch encoded = model::encodeVoxels(*stream_, manager, model.encoder(), voxelized);
-  stream_->submitAndWait();
-  const Clock::time_point encoded_at = Clock::now();
-
+  const int encoder_end = stream_->recordMark();
   const model::Prediction prediction = model::predict(*stream_, model, encoded);
+  const int heads_end = stream_->recordMark();
   stream_->submitAndWait();
+  // The heads' GPU time, from the marks, belongs to the heads stage, not to the encoder's submit.
+  const std::vector<double>& marks = stream_->markMs();
+  const double heads_gpu_ms = heads_end > 0 && marks.size() > static_cast<size_t>(heads_end)
+                                  ? marks[heads_end] - marks[encoder_end]
+                                  : 0.0;
+  const Clock::time_point encoded_at =
+      Clock::now() - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(heads_gpu_ms));
   const std::vector<float> logits = prediction.logits.download();
   std::vector<float> coordinates = prediction.coordinates.download();
   const std::vector<float> lidar = encoded.lidar_points.download();

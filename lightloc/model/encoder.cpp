@@ -111,6 +111,20 @@ uint64_t Encoder::parameterCount() const {
   return count;
 }
 
+ops::sparse::MapPlan Encoder::mapPlan() const {
+  ops::sparse::MapPlan plan;
+  plan.transposed = config_.trainable;
+  // The layers run in this order, each at the tensor stride the strided ones before it reached.
+  int32_t tensor_stride = 1;
+  for (const EncoderLayer& layer : layers_) {
+    const ops::sparse::SparseConvSpec& c = layer.conv;
+    if (c.kernel_size > 1 || c.stride > 1) plan.kernel_maps.push_back({tensor_stride, c.kernel_size, c.stride});
+    tensor_stride *= c.stride;
+  }
+  plan.tensor_strides.push_back(tensor_stride);
+  return plan;
+}
+
 ops::sparse::SparseTensor Encoder::forward(rt::Stream& stream, ops::sparse::CoordinateManager& manager,
                                            const ops::sparse::SparseTensor& in) {
   if (!in.map) throw InputError("encoder input: sparse tensor has no coordinate map");

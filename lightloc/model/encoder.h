@@ -71,6 +71,11 @@ class Encoder : public ops::Module {
   ops::Parameter& kernelOf(size_t index) { return weights_.at(index).kernel; }
   ops::Parameter& biasOf(size_t index) { return weights_.at(index).bias; }
 
+  // The coordinate and kernel maps forward() (and, when trainable, backwardSparse()) needs, for
+  // CoordinateManager::prepare: built together before the encoder is recorded, they cost two
+  // submits instead of two or more per map.
+  ops::sparse::MapPlan mapPlan() const;
+
   // Records the encoder on `in` (tensor stride 1, in_channels features) and returns the output at
   // tensor stride 8 with outChannels() features; the stream keeps the intermediates alive until it
   // is submitted. Builds missing maps through `manager`, which submits the stream when it does.

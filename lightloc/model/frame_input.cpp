@@ -83,35 +83,30 @@ void FrameBatch::add(std::span<const Eigen::Vector4f> points, const Eigen::Isome
 }
 
 VoxelizedBatch voxelizeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const FrameBatch& batch,
-                             const VoxelConfig& voxels) {
+                             const VoxelConfig& voxels, const ops::sparse::MapPlan& plan) {
   if (batch.frames() == 0) throw Error("voxelizeBatch: the batch has no frame");
   rt::Context& context = manager.context();
   const ops::Tensor points = ops::Tensor::fromHost(context, "frame.points", batch.points(), 3, batch.lidar());
-  ops::sparse::Voxelization vox = manager.voxelize(stream, points, batch.frameSizes(), voxels.voxel_size);
-  const std::vector<int32_t> rows = vox.point_rows.downloadInts();
-
-  const uint64_t n = vox.map->rows();
-  std::vector<float> lidar(3 * n), world(batch.hasWorld() ? 3 * n : 0);
-  for (uint64_t r = 0; r < n; ++r) {
-    const uint64_t p = static_cast<uint64_t>(rows[r]);
-    for (int k = 0; k < 3; ++k) {
-      lidar[3 * r + k] = batch.lidar()[3 * p + k];
-      if (batch.hasWorld()) world[3 * r + k] = batch.world()[3 * p + k];
-    }
-  }
+  ops::sparse::Voxelization vox = manager.prepare(stream, points, batch.frameSizes(), voxels.voxel_size, plan);
   VoxelizedBatch out;
   const std::vector<uint64_t>& in_offsets = vox.map->batchOffsets();
   for (size_t f = 0; f + 1 < in_offsets.size(); ++f) out.input_voxels.push_back(in_offsets[f + 1] - in_offsets[f]);
-  out.lidar = {vox.map, ops::Tensor::fromHost(context, "frame.voxel_points", n, 3, lidar)};
+  // Each voxel's representative point, gathered on the device (recorded: valid after the next submit).
+  out.lidar = {vox.map, ops::sparse::gatherRowsAt(stream, points, vox.point_rows, "frame.voxel_points")};
   if (voxels.input != EncoderInput::kXyz) {
+    const uint64_t n = batch.points();
     std::vector<float> input(3 * n, 0.0f);
-    for (uint64_t r = 0; r < n; ++r) {
-      input[3 * r] = 1.0f;
-      if (voxels.input == EncoderInput::kHeight) input[3 * r + 1] = lidar[3 * r + 2];
+    for (uint64_t p = 0; p < n; ++p) {
+      input[3 * p] = 1.0f;
+      if (voxels.input == EncoderInput::kHeight) input[3 * p + 1] = batch.lidar()[3 * p + 2];
     }
-    out.encoder_input = ops::Tensor::fromHost(context, "frame.encoder_input", n, 3, input);
+    const ops::Tensor per_point = ops::Tensor::fromHost(context, "frame.point_input", n, 3, input);
+    out.encoder_input = ops::sparse::gatherRowsAt(stream, per_point, vox.point_rows, "frame.encoder_input");
   }
-  if (batch.hasWorld()) out.world = ops::Tensor::fromHost(context, "frame.voxel_world", n, 3, world);
+  if (batch.hasWorld()) {
+    const ops::Tensor world = ops::Tensor::fromHost(context, "frame.world", batch.points(), 3, batch.world());
+    out.world = ops::sparse::gatherRowsAt(stream, world, vox.point_rows, "frame.voxel_world");
+  }
   return out;
 }
 
@@ -130,12 +125,14 @@ EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& ma
   const ops::sparse::CoordinateMap& query = *out.descriptors.map;
   // The pooled map holds the same cells as the encoder's (three stride-2 floors compose to one
   // stride-8 floor) but may order them differently, hence the lookup by coordinates.
-  const ops::sparse::SparseTensor pooled_lidar = ops::sparse::averagePool(stream, manager, input, 8);
-  out.lidar_points = ops::sparse::featuresAtCoordinates(stream, pooled_lidar, query);
+  // After prepare() the pooled map is the encoder's own (the same object): no lookup needed.
+  auto onQuery = [&](const ops::sparse::SparseTensor& pooled) {
+    return pooled.map.get() == &query ? pooled.features : ops::sparse::featuresAtCoordinates(stream, pooled, query);
+  };
+  out.lidar_points = onQuery(ops::sparse::averagePool(stream, manager, input, 8));
   if (voxelized.world.rows() > 0) {
     const ops::sparse::SparseTensor world_in{input.map, voxelized.world};
-    const ops::sparse::SparseTensor pooled_world = ops::sparse::averagePool(stream, manager, world_in, 8);
-    out.world_points = ops::sparse::featuresAtCoordinates(stream, pooled_world, query);
+    out.world_points = onQuery(ops::sparse::averagePool(stream, manager, world_in, 8));
   }
   out.frame_offsets = query.batchOffsets();
   if (out.frame_offsets.size() != frames + 1) {
@@ -148,7 +145,7 @@ EncodedBatch encodeVoxels(rt::Stream& stream, ops::sparse::CoordinateManager& ma
 
 EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, Encoder& encoder,
                          const FrameBatch& batch, const VoxelConfig& voxels) {
-  return encodeVoxels(stream, manager, encoder, voxelizeBatch(stream, manager, batch, voxels));
+  return encodeVoxels(stream, manager, encoder, voxelizeBatch(stream, manager, batch, voxels, encoder.mapPlan()));
 }
 
 GroundTruthReference groundTruthReference(std::span<const float> lidar, std::span<const float> world,

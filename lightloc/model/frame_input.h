@@ -109,10 +109,12 @@ struct VoxelizedBatch {
   std::vector<uint64_t> input_voxels;  // stride-1 voxels per frame
 };
 
-// Uploads and voxelizes `batch` through `manager` (fresh per batch: its caches grow); submits the
-// stream, so the voxels are known on return.
+// Uploads and voxelizes `batch` through `manager` (fresh per batch: its caches grow) and builds
+// every map of `plan` with it (Encoder::mapPlan(): then the encoder builds nothing); submits the
+// stream twice, so the voxel counts are known on return. The voxel features are gathered on the
+// device by commands recorded on `stream`: valid after its next submit.
 VoxelizedBatch voxelizeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& manager, const FrameBatch& batch,
-                             const VoxelConfig& voxels);
+                             const VoxelConfig& voxels, const ops::sparse::MapPlan& plan = {});
 
 // Records the encoder and the ground-truth pooling on voxelized frames (`manager` as for
 // voxelizeBatch); the features are valid after the caller submits `stream`.

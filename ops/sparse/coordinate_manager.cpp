@@ -13,10 +13,7 @@ CoordinateManager::CoordinateManager(rt::Context& context, const HashTableOption
 
 Voxelization CoordinateManager::voxelize(rt::Stream& stream, const Tensor& points,
                                          std::span<const uint64_t> frame_sizes, float voxel_size) {
-  MapBuild b = buildVoxelMap(stream, next_id_++, points, frame_sizes, voxel_size, options_,
-                             "voxelize '" + points.name() + "'");
-  maps_.push_back(b.map);
-  return {b.map, std::move(b.source_rows)};
+  return prepare(stream, points, frame_sizes, voxel_size, MapPlan{});
 }
 
 std::shared_ptr<const CoordinateMap> CoordinateManager::fromCoordinates(rt::Stream& stream,

@@ -31,14 +31,40 @@ struct Voxelization {
   Tensor point_rows;
 };
 
+// A kernel map named by its input map's tensor stride (the maps of one voxelization).
+struct KernelMapKey {
+  int32_t tensor_stride = 1;
+  int32_t kernel_size = 3;
+  int32_t stride = 1;
+};
+
+// Every map a network needs on voxelized frames, known before the frames arrive (e.g.
+// model::Encoder::mapPlan()), so that prepare() builds them all together.
+struct MapPlan {
+  std::vector<int32_t> tensor_strides;    // strided maps to build (the kernel maps' are added)
+  std::vector<KernelMapKey> kernel_maps;  // each with its mask-ordered copy (kernel size > 1)
+  bool transposed = false;                // also the transposed tables of strided kernel maps
+};
+
 class CoordinateManager {
  public:
   // `options` sizes every hash table (tests force tiny capacities and collisions through it).
   explicit CoordinateManager(rt::Context& context, const HashTableOptions& options = {});
 
-  // Voxelizes consecutive frames of points (see buildVoxelMap); submits the stream.
+  // Voxelizes float points (rows x >= 3 columns: x, y, z, ...) made of consecutive frames of
+  // `frame_sizes` points, frame b getting batch index b: v = floor(p / voxel_size), one row per
+  // occupied voxel in order of first occurrence. Throws InputError naming the points and the point
+  // row when a voxel index does not fit the key (|v| > 32767, NaN) or the sizes do not add up.
+  // Submits the stream twice.
   Voxelization voxelize(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,
                         float voxel_size);
+  // voxelize() and every map of `plan` in two submits: the maps at each tensor stride are built
+  // from the points at once (floor(v / s) * s: the same cells, in the same order, as strided()
+  // chains give), then the kernel maps; all land in the caches, so that a network recorded next
+  // builds nothing. The mask-ordered tables are permuted by commands recorded on `stream` (valid
+  // after its next submit). Errors as voxelize(); InputError for a kernel map the plan cannot hold.
+  Voxelization prepare(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,
+                       float voxel_size, const MapPlan& plan);
   // A map from host coordinates (b, x, y, z per row, multiples of tensor_stride); duplicates keep
   // their first occurrence. Throws InputError for coordinates off the stride grid. Submits.
   std::shared_ptr<const CoordinateMap> fromCoordinates(rt::Stream& stream, std::span<const int32_t> coordinates,

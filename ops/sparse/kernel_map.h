@@ -9,6 +9,8 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <span>
+#include <string>
 
 namespace lightloc::ops::sparse {
 
@@ -44,8 +46,22 @@ struct KernelMap {
 Tensor buildNeighbourTable(rt::Stream& stream, const CoordinateMap& query, const CoordinateMap& table,
                            int32_t kernel_size, int32_t step, const std::string& name);
 
-// Downloads `nbr` (submitting the stream), sorts its rows by neighbour mask (stable, so the order
-// is deterministic) and uploads the reordered table with its row order.
+// Records masks[r] = the bits k with nbr[r][k] >= 0 (a 1 x rows int32 tensor, valid after the submit).
+Tensor recordNeighbourMasks(rt::Stream& stream, const Tensor& nbr, const std::string& name);
+
+// Mask-ordered copies are made on the host where the table reads back by memcpy (host-visible
+// memory: lavapipe, integrated GPUs; measured faster there than the device permutation) or
+// exceeds one storage binding, else on the device from downloaded masks.
+bool tilesOnHost(const Tensor& nbr);
+// Downloads `nbr` (complete: its stream submitted), sorts its rows by mask (stable, so the order is
+// deterministic) and uploads the reordered table with its order.
+TiledTable tileOnHost(const Tensor& nbr, const std::string& name);
+// Sorts the rows of `nbr` by `masks` (downloaded from recordNeighbourMasks) on the host, uploads
+// the order and records the permutation of the table on the device: valid after the next submit.
+TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const int32_t> masks,
+                       const std::string& name);
+
+// One kernel map tiled on its own (tileOnHost or tileByMasks after a submit).
 TiledTable tileByNeighbourMask(rt::Stream& stream, const Tensor& nbr, const std::string& name);
 
 }  // namespace lightloc::ops::sparse

@@ -97,17 +97,19 @@ Tensor rowsAtCoordinates(rt::Stream& stream, const CoordinateMap& table, const C
   return buildNeighbourTable(stream, query, table, 1, 1, "rows at coordinates");
 }
 
-Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, const CoordinateMap& query) {
-  requireFeatures("featuresAtCoordinates", source);
-  rt::Context& ctx = source.features.context();
-  const Tensor index = rowsAtCoordinates(stream, *source.map, query);
-  Tensor out(ctx, "features at coordinates", query.rows(), source.channels());
+Tensor gatherRowsAt(rt::Stream& stream, const Tensor& source, const Tensor& index, const std::string& name) {
+  requireDefined("gatherRowsAt", source, "source");
+  if (!index.defined() || index.dtype() != DType::I32 || index.cols() != 1) {
+    throw Error("gatherRowsAt: index " + describe(index) + " must be a rows x 1 int32 tensor");
+  }
+  rt::Context& ctx = source.context();
+  Tensor out(ctx, name, index.rows(), source.cols());
   if (out.rows() == 0 || out.cols() == 0) return out;
   const rt::Pipeline& p = ctx.pipelines().get(
       {"sparse_gather", {K::TexelVec4, K::TexelInt, K::Storage}, sizeof(GatherParams), {kWorkgroup}});
-  const uint64_t row_bytes = source.features.stride() * 4;
+  const uint64_t row_bytes = source.stride() * 4;
   const uint64_t limit = std::min(ctx.limits().max_storage_buffer_range, ctx.limits().max_texel_buffer_elements * 16);
-  if (out.bytes() > limit) throw DeviceError("featuresAtCoordinates: the output exceeds one binding");
+  if (out.bytes() > limit) throw DeviceError("gatherRowsAt: the output '" + name + "' exceeds one binding");
   const uint64_t in_rows = std::max<uint64_t>(source.rows(), 1);
   const uint64_t step = std::max<uint64_t>(limit / row_bytes, 1);
   for (uint64_t i0 = 0; i0 < in_rows; i0 += step) {
@@ -115,12 +117,18 @@ Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, con
     GatherParams params{static_cast<uint32_t>(out.rows()), static_cast<uint32_t>(out.stride() / 4),
                         static_cast<uint32_t>(i0), static_cast<uint32_t>(source.rows() ? window : 0),
                         i0 == 0 ? 1u : 0u};
-    const rt::BufferView in_view = source.rows() ? source.features.rowView(i0, window) : source.features.view();
+    const rt::BufferView in_view = source.rows() ? source.rowView(i0, window) : source.view();
     const uint64_t texels = out.rows() * params.stride4;
     stream.dispatchLinear(p, {in_view, index.view(), out.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
                           "sparse_gather");
   }
   return out;
+}
+
+Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, const CoordinateMap& query) {
+  requireFeatures("featuresAtCoordinates", source);
+  const Tensor index = rowsAtCoordinates(stream, *source.map, query);
+  return gatherRowsAt(stream, source.features, index, "features at coordinates");
 }
 
 }  // namespace lightloc::ops::sparse

@@ -9,6 +9,7 @@
 #include "runtime/stream.h"
 
 #include <cstdint>
+#include <string>
 
 namespace lightloc::ops::sparse {
 
@@ -26,6 +27,10 @@ Tensor globalPool(rt::Stream& stream, const SparseTensor& in, GlobalPoolMode mod
 // query.rows() x C: row q holds the features of `source` at query's coordinate q, zeros where
 // source has no such coordinate (MinkowskiEngine features_at_coordinates).
 Tensor featuresAtCoordinates(rt::Stream& stream, const SparseTensor& source, const CoordinateMap& query);
+
+// index.rows() x source.cols(): row r holds source row index[r] (index: rows x 1 int32), zeros
+// where the index is negative or beyond the source.
+Tensor gatherRowsAt(rt::Stream& stream, const Tensor& source, const Tensor& index, const std::string& name);
 
 // query.rows() x 1 int32: the row of each query coordinate in `table`, or -1.
 Tensor rowsAtCoordinates(rt::Stream& stream, const CoordinateMap& table, const CoordinateMap& query);

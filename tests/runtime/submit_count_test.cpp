@@ -21,7 +21,9 @@ TEST_F(SubmitCountTest, CountsEveryStreamSubmitAndTransfer) {
   const uint64_t start = ctx.submits();
   const ops::Tensor a = ops::Tensor::fromHost(ctx, "a", 3, 5, std::vector<float>(15, 2.0f));
   const uint64_t after_upload = ctx.submits();
-  EXPECT_GE(after_upload, start);  // an upload may map host-visible memory instead of submitting
+  // Host-visible memory is written through its mapping; other memory through one staging copy.
+  const bool mapped = a.view().buffer->mapped() != nullptr;
+  EXPECT_EQ(after_upload, start + (mapped ? 0 : 1));
   ops::Tensor b(ctx, "b", 3, 5);
   {
     Stream s(ctx);
@@ -36,8 +38,40 @@ TEST_F(SubmitCountTest, CountsEveryStreamSubmitAndTransfer) {
   }
   const uint64_t before_download = ctx.submits();
   const std::vector<float> values = b.download();
-  EXPECT_GE(ctx.submits(), before_download);
+  EXPECT_EQ(ctx.submits(), before_download + (mapped ? 0 : 1));
   EXPECT_FLOAT_EQ(values.at(7), 2.0f);
+}
+
+TEST_F(SubmitCountTest, MarksTimeStagesOfOneSubmit) {
+  Context& ctx = context();
+  const ops::Tensor a = ops::Tensor::fromHost(ctx, "a", 1000, 64, std::vector<float>(64000, 1.0f));
+  ops::Tensor b(ctx, "b", 1000, 64);
+  Stream s(ctx);
+  if (ctx.limits().timestamp_period_ns <= 0.0f) {
+    EXPECT_EQ(s.recordMark(), -1);  // a queue without timestamps says so
+    return;
+  }
+  EXPECT_EQ(s.recordMark(), 0);
+  ops::scale(s, a, 0.5f, b);
+  EXPECT_EQ(s.recordMark(), 1);
+  ops::scale(s, b, 2.0f, b);
+  EXPECT_EQ(s.recordMark(), 2);
+  const uint64_t before = ctx.submits();
+  s.submitAndWait();
+  EXPECT_EQ(ctx.submits(), before + 1) << "marks add no submit";
+  const std::vector<double> marks = s.markMs();
+  ASSERT_EQ(marks.size(), 3u);
+  EXPECT_EQ(marks[0], 0.0);
+  EXPECT_GE(marks[1], marks[0]);
+  EXPECT_GE(marks[2], marks[1]);
+  EXPECT_GT(marks[2], 0.0) << "two dispatches took no time";
+  // The next submit starts its own marks.
+  ops::scale(s, b, 2.0f, b);
+  s.submitAndWait();
+  EXPECT_TRUE(s.markMs().empty());
+  EXPECT_EQ(s.recordMark(), 0);
+  s.submitAndWait();
+  EXPECT_EQ(s.markMs().size(), 1u);
 }
 
 }  // namespace

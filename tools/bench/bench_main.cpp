@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   sparse_cmd->add_option("--scan", sparse.scan, "KITTI .bin scan (default: a synthetic street frame)");
   sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
   sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
+  sparse_cmd->add_flag("--maps-only", sparse.maps_only, "only voxelization and the encoder's maps (on demand vs prepared)");
 
   lightloc::bench::TrainingBenchOptions training;
   auto* training_cmd = app.add_subcommand("training", "SCG buffer fill, SCG and SCR steps at full width (frames/s)");

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <fstream>
 #include <random>
@@ -204,6 +205,40 @@ int runSparseConvBench(const SparseBenchOptions& options) {
   std::printf("device: %s\nframe: %s, %llu points, %llu voxels at %.2f m (voxelization %.2f ms)\n",
               ctx->description().name.c_str(), options.scan.empty() ? "synthetic street" : options.scan.c_str(),
               (unsigned long long)n_points, (unsigned long long)vox.map->rows(), options.voxel_size, vox_ms);
+
+  // Every map the encoder's layers need: built on demand (one submit or more per map, as the layers
+  // ask) and by CoordinateManager::prepare (two submits), side by side.
+  MapPlan plan;
+  for (const Layer& l : kLayers) {
+    if (l.kernel > 1 || l.stride > 1) plan.kernel_maps.push_back({l.in_stride, l.kernel, l.stride});
+  }
+  plan.tensor_strides.push_back(8);
+  auto buildOnDemand = [&] {
+    CoordinateManager m(*ctx);
+    Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
+    std::map<int32_t, std::shared_ptr<const CoordinateMap>> by_stride{{1, v.map}};
+    for (int32_t s = 2; s <= 8; s *= 2) by_stride[s] = m.strided(stream, by_stride[s / 2], 2);
+    for (const KernelMapKey& k : plan.kernel_maps) m.kernelMap(stream, by_stride.at(k.tensor_stride), k.kernel_size, k.stride);
+    m.strided(stream, v.map, 8);
+    stream.submitAndWait();
+  };
+  auto buildPrepared = [&] {
+    CoordinateManager m(*ctx);
+    m.prepare(stream, pts, frames, options.voxel_size, plan);
+    stream.submitAndWait();
+  };
+  auto submitsOf = [&](const std::function<void()>& f) {
+    const uint64_t before = ctx->submits();
+    f();
+    return ctx->submits() - before;
+  };
+  const uint64_t on_demand_submits = submitsOf(buildOnDemand), prepared_submits = submitsOf(buildPrepared);
+  const double on_demand_ms = 1e3 * timeMedian(buildOnDemand, options.min_seconds);
+  const double prepared_ms = 1e3 * timeMedian(buildPrepared, options.min_seconds);
+  std::printf("encoder maps: on demand %.2f ms (%llu submits), prepared %.2f ms (%llu submits), ratio %.2fx\n",
+              on_demand_ms, (unsigned long long)on_demand_submits, prepared_ms, (unsigned long long)prepared_submits,
+              on_demand_ms / prepared_ms);
+  if (options.maps_only) return 0;
 
   std::map<int32_t, std::shared_ptr<const CoordinateMap>> maps{{1, vox.map}};
   for (int32_t s = 2; s <= 8; s *= 2) maps[s] = manager.strided(stream, maps[s / 2], 2);

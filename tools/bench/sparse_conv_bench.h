@@ -13,6 +13,7 @@ struct SparseBenchOptions {
   double min_seconds = 0.5;         // timing budget per layer and direction
   std::string export_path = "sparse_conv_layers.bin";  // kernel maps for the PyTorch peer; "" = none
   bool backward = true;             // time the backward pass too
+  bool maps_only = false;           // stop after the voxelization and map-building figures
 };
 
 // Runs the benchmark and prints the table; returns 1 when a device result fails its spot check.

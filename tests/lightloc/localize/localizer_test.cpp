@@ -88,6 +88,8 @@ TEST_F(LocalizerTest, RepeatedCallsAndInstancesGiveIdenticalResults) {
   EXPECT_GT(a.times.encoder_ms, 0.0);
   EXPECT_GT(a.times.heads_ms, 0.0);
   EXPECT_EQ(a.ok(), a.failure.empty());
+  // Two submits build every map the encoder needs, one runs the encoder and the heads.
+  EXPECT_LE(a.submits, 4u);
   // Another scan in between must not leak into the next result (reused stream and model).
   first.localize(syntheticScan(2, {1.0f, 2.0f, 0.0f}));
   expectSameResult(first.localize(scan), a);
