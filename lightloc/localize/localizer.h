@@ -59,9 +59,9 @@ enum class LocalizationStatus {
   kUnreadable,             // the scan could not be read or processed (the reason names file and cause)
 };
 
-// Wall-clock milliseconds of each stage of one localize() call (each stage ends with a submit).
+// Wall-clock milliseconds of each stage of one localize() call (docs/localization.md, "times").
 struct StageTimes {
-  double voxelize_ms = 0.0;  // host transforms, upload, voxelization
+  double voxelize_ms = 0.0;  // host transforms, upload, voxelization and every map the encoder needs
   double encoder_ms = 0.0;   // sparse encoder and the 8^3 pooling of the source points
   double heads_ms = 0.0;     // classifier and regressor, and the downloads
   double solver_ms = 0.0;    // pose solver on the host

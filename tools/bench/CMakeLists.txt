@@ -8,9 +8,10 @@ set_target_properties(lightloc_bench PROPERTIES OUTPUT_NAME lightloc-bench RUNTI
 # -Wno-maybe-uninitialized: GCC 12 false positives inside its own AVX-512 headers, used by Eigen.
 target_compile_options(lightloc_bench PRIVATE -march=native -Wno-maybe-uninitialized)
 target_link_libraries(lightloc_bench PRIVATE lightloc_ops lightloc_sparse CLI11::CLI11 OpenMP::OpenMP_CXX)
-# lightloc-bench heads trains the regression head: the model and trainer layers.
-target_link_libraries(lightloc_bench PRIVATE lightloc_model lightloc_train)
-# The training benchmark passes Eigen-holding library types (poses) across the library boundary:
-# it must see the same Eigen alignment as the libraries, i.e. their (generic) target, not the
-# host's AVX-512, or the two disagree on struct layouts.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/training_bench.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64")
+# lightloc-bench heads trains the regression head: the model and trainer layers; inference localizes.
+target_link_libraries(lightloc_bench PRIVATE lightloc_model lightloc_train lightloc_localize)
+# The training and inference benchmarks pass Eigen-holding library types (poses, points) across
+# the library boundary: they must see the same Eigen alignment as the libraries, i.e. their
+# (generic) target, not the host's AVX-512, or the two disagree on struct layouts.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/training_bench.cpp ${CMAKE_CURRENT_SOURCE_DIR}/inference_bench.cpp
+                            PROPERTIES COMPILE_OPTIONS "-march=x86-64")

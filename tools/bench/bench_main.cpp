@@ -4,6 +4,7 @@
 #include "tools/bench/gemm_bench.h"
 #include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"
+#include "tools/bench/inference_bench.h"
 #include "tools/bench/training_bench.h"
 
 #include <CLI/CLI.hpp>
@@ -40,6 +41,14 @@ int main(int argc, char** argv) {
   sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
   sparse_cmd->add_flag("--maps-only", sparse.maps_only, "only voxelization and the encoder's maps (on demand vs prepared)");
 
+  lightloc::bench::InferenceBenchOptions inference;
+  auto* inference_cmd =
+      app.add_subcommand("inference", "localization stage times per frame (ms, frames/s, submits) on a random model");
+  inference_cmd->add_flag("--half-width", inference.half_width, "the demo encoder's widths");
+  inference_cmd->add_option("--frames", inference.frames, "timed frames after a warm-up")->capture_default_str();
+  inference_cmd->add_option("--classes", inference.classes, "k (SCG classes)")->capture_default_str();
+  inference_cmd->add_option("--scan", inference.scan, "KITTI .bin scan (default: a synthetic street frame)");
+
   lightloc::bench::TrainingBenchOptions training;
   auto* training_cmd = app.add_subcommand("training", "SCG buffer fill, SCG and SCR steps at full width (frames/s)");
   training_cmd->add_option("--manifest", training.manifest, "dataset manifest (default: the demo's scene)")->capture_default_str();
@@ -55,6 +64,7 @@ int main(int argc, char** argv) {
     if (sparse_cmd->parsed()) return lightloc::bench::runSparseConvBench(sparse);
     if (heads_cmd->parsed()) return lightloc::bench::runHeadsBench(heads);
     if (training_cmd->parsed()) return lightloc::bench::runTrainingBench(training);
+    if (inference_cmd->parsed()) return lightloc::bench::runInferenceBench(inference);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
     return 1;
