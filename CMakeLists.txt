@@ -72,12 +72,15 @@ find_package(nlohmann_json 3 REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(Shaders)
 
-# Include paths and header-only dependencies shared by every layer.
+# base/: errors, the atomic file writer, environment reading; below every other layer.
+add_subdirectory(base)
+
+# Include paths and header-only dependencies shared by every layer above base/.
 add_library(lightloc_headers INTERFACE)
 target_include_directories(lightloc_headers INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
-target_link_libraries(lightloc_headers INTERFACE Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(lightloc_headers INTERFACE lightloc_base Threads::Threads Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 # The umbrella target applications link; each layer's CMakeLists.txt appends itself to it.
 add_library(lightloc INTERFACE)

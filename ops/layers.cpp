@@ -6,7 +6,7 @@
 #include "ops/dropout.h"
 #include "ops/elementwise.h"
 #include "ops/linear.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <vector>

@@ -3,7 +3,7 @@
 
 #include "ops/elementwise.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <set>

@@ -3,7 +3,7 @@
 
 #include "ops/shape_check.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/stream.h"
 
 #include <set>

@@ -1,7 +1,7 @@
 // OneCycleLR, reimplemented from PyTorch's documented phase formulas (two phases, cosine).
 #include "ops/schedule.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <numbers>

@@ -2,7 +2,7 @@
 #pragma once
 
 #include "ops/tensor.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <string>
 

@@ -2,7 +2,7 @@
 #include "ops/tensor.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/transfer.h"
 
 #include <cstring>

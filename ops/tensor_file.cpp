@@ -4,8 +4,9 @@
 //   u32 CRC-32 (zlib) of every byte before it.
 #include "ops/tensor_file.h"
 
-#include "runtime/error.h"
-#include "runtime/message_text.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "base/message_text.h"
 
 #include <zlib.h>
 
@@ -111,17 +112,7 @@ void writeTensorFile(const std::filesystem::path& path, const TensorFile& file) 
   }
   w.put<uint32_t>(static_cast<uint32_t>(crc32(0L, w.bytes.data(), static_cast<uInt>(w.bytes.size()))));
 
-  const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw InputError(path.string() + ": cannot create " + tmp.string());
-  const bool ok = std::fwrite(w.bytes.data(), 1, w.bytes.size(), f) == w.bytes.size() && std::fflush(f) == 0 &&
-                  ::fsync(fileno(f)) == 0;
-  std::fclose(f);
-  if (!ok) {
-    std::filesystem::remove(tmp);
-    throw InputError(path.string() + ": write failed (disk full?)");
-  }
-  std::filesystem::rename(tmp, path);
+  writeFileAtomically(path, std::string_view(reinterpret_cast<const char*>(w.bytes.data()), w.bytes.size()));
 }
 
 TensorFile readTensorFile(const std::filesystem::path& path) {

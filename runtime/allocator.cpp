@@ -1,7 +1,7 @@
 // Block sub-allocation with first-fit and coalescing free lists.
 #include "runtime/allocator.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>

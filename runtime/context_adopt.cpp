@@ -5,7 +5,7 @@
 #include "runtime/pipeline.h"
 
 #include "runtime/device_requirements.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <vector>

@@ -2,7 +2,7 @@
 #include "runtime/device_info.h"
 
 #include "runtime/device_requirements.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>

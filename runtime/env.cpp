@@ -6,12 +6,6 @@
 
 namespace lightloc::rt {
 
-std::optional<std::string> getEnv(const char* name) {
-  const char* v = std::getenv(name);
-  if (!v || !*v) return std::nullopt;
-  return std::string(v);
-}
-
 static bool isTrue(const std::optional<std::string>& v) {
   return v && (*v == "1" || *v == "on" || *v == "true" || *v == "yes");
 }

@@ -1,6 +1,8 @@
 // Every environment variable LightLoc-VK reads, in one place (documented in docs/environment.md).
 #pragma once
 
+#include "base/env.h"
+
 #include <optional>
 #include <string>
 
@@ -19,7 +21,7 @@ struct Environment {
 // Returns the process-wide environment (parsed on first use).
 const Environment& environment();
 
-// Reads an environment variable; nullopt when unset or empty.
-std::optional<std::string> getEnv(const char* name);
+// Reading one variable is base's (base/env.h).
+using lightloc::getEnv;
 
 }  // namespace lightloc::rt

@@ -3,7 +3,8 @@
 
 #include "runtime/context.h"
 #include "runtime/device_requirements.h"
-#include "runtime/error.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
 #include "runtime/shader_registry.h"
 #include "runtime/spirv_reflect.h"
 #include "runtime/vk_check.h"
@@ -137,12 +138,11 @@ PipelineCache::~PipelineCache() {
       if (vkGetPipelineCacheData(dev, vk_cache_, &size, data.data()) == VK_SUCCESS) {
         std::error_code ec;
         std::filesystem::create_directories(std::filesystem::path(file).parent_path(), ec);
-        const std::string tmp = file + ".tmp" + std::to_string(::getpid());
-        std::ofstream out(tmp, std::ios::binary);
-        out.write(data.data(), static_cast<std::streamsize>(size));
-        out.close();
-        if (out) std::filesystem::rename(tmp, file, ec);
-        if (ec || !out) std::filesystem::remove(tmp, ec);  // a cache is an optimisation: never fatal
+        try {
+          writeFileAtomically(file, std::string_view(data.data(), size));
+        } catch (const Error&) {
+          // A cache is an optimisation: never fatal, least of all in a destructor.
+        }
       }
     }
   }

@@ -1,7 +1,7 @@
 // Lookup of embedded shaders by name.
 #include "runtime/shader_registry.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <string>
 

@@ -1,7 +1,7 @@
 // Walks the SPIR-V instruction stream once, collecting types, decorations and variables.
 #include "runtime/spirv_reflect.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <functional>

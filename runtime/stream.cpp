@@ -4,7 +4,7 @@
 #include "runtime/barrier.h"
 #include "runtime/context.h"
 #include "runtime/env.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>

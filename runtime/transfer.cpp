@@ -5,7 +5,7 @@
 #include "runtime/barrier.h"
 #include "runtime/buffer.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <cstring>

@@ -1,7 +1,7 @@
 // Checking of every VkResult: failures become lightloc::DeviceError with the call and the result.
 #pragma once
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <vulkan/vulkan.h>
 

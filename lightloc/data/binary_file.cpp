@@ -1,7 +1,7 @@
 // Whole-file reads and scalar decoding with explicit byte order (PLY may be big-endian).
 #include "lightloc/data/binary_file.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <bit>
 #include <cerrno>

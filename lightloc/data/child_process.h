@@ -2,7 +2,7 @@
 // (libhdf5 1.10.8 SEGVs on some corrupt group heaps): a crash there ends the child, not the caller.
 #pragma once
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <chrono>
 #include <functional>

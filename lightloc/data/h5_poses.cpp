@@ -6,7 +6,7 @@
 
 #include "lightloc/data/child_process.h"
 #include "lightloc/data/pose_math.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <hdf5.h>
 

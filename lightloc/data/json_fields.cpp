@@ -2,7 +2,7 @@
 #include "lightloc/data/json_fields.h"
 
 #include "lightloc/data/text_lines.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <fstream>

@@ -1,10 +1,10 @@
 // Manifest JSON <-> Manifest, with paths resolved against (and written relative to) the file's folder.
 #include "lightloc/data/manifest.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/text_lines.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,7 @@
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Output checks and stale temporary files.
 #include "lightloc/data/output_files.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cerrno>
 #include <csignal>

@@ -1,6 +1,6 @@
 // Checks on the files and folders a command will write, made before any heavy work, and the
 // removal of temporary files a killed writer left behind. Temporary names are those of the two
-// writers: "<file>.tmp" (writeFileAtomically) and "<file>.tmp<pid>" (ops::writeTensorFile).
+// writer: "<file>.tmp<pid>" (base/atomic_file.h), and "<file>.tmp" of older versions.
 #pragma once
 
 #include <filesystem>

@@ -7,7 +7,7 @@
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <array>

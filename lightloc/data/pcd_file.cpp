@@ -4,7 +4,7 @@
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <optional>

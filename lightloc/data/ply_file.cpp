@@ -2,7 +2,7 @@
 #include "lightloc/data/binary_file.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <sstream>

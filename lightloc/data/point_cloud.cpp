@@ -2,7 +2,7 @@
 #include "lightloc/data/point_cloud.h"
 
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <string>
 

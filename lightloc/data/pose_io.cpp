@@ -1,10 +1,10 @@
 // KITTI / TUM pose files: parsing with file:line errors, exact writing.
 #include "lightloc/data/pose_io.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/text_lines.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <string>

@@ -1,7 +1,7 @@
 // Pose constructions shared by the readers.
 #include "lightloc/data/pose_math.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <Eigen/SVD>
 

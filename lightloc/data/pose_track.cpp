@@ -2,7 +2,7 @@
 #include "lightloc/data/pose_track.h"
 
 #include "lightloc/data/pose_math.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <string>

@@ -3,7 +3,7 @@
 
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <charconv>

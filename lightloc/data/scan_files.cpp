@@ -2,7 +2,7 @@
 #include "lightloc/data/scan_files.h"
 
 #include "lightloc/data/binary_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cstdint>
 #include <cstring>

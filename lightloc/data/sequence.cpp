@@ -4,7 +4,7 @@
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/reader_support.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <string>
 

@@ -1,7 +1,7 @@
 // Numeric text parsing with std::from_chars (locale-independent, exact round trip).
 #include "lightloc/data/text_lines.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <charconv>
 #include <cstdio>

@@ -1,7 +1,7 @@
 // Line-oriented numeric text files (pose files, times, CSV tables) with errors naming file:line.
 #pragma once
 
-#include "runtime/message_text.h"
+#include "base/message_text.h"
 
 #include <filesystem>
 #include <string>
@@ -30,7 +30,7 @@ std::vector<std::string> splitFields(std::string_view text, char separator);
 // Formats a double as the shortest text that reads back to the same value.
 std::string formatDouble(double value);
 
-// The message quoting of runtime/error.h, where every layer finds it.
+// The message quoting of base/error.h, where every layer finds it.
 using lightloc::quoteForMessage;
 
 // A count in a file header (PCD POINTS, PLY element): decimal digits only and at most `limit`

@@ -1,7 +1,7 @@
 // The class-centre and training-mean baselines.
 #include "lightloc/localize/baselines.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <Eigen/SVD>
 

@@ -2,7 +2,7 @@
 #include "lightloc/localize/evaluation_report.h"
 
 #include "lightloc/localize/eval_plots.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <cstdio>

@@ -1,7 +1,7 @@
 // Correlative pose search against the scene map (see the header).
 #include "lightloc/localize/map_pose_search.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // A scene-memory model's pose search: classes by probability, poses by map overlap (see the header).
 #include "lightloc/localize/memory_pose_search.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Per-frame errors and their mean / median / share-within statistics.
 #include "lightloc/localize/metrics.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

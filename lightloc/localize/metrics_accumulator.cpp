@@ -1,7 +1,7 @@
 // Per-sequence error records and their JSON summary.
 #include "lightloc/localize/metrics_accumulator.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 
 #include <utility>
 
@@ -77,7 +77,7 @@ nlohmann::json toJson(const MetricsSummary& summary) {
 }
 
 void writeSummaryJson(const std::filesystem::path& path, const MetricsSummary& summary) {
-  data::writeFileAtomically(path, toJson(summary).dump(2) + "\n");
+  writeFileAtomically(path, toJson(summary).dump(2) + "\n");
 }
 
 }  // namespace lightloc::localize

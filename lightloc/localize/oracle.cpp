@@ -1,7 +1,7 @@
 // Degrading true scene coordinates for the oracle runs.
 #include "lightloc/localize/oracle.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

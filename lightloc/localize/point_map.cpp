@@ -1,7 +1,7 @@
 // Grid-hashed point map and the overlap score of a pose (see the header).
 #include "lightloc/localize/point_map.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 

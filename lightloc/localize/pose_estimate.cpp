@@ -2,7 +2,7 @@
 #include "lightloc/localize/pose_estimate.h"
 
 #include "lightloc/localize/rigid_fit.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <utility>
 #include <vector>

@@ -1,7 +1,7 @@
 // ICP against the scene map (see the header).
 #include "lightloc/localize/pose_refinement.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <Eigen/Eigenvalues>
 

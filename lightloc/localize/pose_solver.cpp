@@ -1,7 +1,7 @@
 // Solver selection by name.
 #include "lightloc/localize/pose_solver.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::localize {
 

@@ -3,7 +3,7 @@
 #include "lightloc/localize/ransac.h"
 
 #include "lightloc/localize/rigid_fit.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <array>

@@ -1,7 +1,7 @@
 // Weighted Kabsch: centroids, cross-covariance, SVD, reflection guard.
 #include "lightloc/localize/rigid_fit.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>

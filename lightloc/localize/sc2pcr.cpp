@@ -4,7 +4,7 @@
 #include "lightloc/localize/sc2pcr.h"
 
 #include "lightloc/localize/rigid_fit.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <bit>

@@ -3,7 +3,7 @@
 #include "lightloc/localize/sequence_fusion.h"
 
 #include "lightloc/slam/icp_odometry.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 

@@ -4,7 +4,7 @@
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/text_lines.h"
 #include "lightloc/model/lightloc_model.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <charconv>

@@ -1,8 +1,8 @@
 // SVG rendering: data bounds, nice ticks, a clipped plot area, legend and viridis colour bar.
 #include "lightloc/localize/svg_plot.h"
 
-#include "lightloc/data/atomic_write.h"
-#include "runtime/error.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <array>
@@ -274,7 +274,7 @@ std::string renderSvg(const PlotSpec& plot) {
 }
 
 void writeSvg(const std::filesystem::path& path, const PlotSpec& plot) {
-  data::writeFileAtomically(path, renderSvg(plot));
+  writeFileAtomically(path, renderSvg(plot));
 }
 
 }  // namespace lightloc::localize

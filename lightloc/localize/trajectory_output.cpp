@@ -3,8 +3,8 @@
 
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/text_lines.h"
-#include "lightloc/data/atomic_write.h"
-#include "runtime/error.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
 
 #include <Eigen/Geometry>
 
@@ -145,7 +145,7 @@ TrajectoryFiles writeGroundTruthTrajectories(const std::filesystem::path& dir, c
 void writeFrameCsv(const std::filesystem::path& path, const std::vector<TrajectoryFrame>& frames) {
   std::string text = kCsvHeader;
   for (const TrajectoryFrame& f : frames) text += csvRow(f);
-  data::writeFileAtomically(path, text);
+  writeFileAtomically(path, text);
 }
 
 }  // namespace lightloc::localize

@@ -1,7 +1,7 @@
 // The classification head as a Sequential of ops/ layers.
 #include "lightloc/model/classifier_head.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <random>
 

@@ -3,7 +3,7 @@
 
 #include "ops/activation.h"
 #include "ops/elementwise.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <memory>

@@ -3,7 +3,7 @@
 #include "lightloc/model/frame_input.h"
 
 #include "ops/sparse/sparse_pooling.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <array>
 #include <cmath>

@@ -3,7 +3,7 @@
 
 #include "ops/concat.h"
 #include "ops/film.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -7,7 +7,7 @@
 #include "ops/gather.h"
 #include "ops/l2norm.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,7 @@
 
 #include "ops/gemm.h"
 #include "ops/segment_pool.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <limits>
 

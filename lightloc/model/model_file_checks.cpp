@@ -1,7 +1,7 @@
 // Model metadata checks: known keys, size limits, and sizes against the stored tensors.
 #include "lightloc/model/model_file_checks.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <initializer_list>
 

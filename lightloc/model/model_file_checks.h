@@ -5,7 +5,7 @@
 
 #include "lightloc/model/lightloc_model.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <nlohmann/json.hpp>
 

@@ -1,7 +1,7 @@
 // The regression head as a Sequential of residual blocks and Linear layers.
 #include "lightloc/model/regressor_head.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <random>
 #include <string>

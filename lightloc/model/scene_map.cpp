@@ -1,7 +1,7 @@
 // The scene's surface map, its builder and its model-file form (see the header).
 #include "lightloc/model/scene_map.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -2,7 +2,7 @@
 #include "lightloc/model/scene_memory.h"
 
 #include "lightloc/model/model_file_checks.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <Eigen/Eigenvalues>
 

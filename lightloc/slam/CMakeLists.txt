@@ -7,5 +7,5 @@ set(LIGHTLOC_SLAM_SOURCES
   voxel_hash_map.cpp
 )
 add_library(lightloc_slam STATIC ${LIGHTLOC_SLAM_SOURCES})
-target_link_libraries(lightloc_slam PUBLIC lightloc_headers)
+target_link_libraries(lightloc_slam PUBLIC lightloc_base)
 target_link_libraries(lightloc INTERFACE lightloc_slam)

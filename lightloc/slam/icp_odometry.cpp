@@ -2,7 +2,7 @@
 // adaptive-threshold robust ICP, map update.
 #include "lightloc/slam/icp_odometry.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 // Kalman fusion of odometry and SCG measurements (paper Eq. 3-5).
 #include "lightloc/slam/kalman_fusion.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

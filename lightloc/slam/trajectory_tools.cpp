@@ -1,7 +1,7 @@
 // Artificial drift and trajectory error helpers.
 #include "lightloc/slam/trajectory_tools.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <random>

@@ -1,7 +1,7 @@
 // Voxel-hashed local map and voxel downsampling.
 #include "lightloc/slam/voxel_hash_map.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <limits>

@@ -7,7 +7,7 @@
 #include "lightloc/train/data_fingerprint.h"
 #include "ops/module.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <string>
 

@@ -7,7 +7,7 @@
 #include "ops/l1_loss.h"
 #include "ops/module.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

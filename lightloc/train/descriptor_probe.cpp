@@ -5,7 +5,7 @@
 #include "lightloc/train/kmeans.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/stream.h"
 
 #include <Eigen/Cholesky>

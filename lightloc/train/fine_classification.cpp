@@ -2,7 +2,7 @@
 #include "lightloc/train/fine_classification.h"
 
 #include "ops/concat.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

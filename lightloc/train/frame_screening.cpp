@@ -3,7 +3,7 @@
 
 #include "lightloc/data/warnings.h"
 #include "ops/sparse/hash_table.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <cstdio>

@@ -2,7 +2,7 @@
 // released LightLoc code calls KMeans(n_clusters=k, random_state=0) with default settings).
 #include "lightloc/train/kmeans.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

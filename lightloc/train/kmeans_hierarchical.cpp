@@ -2,7 +2,7 @@
 // k1 coarse clusters, then k2 fine clusters inside each, as the authors' development build did.
 #include "lightloc/train/kmeans.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 

@@ -2,7 +2,7 @@
 #include "lightloc/train/row_store.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 

@@ -9,7 +9,7 @@
 #include <random>
 #include <sstream>
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::train {
 namespace {

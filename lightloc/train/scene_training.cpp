@@ -1,7 +1,7 @@
 // One scene's training pipeline: data, labels, encoder passes, SCG, SCR, checkpoints, log, model.
 #include "lightloc/train/scene_training.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/data_fingerprint.h"
 #include "lightloc/train/scene_map_training.h"
@@ -10,7 +10,7 @@
 #include "lightloc/train/scene_training_phases.h"
 #include "lightloc/train/rsd.h"
 #include "lightloc/train/training_checkpoint.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <chrono>
 #include <cmath>
@@ -253,7 +253,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   auto checkpoint = [&]() {
     saveTrainingCheckpoint(config.checkpoint, fingerprint, data_fingerprint, model, scg.optimizer(),
                            &scr.step().optimizer(), progress);
-    data::writeFileAtomically(config.log, log.dump(2) + "\n");
+    writeFileAtomically(config.log, log.dump(2) + "\n");
   };
   SceneTrainingSummary summary;
 
@@ -310,7 +310,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   const double seconds = secondsSince(start);
   log["seconds_last_run"] = seconds;
   model.save(config.output, log);
-  data::writeFileAtomically(config.log, log.dump(2) + "\n");
+  writeFileAtomically(config.log, log.dump(2) + "\n");
   std::filesystem::remove(config.checkpoint);  // training is complete: the model file holds it all
   summary.finished = true;
   summary.seconds = seconds;

@@ -1,7 +1,7 @@
 // The phases of one scene's training that are not a trainer of their own (scene_training_phases.h).
 #include "lightloc/train/scene_training_phases.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

@@ -4,7 +4,7 @@
 #include "ops/cross_entropy.h"
 #include "ops/module.h"
 #include "ops/philox.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

@@ -3,7 +3,7 @@
 
 #include "ops/l1_loss.h"
 #include "ops/module.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <string>

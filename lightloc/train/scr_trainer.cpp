@@ -8,7 +8,7 @@
 #include "ops/noise.h"
 #include "ops/philox.h"
 #include "ops/segment_median.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

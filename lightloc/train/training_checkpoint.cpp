@@ -5,7 +5,7 @@
 #include "lightloc/train/data_fingerprint.h"
 #include "ops/module.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::train {
 

@@ -2,7 +2,7 @@
 #include "lightloc/train/training_features.h"
 
 #include "ops/gather.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

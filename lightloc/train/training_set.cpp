@@ -1,7 +1,7 @@
 // Training frames from a manifest.
 #include "lightloc/train/training_set.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <set>
 #include <utility>

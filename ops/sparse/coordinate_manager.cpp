@@ -2,7 +2,7 @@
 #include "ops/sparse/coordinate_manager.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::ops::sparse {
 

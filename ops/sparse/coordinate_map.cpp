@@ -5,7 +5,7 @@
 
 #include "ops/sparse/prefix_sum.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/pipeline.h"
 #include "runtime/transfer.h"
 

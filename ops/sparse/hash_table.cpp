@@ -2,7 +2,7 @@
 #include "ops/sparse/hash_table.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <bit>
 

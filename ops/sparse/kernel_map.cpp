@@ -2,7 +2,7 @@
 #include "ops/sparse/kernel_map.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/pipeline.h"
 
 #include <algorithm>

@@ -3,7 +3,7 @@
 #include "ops/sparse/coordinate_manager.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <map>

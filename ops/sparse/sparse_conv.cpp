@@ -7,7 +7,7 @@
 #include "ops/reduce.h"
 #include "ops/shape_check.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/pipeline.h"
 
 #include <algorithm>

@@ -4,7 +4,7 @@
 #include "ops/sparse/kernel_map.h"
 #include "ops/shape_check.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/pipeline.h"
 
 #include <algorithm>

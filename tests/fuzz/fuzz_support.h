@@ -3,7 +3,7 @@
 // (a crash, a sanitizer report, another exception escaping) is a finding.
 #pragma once
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cstddef>
 #include <cstdint>

@@ -3,7 +3,7 @@
 #include "ops/activation.h"
 
 #include "ops/tensor.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

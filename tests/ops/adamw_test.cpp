@@ -5,7 +5,7 @@
 
 #include "ops/grad_clip.h"
 #include "ops/schedule.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -6,7 +6,7 @@
 #include "ops/elementwise.h"
 #include "ops/linear.h"
 #include "ops/tensor.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -2,7 +2,7 @@
 // shapes, finite differences, determinism, bad labels and shape errors.
 #include "ops/cross_entropy.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

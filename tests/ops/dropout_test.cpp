@@ -5,7 +5,7 @@
 #include "ops/elementwise.h"
 #include "ops/philox.h"
 #include "ops/tensor.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cstring>

@@ -1,7 +1,7 @@
 // Elementwise operators against the CPU reference, on awkward shapes, with chunking and determinism.
 #include "ops/elementwise.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>

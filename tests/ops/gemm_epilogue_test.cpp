@@ -4,7 +4,7 @@
 #include "ops/gemm.h"
 
 #include "ops/tensor.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

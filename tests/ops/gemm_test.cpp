@@ -5,7 +5,7 @@
 #include "ops/tensor.h"
 #include "runtime/env.h"
 #include "runtime/transfer.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

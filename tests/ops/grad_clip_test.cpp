@@ -2,7 +2,7 @@
 // against the double reference, a tensor needing > 65,535 workgroups, determinism, bad max_norm.
 #include "ops/grad_clip.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -2,7 +2,7 @@
 // the sign-at-zero convention, determinism and shape errors.
 #include "ops/l1_loss.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

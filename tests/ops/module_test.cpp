@@ -7,7 +7,7 @@
 #include "ops/linear.h"
 #include "ops/philox.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

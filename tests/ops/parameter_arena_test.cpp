@@ -8,7 +8,7 @@
 #include "ops/grad_clip.h"
 #include "ops/layers.h"
 #include "ops/module.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

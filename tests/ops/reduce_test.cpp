@@ -1,7 +1,7 @@
 // Row and column sums against the double-precision reference; determinism.
 #include "ops/reduce.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -1,7 +1,7 @@
 // One-cycle learning-rate schedule against the values PyTorch's OneCycleLR gives.
 #include "ops/schedule.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

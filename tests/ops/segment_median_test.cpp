@@ -2,7 +2,7 @@
 // empty segments, one long segment, > 65,535 segments, determinism and shape errors.
 #include "ops/segment_median.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -2,7 +2,7 @@
 // row chunking, > 65,535 workgroups), backward against finite differences, determinism, errors.
 #include "ops/segment_pool.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -2,7 +2,7 @@
 // foreign files with messages naming the file.
 #include "ops/tensor_file.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

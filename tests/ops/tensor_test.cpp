@@ -4,7 +4,7 @@
 #include "ops/tensor.h"
 
 #include "ops/elementwise.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <gmock/gmock.h>

@@ -1,7 +1,7 @@
 // Transpose against the CPU reference on awkward shapes, over 65,535 workgroups, determinism.
 #include "ops/transpose.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/transfer.h"
 #include "tests/support/gpu_test.h"
 

@@ -2,7 +2,7 @@
 #include "runtime/allocator.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>

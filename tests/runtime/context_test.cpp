@@ -6,7 +6,7 @@
 #include "ops/gemm.h"
 #include "ops/tensor.h"
 #include "runtime/device_info.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/pipeline.h"
 #include "runtime/stream.h"
 #include "runtime/device_requirements.h"

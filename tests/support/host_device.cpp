@@ -2,7 +2,7 @@
 #include "tests/support/host_device.h"
 
 #include "runtime/env.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <cstdio>

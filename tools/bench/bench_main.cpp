@@ -1,6 +1,6 @@
 // lightloc-bench: performance figures of LightLoc-VK next to a peer run in the same process.
 // Speed is shown here, never by timed tests.
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/bench/gemm_bench.h"
 #include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"

@@ -4,7 +4,7 @@
 #include "lightloc/localize/localizer.h"
 #include "lightloc/model/lightloc_model.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/bench/synthetic_scan.h"
 
 #include <Eigen/Core>

@@ -6,10 +6,11 @@
 // layers on the same coordinates with PyTorch on the CPU.
 #include "tools/bench/sparse_conv_bench.h"
 
+#include "base/atomic_file.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_conv.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/stream.h"
 #include "tools/bench/bench_util.h"
 #include "tools/bench/synthetic_scan.h"
@@ -81,31 +82,26 @@ double spotCheck(const Layer& l, const Measured& m, const std::vector<float>& x,
 }
 
 void writeExport(const std::string& path, const std::vector<Measured>& measured) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw InputError("sparse bench: cannot write '" + tmp + "'");
-    auto put = [&](const void* p, size_t n) { out.write(static_cast<const char*>(p), std::streamsize(n)); };
-    const uint32_t version = 1, count = uint32_t(measured.size());
-    put("LLSPARSE", 8);
-    put(&version, 4);
-    put(&count, 4);
-    for (size_t i = 0; i < measured.size(); ++i) {
-      const Layer& l = kLayers[i];
-      const Measured& m = measured[i];
-      char name[24] = {};
-      std::snprintf(name, sizeof(name), "%s", l.name);
-      const uint32_t head[6] = {uint32_t(m.n_in), uint32_t(m.n_out), l.cin, l.cout,
-                                uint32_t(l.kernel * l.kernel * l.kernel), l.relu ? 1u : 0u};
-      put(name, sizeof(name));
-      put(head, sizeof(head));
-      put(&m.fwd_ms, 8);
-      put(&m.bwd_ms, 8);
-      put(m.nbr.data(), m.nbr.size() * 4);
-    }
-    if (!out) throw InputError("sparse bench: writing '" + tmp + "' failed");
+  std::string bytes;
+  auto put = [&](const void* p, size_t n) { bytes.append(static_cast<const char*>(p), n); };
+  const uint32_t version = 1, count = uint32_t(measured.size());
+  put("LLSPARSE", 8);
+  put(&version, 4);
+  put(&count, 4);
+  for (size_t i = 0; i < measured.size(); ++i) {
+    const Layer& l = kLayers[i];
+    const Measured& m = measured[i];
+    char name[24] = {};
+    std::snprintf(name, sizeof(name), "%s", l.name);
+    const uint32_t head[6] = {uint32_t(m.n_in), uint32_t(m.n_out), l.cin, l.cout,
+                              uint32_t(l.kernel * l.kernel * l.kernel), l.relu ? 1u : 0u};
+    put(name, sizeof(name));
+    put(head, sizeof(head));
+    put(&m.fwd_ms, 8);
+    put(&m.bwd_ms, 8);
+    put(m.nbr.data(), m.nbr.size() * 4);
   }
-  std::filesystem::rename(tmp, path);
+  writeFileAtomically(path, bytes);
 }
 
 }  // namespace

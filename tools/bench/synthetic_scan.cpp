@@ -2,7 +2,7 @@
 // and the reader of a KITTI .bin scan.
 #include "tools/bench/synthetic_scan.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <array>

@@ -7,7 +7,7 @@
 #include "lightloc/train/scr_trainer.h"
 #include "lightloc/train/training_features.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <chrono>
 #include <cmath>

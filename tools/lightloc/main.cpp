@@ -1,6 +1,6 @@
 // Entry point of the `lightloc` CLI: builds the sub-commands registered by commands/*.cpp,
 // parses the command line and maps errors to exit codes (2 bad input, 3 device, 1 other).
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 
 #include <algorithm>

@@ -20,7 +20,7 @@ add_library(lightloc_sim STATIC
   traffic.cpp
   triangle_mesh.cpp
   world.cpp)
-target_link_libraries(lightloc_sim PUBLIC lightloc_headers lightloc_data embree)
+target_link_libraries(lightloc_sim PUBLIC lightloc_base lightloc_data embree)
 # The shipped scenes (data/scenes/) are found through this path unless LIGHTLOC_SCENES_DIR is set.
 target_compile_definitions(lightloc_sim PRIVATE LIGHTLOC_SCENES_DIR="${PROJECT_SOURCE_DIR}/data/scenes")
 target_link_libraries(lightloc INTERFACE lightloc_sim)

@@ -1,7 +1,7 @@
 // Arc-length resampling, smoothing and nearest-point queries (nanoflann k-d tree).
 #include "lightloc/data/sim/arc_path.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <nanoflann.hpp>
 

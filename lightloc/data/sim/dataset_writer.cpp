@@ -2,10 +2,10 @@
 // that what the simulator writes is exactly what lightloc::data reads back.
 #include "lightloc/data/sim/dataset_writer.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/pose_io.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <nlohmann/json.hpp>
 

@@ -5,7 +5,7 @@
 // would jump there, out of the stretch, and cut the drive.
 #include "lightloc/data/sim/drive_plan.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

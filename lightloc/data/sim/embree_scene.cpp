@@ -2,7 +2,7 @@
 // big drive world; the per-frame traffic scene is tiny, so its build cost is negligible.
 #include "lightloc/data/sim/embree_scene.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cstring>
 #include <string>

@@ -2,7 +2,7 @@
 // velocities and angles that the simulator does not need (it derives headings from the path).
 #include "lightloc/data/sim/route_file.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <fstream>

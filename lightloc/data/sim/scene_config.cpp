@@ -1,10 +1,9 @@
 // Scene JSON parsing: every error names the scene file and the field ("scene.json: drives[1].route.file").
 #include "lightloc/data/sim/scene_config.h"
 
+#include "base/env.h"
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
-#include "runtime/error.h"
-
-#include <cstdlib>
 
 namespace lightloc::data::sim {
 
@@ -187,9 +186,7 @@ SceneConfig loadSceneConfig(const std::filesystem::path& file) {
 }
 
 std::filesystem::path defaultScenePath() {
-  if (const char* dir = std::getenv("LIGHTLOC_SCENES_DIR"); dir && *dir) {
-    return std::filesystem::path(dir) / "default.json";
-  }
+  if (const auto dir = getEnv("LIGHTLOC_SCENES_DIR")) return std::filesystem::path(*dir) / "default.json";
   return std::filesystem::path(LIGHTLOC_SCENES_DIR) / "default.json";
 }
 

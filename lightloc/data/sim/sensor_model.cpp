@@ -4,7 +4,7 @@
 // the 90 deg field of view (+-45 deg).
 #include "lightloc/data/sim/sensor_model.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::data::sim {
 

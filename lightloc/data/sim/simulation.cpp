@@ -4,7 +4,7 @@
 
 #include "lightloc/data/sim/route_check.h"
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <cmath>
 #include <cstdio>

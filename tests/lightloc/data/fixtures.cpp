@@ -2,7 +2,7 @@
 #include "tests/lightloc/data/fixtures.h"
 
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <hdf5.h>
 

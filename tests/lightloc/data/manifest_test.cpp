@@ -2,7 +2,7 @@
 // for every malformed manifest.
 #include "lightloc/data/manifest.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 

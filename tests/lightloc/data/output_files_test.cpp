@@ -3,9 +3,9 @@
 // and the next run's start must leave none of its temporary files behind, and nothing else touched.
 #include "lightloc/data/output_files.h"
 
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 
@@ -54,10 +54,13 @@ TEST(OutputFiles, NoStaleTemporaryRemainsAfterAKillDuringWrite) {
     file.tensors.push_back(ops::makeNamedTensor("w", {64, 1024}, std::vector<float>(64 * 1024, 1.0f)));
     ops::writeTensorFile(dir / "m.llt.ckpt", file);
   });
-  killedDuringWrite([&] { writeFileAtomically(dir / "m.llt.log.json", std::string(1 << 20, 'x')); });
+  const pid_t log_writer =
+      killedDuringWrite([&] { writeFileAtomically(dir / "m.llt.log.json", std::string(1 << 20, 'x')); });
+  const auto log_tmp = dir / ("m.llt.log.json.tmp" + std::to_string(log_writer));
   const auto ckpt_tmp = dir / ("m.llt.ckpt.tmp" + std::to_string(tensor_writer));
   ASSERT_TRUE(std::filesystem::exists(ckpt_tmp));
-  ASSERT_TRUE(std::filesystem::exists(dir / "m.llt.log.json.tmp"));
+  ASSERT_TRUE(std::filesystem::exists(log_tmp));
+  writeText(dir / "m.llt.log.json.tmp", "an older version's temporary");
   EXPECT_FALSE(std::filesystem::exists(dir / "m.llt.ckpt"));
   // Files of other outputs, other patterns, and a running process (pid 1) must survive.
   writeText(dir / "m.llt.tmp1", "a live writer's");
@@ -68,8 +71,9 @@ TEST(OutputFiles, NoStaleTemporaryRemainsAfterAKillDuringWrite) {
   // The next run's start, as `lightloc train` does it for its three outputs.
   size_t removed = 0;
   for (const char* file : {"m.llt", "m.llt.ckpt", "m.llt.log.json"}) removed += removeStaleTemporaries(dir / file).size();
-  EXPECT_EQ(removed, 3u);
+  EXPECT_EQ(removed, 4u);
   EXPECT_FALSE(std::filesystem::exists(ckpt_tmp));
+  EXPECT_FALSE(std::filesystem::exists(log_tmp));
   EXPECT_FALSE(std::filesystem::exists(dir / "m.llt.log.json.tmp"));
   EXPECT_FALSE(std::filesystem::exists(dir / "m.llt.tmp999999999"));
   EXPECT_TRUE(std::filesystem::exists(dir / "m.llt.tmp1"));

@@ -1,7 +1,7 @@
 // Point-file readers on files written in each exact format, and their bad-input errors.
 #include "lightloc/data/scan_files.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 

@@ -3,7 +3,7 @@
 #include "lightloc/localize/baselines.h"
 
 #include "lightloc/localize/metrics.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

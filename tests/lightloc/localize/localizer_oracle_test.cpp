@@ -6,7 +6,7 @@
 
 #include "lightloc/localize/metrics.h"
 #include "lightloc/model/lightloc_model.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

@@ -9,7 +9,7 @@
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/host_device.h"

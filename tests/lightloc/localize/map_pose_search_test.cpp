@@ -4,7 +4,7 @@
 #include "lightloc/localize/map_pose_search.h"
 
 #include "lightloc/model/scene_map.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/structured_scene.h"
 
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 // wrong place, and only the fallback over every class (chosen by map overlap) finds the right one.
 #include "lightloc/localize/memory_pose_search.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <gtest/gtest.h>

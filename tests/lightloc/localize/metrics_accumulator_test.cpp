@@ -1,6 +1,6 @@
 // MetricsAccumulator: per-sequence and pooled statistics, JSON layout, atomic file output.
 #include "lightloc/localize/metrics_accumulator.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/test_paths.h"
 
 #include <gtest/gtest.h>

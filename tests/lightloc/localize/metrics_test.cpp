@@ -1,6 +1,6 @@
 // Metric formulas against hand-computed cases.
 #include "lightloc/localize/metrics.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

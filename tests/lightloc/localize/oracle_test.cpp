@@ -3,7 +3,7 @@
 // predictor, repeatable draws, refused options.
 #include "lightloc/localize/oracle.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 // scan lays it onto the map, a shifted or turned one does not.
 #include "lightloc/localize/point_map.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

@@ -5,7 +5,7 @@
 #include "lightloc/localize/pose_refinement.h"
 
 #include "lightloc/model/scene_map.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/structured_scene.h"
 
 #include <gtest/gtest.h>

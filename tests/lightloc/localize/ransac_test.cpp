@@ -1,6 +1,6 @@
 // RANSAC specifics: adaptive stopping, the iteration cap, local optimisation, config checks.
 #include "lightloc/localize/ransac.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/correspondence_fixture.h"
 
 #include <gtest/gtest.h>

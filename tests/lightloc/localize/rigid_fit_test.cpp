@@ -1,6 +1,6 @@
 // fitRigid / spansPlane against hand-computed alignments.
 #include "lightloc/localize/rigid_fit.h"
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

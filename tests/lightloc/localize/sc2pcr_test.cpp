@@ -1,6 +1,6 @@
 // SC2-PCR specifics: the correspondence cap, seed count, small inputs, refinement, config checks.
 #include "lightloc/localize/sc2pcr.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/correspondence_fixture.h"
 
 #include <gtest/gtest.h>

@@ -3,7 +3,7 @@
 // asked, good measurements pull the fused path back, and the measurement kinds and gates hold.
 #include "lightloc/localize/sequence_fusion.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

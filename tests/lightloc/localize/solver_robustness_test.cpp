@@ -1,6 +1,6 @@
 // Behaviour both pose solvers share, run through solvePose for each SolverKind.
 #include "lightloc/localize/pose_solver.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/correspondence_fixture.h"
 
 #include <gtest/gtest.h>

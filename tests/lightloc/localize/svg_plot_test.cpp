@@ -1,6 +1,6 @@
 // The generic SVG plot writer: structure, point counts, ticks, colours, input checks.
 #include "lightloc/localize/svg_plot.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/localize/svg_checks.h"
 #include "tests/support/test_paths.h"
 

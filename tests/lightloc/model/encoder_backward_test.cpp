@@ -3,7 +3,7 @@
 // and the frozen encoder's refusal.
 #include "lightloc/model/encoder.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -4,7 +4,7 @@
 #include "lightloc/model/encoder.h"
 
 #include "ops/sparse/sparse_reference.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

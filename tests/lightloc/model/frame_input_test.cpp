@@ -2,7 +2,7 @@
 // mean centring and the coordinate scale, z flip, augmentation draws, and refused input.
 #include "lightloc/model/frame_input.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "runtime/stream.h"
 #include "tests/support/gpu_test.h"
 

@@ -7,7 +7,7 @@
 #include "ops/batchnorm.h"
 #include "ops/linear.h"
 #include "ops/philox.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

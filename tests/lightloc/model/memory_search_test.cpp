@@ -3,7 +3,7 @@
 // over 65,535 workgroups of queries), and its determinism.
 #include "lightloc/model/memory_search.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 // points skipped, and the model-file form (round trip, maps absent from older files, refusals).
 #include "lightloc/model/scene_map.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

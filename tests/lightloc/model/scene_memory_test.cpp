@@ -4,7 +4,7 @@
 #include "lightloc/model/scene_memory.h"
 
 #include "lightloc/model/lightloc_model.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

@@ -3,7 +3,7 @@
 #include "lightloc/slam/trajectory_tools.h"
 #include "tests/lightloc/slam/synthetic_lidar.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

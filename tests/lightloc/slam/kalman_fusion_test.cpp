@@ -4,7 +4,7 @@
 #include "lightloc/train/kmeans.h"
 #include "tests/lightloc/slam/loop_trajectory.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 #include "lightloc/slam/trajectory_tools.h"
 #include "tests/lightloc/slam/loop_trajectory.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gtest/gtest.h>
 

@@ -4,7 +4,7 @@
 #include "lightloc/train/training_set.h"
 
 #include "lightloc/data/warnings.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/test_paths.h"
 
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
 // Tests of the k-means label generation (flat and hierarchical) used by SCG.
 #include "lightloc/train/kmeans.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 // host copy, and misuse is refused.
 #include "lightloc/train/row_store.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <numeric>

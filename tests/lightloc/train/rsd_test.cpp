@@ -13,7 +13,7 @@
 #include <random>
 #include <set>
 
-#include "runtime/error.h"
+#include "base/error.h"
 
 namespace lightloc::train {
 namespace {

@@ -7,7 +7,7 @@
 #include "lightloc/data/warnings.h"
 #include "lightloc/data/sim/simulation.h"
 #include "ops/tensor_file.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

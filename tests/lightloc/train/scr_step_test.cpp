@@ -6,7 +6,7 @@
 
 #include "ops/l1_loss.h"
 #include "ops/module.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -5,7 +5,7 @@
 #include "ops/sparse/sparse_reference.h"
 
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <gmock/gmock.h>

@@ -4,7 +4,7 @@
 #include "ops/sparse/sparse_conv.h"
 #include "ops/sparse/sparse_reference.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/ops/sparse/sparse_test_util.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"

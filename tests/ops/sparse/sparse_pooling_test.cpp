@@ -3,7 +3,7 @@
 #include "ops/sparse/sparse_pooling.h"
 #include "ops/sparse/sparse_reference.h"
 
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/ops/sparse/sparse_test_util.h"
 #include "tests/support/gpu_test.h"
 

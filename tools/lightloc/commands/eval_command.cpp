@@ -1,7 +1,7 @@
 // `lightloc eval`: localizes a manifest's sequences with a model (or reads an existing
 // trajectory) and scores the poses against the manifest's ground truth: error table, JSON
 // metrics, per-frame CSV, trajectories and SVG plots (see docs/localization.md).
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/data/sequence.h"
@@ -12,7 +12,7 @@
 #include "lightloc/localize/sequence_localization.h"
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
@@ -152,7 +152,7 @@ int runEval(const EvalArgs& args) {
     json["trajectory"] = args.trajectory;
   }
   const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
-  data::writeFileAtomically(metrics, json.dump(2) + "\n");
+  writeFileAtomically(metrics, json.dump(2) + "\n");
   const std::vector<std::filesystem::path> plots = report.writePlots(args.out);
 
   std::printf("%s", report.table().c_str());

@@ -2,7 +2,7 @@
 // poses, or the built-in ICP odometry on the scans) is fused by the Kalman filter of Eq. 3-5 with
 // the model's predicted (fine) cluster centre and its confidence per frame; writes the fused
 // trajectory, metrics, a per-frame CSV and plots, and prints odometry-only next to fused error.
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/data/sequence.h"
@@ -15,7 +15,7 @@
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
@@ -64,7 +64,7 @@ void writeFuseCsv(const std::filesystem::path& path, const std::vector<localize:
     out << frames[i].frame << ',' << frames[i].timestamp << ',' << odometry_error[i] << ',' << fused_error[i] << ','
         << measurements[i].confidence << ',' << centre_error[i] << ',' << (measurements[i].valid ? 1 : 0) << '\n';
   }
-  data::writeFileAtomically(path, out.str());
+  writeFileAtomically(path, out.str());
 }
 
 // The paper's Fig. 3a: the predicted centre's position error against its confidence.
@@ -188,7 +188,7 @@ int runFuse(const FuseArgs& args) {
                          {"fused", fused_report.toJson()},
                          {"odometry_only", odometry_report.toJson()}};
   const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
-  data::writeFileAtomically(metrics, json.dump(2) + "\n");
+  writeFileAtomically(metrics, json.dump(2) + "\n");
   for (const std::filesystem::path& plot : fused_report.writePlots(args.out)) std::printf("plot: %s\n", plot.string().c_str());
   std::printf("metrics: %s\n", metrics.string().c_str());
   std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (fused), .odometry.kitti.txt/.tum.txt, .gt.*, "

@@ -1,7 +1,7 @@
 // `lightloc probe`: is the information there? Closed-form ridge probes from what the regressor
 // sees (class, descriptor, LiDAR point) to its targets, on a model's frozen encoder, beside the
 // model's own regressor on the same voxels (docs/training.md, "Is the information there?").
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
 #include "lightloc/localize/metrics_accumulator.h"
@@ -9,7 +9,7 @@
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/descriptor_probe.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 
@@ -152,7 +152,7 @@ int runProbe(const ProbeArgs& args) {
               "the SCR loss; '<=2 m' = share of voxels within the solver's inlier threshold\n");
   if (args.solve) json["poses"] = solvePoses(*model, train_rows, test_rows, test_frames);
   if (!args.out.empty()) {
-    data::writeFileAtomically(args.out, json.dump(2) + "\n");
+    writeFileAtomically(args.out, json.dump(2) + "\n");
     std::printf("probe: %s\n", args.out.c_str());
   }
   return 0;

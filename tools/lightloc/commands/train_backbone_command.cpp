@@ -2,12 +2,12 @@
 // regression head per scene, gradients accumulated over the heads; docs/pretraining.md) and writes
 // the encoder file that scene training starts from. Checkpoints every epoch next to the output
 // (<out>.checkpoint) and resumes from it with --resume; the per-epoch losses go to <out stem>.log.json.
-#include "lightloc/data/atomic_write.h"
+#include "base/atomic_file.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/backbone_trainer.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 
@@ -78,7 +78,7 @@ void writeLog(const std::filesystem::path& path, train::BackboneTrainer& trainer
                               {"steps_done", trainer.stepsDone()},
                               {"training_seconds", seconds},
                               {"epochs", epochs}};
-  data::writeFileAtomically(path, log.dump(2) + "\n");
+  writeFileAtomically(path, log.dump(2) + "\n");
 }
 
 int runTrainBackbone(const TrainBackboneArgs& args) {

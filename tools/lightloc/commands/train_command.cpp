@@ -4,7 +4,7 @@
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/scene_training.h"
 #include "runtime/context.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 

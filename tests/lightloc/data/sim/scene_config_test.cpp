@@ -1,7 +1,7 @@
 // Scene JSON and route files: bad input is an InputError naming the file and the field.
 #include "lightloc/data/sim/scene_config.h"
 #include "lightloc/data/sim/simulation.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 

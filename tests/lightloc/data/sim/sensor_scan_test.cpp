@@ -1,7 +1,7 @@
 // Sensor models and single scans: beam tables, determinism, and physically plausible returns.
 #include "lightloc/data/sim/sensor_model.h"
 #include "lightloc/data/sim/simulation.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 

@@ -1,7 +1,7 @@
 // What a survey says about its drives: an implausible up axis is named with its fix, a drive
 // covering little of the stretch is warned about, a test drive of a few frames is refused.
 #include "lightloc/data/sim/simulation.h"
-#include "runtime/error.h"
+#include "base/error.h"
 #include "tests/lightloc/data/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 
