@@ -14,12 +14,12 @@ layout(push_constant) uniform PermuteParams {
 } p;
 
 layout(binding = 0) readonly buffer In { uvec4 in_data[]; };
-layout(binding = 1) readonly buffer Order { int order[]; };
+layout(binding = 1) readonly buffer Order { int order[]; };  // rows x 1 int tensor: 4 ints a row
 layout(binding = 2) writeonly buffer Out { uvec4 out_data[]; };
 
 void main() {
   uint e = logicalGroupLinear() * WG + gl_LocalInvocationID.x;
   if (e >= p.rows * p.ld4) return;
   uint q = e / p.ld4, t = e % p.ld4;
-  out_data[e] = in_data[uint(order[q]) * p.ld4 + t];
+  out_data[e] = in_data[uint(order[q * 4u]) * p.ld4 + t];
 }

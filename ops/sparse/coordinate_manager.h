@@ -58,9 +58,9 @@ class CoordinateManager {
   // Submits the stream twice.
   Voxelization voxelize(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,
                         float voxel_size);
-  // voxelize() and every map of `plan` in two submits: the maps at each tensor stride are built
-  // from the points at once (floor(v / s) * s: the same cells, in the same order, as strided()
-  // chains give), then the kernel maps; all land in the caches, so that a network recorded next
+  // voxelize() and every map of `plan` in two submits: each coarser map is built from the rows of
+  // a finer one in the same submit as the voxels (the same cells, in the same order, as strided()
+  // gives), then the kernel maps; all land in the caches, so that a network recorded next
   // builds nothing. The mask-ordered tables are permuted by commands recorded on `stream` (valid
   // after its next submit). Errors as voxelize(); InputError for a kernel map the plan cannot hold.
   Voxelization prepare(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,

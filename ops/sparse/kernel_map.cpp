@@ -140,15 +140,12 @@ TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const in
   TiledTable t{Tensor(ctx, name + ".order", rows, 1, DType::I32), Tensor(ctx, name + ".tiled", rows, volume, DType::I32)};
   t.order.uploadInts(order);
   if (rows == 0) return t;
-  // The order as one int per row for the shader (the tensor above pads rows to 4 ints).
-  Tensor flat(ctx, name + ".order_flat", 1, rows, DType::I32);
-  flat.uploadInts(order);
   using K = rt::BindingKind;
   const rt::Pipeline& p = ctx.pipelines().get(
       {"sparse_permute_rows", {K::Storage, K::Storage, K::Storage}, sizeof(PermuteParams), {kWorkgroup}});
   PermuteParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(nbr.stride() / 4)};
   const uint64_t texels = rows * params.ld4;
-  stream.dispatchLinear(p, {nbr.view(), flat.view(), t.nbr.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
+  stream.dispatchLinear(p, {nbr.view(), t.order.view(), t.nbr.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
                         "sparse_permute_rows");
   return t;
 }

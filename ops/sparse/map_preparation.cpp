@@ -1,5 +1,5 @@
-// CoordinateManager::prepare: every coordinate map and kernel map of a plan in two submits (the
-// counts of all maps, then their rows and tables), instead of two or more submits per map.
+// CoordinateManager::prepare: every coordinate map and kernel map of a plan in two submits (all
+// maps whole, then the neighbour tables on their exact row counts), instead of one or two per map.
 #include "ops/sparse/coordinate_manager.h"
 
 #include "runtime/context.h"
