@@ -100,3 +100,48 @@ function(lightloc_add_label_check)
   set_tests_properties(ctest.every_test_is_cpu_or_gpu PROPERTIES PASS_REGULAR_EXPRESSION "Total Tests: 0\n")
   lightloc_label_tests(cpu TESTS ctest.every_test_is_cpu_or_gpu)
 endfunction()
+
+# lightloc_add_mpi_test(<name> SOURCES ... LIBS ... RANKS <n>... [FILTER_<n> <gtest filter>]):
+# one GoogleTest executable (tests/support/mpi_test_main.cpp) registered once per rank count as
+# `<name>.np<n>`, run as `mpirun -np <n>` with every rank pinned to its own core where the machine
+# has a core per rank (else oversubscribed). Labels gpu and mpi: each rank opens its own lavapipe
+# device under the validation layer; with CPU, cpu and mpi (no Vulkan driver). Nothing is
+# registered in a build without MPI.
+function(lightloc_add_mpi_test name)
+  cmake_parse_arguments(T "CPU" "" "SOURCES;LIBS;RANKS;FILTER_2;FILTER_3" ${ARGN})
+  if(NOT LIGHTLOC_HAVE_MPI)
+    return()
+  endif()
+  add_executable(${name} ${PROJECT_SOURCE_DIR}/tests/support/mpi_test_main.cpp ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} lightloc_parallel lightloc_test_support GTest::gtest GTest::gmock)
+  if(NOT T_CPU)
+    target_link_libraries(${name} PRIVATE lightloc_gpu_test_support)
+  else()
+    set_property(GLOBAL APPEND PROPERTY LIGHTLOC_CPU_TEST_TARGETS ${name})
+  endif()
+  cmake_host_system_information(RESULT cores QUERY NUMBER_OF_PHYSICAL_CORES)
+  foreach(n ${T_RANKS})
+    if(n GREATER cores)
+      set(placement --oversubscribe --bind-to none)
+    else()
+      set(placement --bind-to core --map-by core)
+    endif()
+    set(filter)
+    if(T_FILTER_${n})
+      set(filter --gtest_filter=${T_FILTER_${n}})
+    endif()
+    add_test(NAME ${name}.np${n}
+      COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} ${placement} $<TARGET_FILE:${name}> ${filter}
+      WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+    # Open MPI refuses root unless both variables are set (CI containers run as root).
+    set(env "LIGHTLOC_TEST_RANKS=${n};OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+    if(T_CPU)
+      set(labels "cpu;mpi")
+      list(APPEND env "VK_ICD_FILENAMES=${LIGHTLOC_NO_VULKAN_DRIVER}" "VK_DRIVER_FILES=${LIGHTLOC_NO_VULKAN_DRIVER}")
+    else()
+      set(labels "gpu;mpi")
+      list(APPEND env LIGHTLOC_VALIDATION=1 LP_NUM_THREADS=1)
+    endif()
+    set_tests_properties(${name}.np${n} PROPERTIES LABELS "${labels}" PROCESSORS ${n} TIMEOUT 900 ENVIRONMENT "${env}")
+  endforeach()
+endfunction()

@@ -2,6 +2,8 @@
 # the umbrella target: target_link_libraries(lightloc INTERFACE lightloc_<part>).
 set(LIGHTLOC_PARTS "data;data/sim;model;train;localize;slam" CACHE STRING
     "lightloc/ parts to build (a developer may build a subset while others edit the rest)")
+# parallel/ (the ranks of a training job) is always built: the trainers link it.
+add_subdirectory(parallel)
 foreach(part ${LIGHTLOC_PARTS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})

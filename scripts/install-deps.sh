@@ -12,6 +12,8 @@ packages=(
   libeigen3-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev
   libembree-dev libhdf5-dev libnanoflann-dev zlib1g-dev
+  # Data-parallel training across ranks (mpirun -np N lightloc train-backbone ...; docs/scale-out.md).
+  libopenmpi-dev openmpi-bin
   # The checkpoint converter (tools/convert_checkpoint.py) and its tests.
   python3-torch python3-numpy
 )

@@ -9,7 +9,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/support/gpu_test.cpp)
 endif()
 
 # tests/ mirrors the source tree; each folder with a CMakeLists.txt builds one test executable.
-set(LIGHTLOC_TEST_DIRS "base;runtime;ops;ops/sparse;lightloc/data;lightloc/data/sim;lightloc/model;lightloc/train;lightloc/localize;lightloc/slam;tools"
+set(LIGHTLOC_TEST_DIRS "base;runtime;ops;ops/sparse;lightloc/data;lightloc/data/sim;lightloc/parallel;lightloc/model;lightloc/train;lightloc/localize;lightloc/slam;tools"
     CACHE STRING "test folders to build")
 foreach(dir ${LIGHTLOC_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)

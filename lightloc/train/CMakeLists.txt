@@ -11,15 +11,19 @@ set(LIGHTLOC_TRAIN_SOURCES
   training_features.cpp
   scg_trainer.cpp
   scr_trainer.cpp
+  scr_shared_step.cpp
   training_checkpoint.cpp
   scene_training.cpp
   scene_training_phases.cpp
   scene_map_training.cpp
   fine_classification.cpp
   backbone_trainer.cpp
+  backbone_step.cpp
+  frame_prefetch.cpp
+  gradient_staging.cpp
   backbone_checkpoint.cpp
   descriptor_probe.cpp
 )
 add_library(lightloc_train STATIC ${LIGHTLOC_TRAIN_SOURCES})
-target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model lightloc_data)
+target_link_libraries(lightloc_train PUBLIC lightloc_headers lightloc_model lightloc_data lightloc_parallel)
 target_link_libraries(lightloc INTERFACE lightloc_train)

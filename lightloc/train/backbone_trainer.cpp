@@ -3,6 +3,7 @@
 #include "lightloc/train/backbone_trainer.h"
 
 #include "lightloc/data/manifest.h"
+#include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l1_loss.h"
 #include "ops/module.h"
@@ -102,8 +103,15 @@ nlohmann::json BackboneEpochLog::toJson() const {
 }
 
 BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes,
-                                 const BackboneConfig& config)
-    : context_(context), scenes_(std::move(scenes)), config_(config) {
+                                 const BackboneConfig& config, const BackboneParallel& parallel)
+    : context_(context), scenes_(std::move(scenes)), config_(config), parallel_(parallel) {
+  if (parallel_.comm) {
+    comm_ = parallel_.comm;
+  } else {
+    own_comm_ = parallel::makeLocalCommunicator();
+    comm_ = own_comm_.get();
+  }
+  if (parallel_.prefetch_frames == 0) throw InputError("backbone trainer: prefetch_frames must be positive");
   config_.encoder.trainable = true;
   config_.validate();
   if (scenes_.empty()) throw InputError("backbone trainer: no scene");
@@ -145,6 +153,7 @@ BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene
   std::vector<ops::Parameter*> params = ops::parameters(*encoder_);
   for (auto& h : heads_) {
     const std::vector<ops::Parameter*> p = ops::parameters(*h);
+    head_tensor_begin_.push_back(params.size());
     params.insert(params.end(), p.begin(), p.end());
   }
   for (ops::Parameter* p : params) {
@@ -153,28 +162,44 @@ BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene
   }
   clipper_ = std::make_unique<ops::GradientClipper>(context, grads_, config_.max_grad_norm);
   optimizer_ = std::make_unique<ops::AdamW>(context, values_, grads_, config_.adamw);
+  head_tensor_begin_.push_back(params.size());
+  staging_ = std::make_unique<GradientStaging>(grads_);
+}
+
+BackboneTrainer::~BackboneTrainer() = default;
+
+std::vector<size_t> BackboneTrainer::epochOrder(size_t scene, uint64_t epoch) const {
+  std::vector<size_t> order(frame_index_.at(scene).size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::mt19937_64 rng(streamSeed(config_.seed, epoch, scene, kPermutation));
+  std::shuffle(order.begin(), order.end(), rng);
+  return order;
 }
 
 std::vector<size_t> BackboneTrainer::drawFrames(size_t scene, uint64_t global_step) const {
   // A fresh permutation per epoch and scene; a scene smaller than the epoch wraps around it.
-  const uint64_t epoch = global_step / steps_per_epoch_, k = global_step % steps_per_epoch_;
-  const size_t n = frame_index_.at(scene).size();
-  std::vector<size_t> order(n);
-  std::iota(order.begin(), order.end(), size_t{0});
-  std::mt19937_64 rng(streamSeed(config_.seed, epoch, scene, kPermutation));
-  std::shuffle(order.begin(), order.end(), rng);
+  const uint64_t k = global_step % steps_per_epoch_;
+  const std::vector<size_t> order = epochOrder(scene, global_step / steps_per_epoch_);
   std::vector<size_t> frames;
-  for (uint64_t j = 0; j < config_.frames_per_step; ++j) frames.push_back(order[(k * config_.frames_per_step + j) % n]);
+  for (uint64_t j = 0; j < config_.frames_per_step; ++j) frames.push_back(order[(k * config_.frames_per_step + j) % order.size()]);
   return frames;
 }
 
 double BackboneTrainer::accumulateScene(size_t scene, uint64_t global_step, bool accumulate) {
+  return runBatch(scene, global_step, 0, config_.frames_per_step, accumulate, {}).first;
+}
+
+std::pair<double, uint64_t> BackboneTrainer::runBatch(size_t scene, uint64_t global_step, uint32_t first, uint32_t end,
+                                                      bool accumulate, const std::function<double(uint64_t)>& row_scale) {
   const BackboneScene& sc = scenes_.at(scene);
+  // One augmentation stream per (step, scene), drawn in slot order: a rank starting at a later
+  // slot replays the draws before it, so every slot gets the draw one process would give it.
   std::mt19937_64 aug_rng(streamSeed(config_.seed, global_step, scene, kAugmentation));
+  for (uint32_t j = 0; j < first; ++j) model::drawAugmentation(config_.augment, aug_rng);
   model::FrameBatch batch;
-  for (size_t f : drawFrames(scene, global_step)) {
-    const auto [seq, frame] = frame_index_[scene][f];
-    const data::PointCloud cloud = sc.sequences[seq].loadPoints(frame);
+  for (uint32_t j = first; j < end; ++j) {
+    const auto [where, cloud] = takeFrame(scene, global_step, j);
+    const auto [seq, frame] = where;
     const model::Augmentation aug = model::drawAugmentation(config_.augment, aug_rng);
     batch.add(cloud.points, &sc.sequences[seq].frame(frame).sensor_to_world, sc.mean, aug, config_.voxels,
               sc.name + ": " + sc.sequences[seq].name() + " frame " + std::to_string(frame));
@@ -183,10 +208,11 @@ double BackboneTrainer::accumulateScene(size_t scene, uint64_t global_step, bool
   ops::sparse::CoordinateManager manager(context_);  // per batch: its caches grow with the maps
   rt::Stream stream(context_);
   const model::EncodedBatch encoded = model::encodeBatch(stream, manager, *encoder_, batch, config_.voxels);
-  // Up to voxels_per_frame distinct voxels of each frame, as the released sampler does per frame.
-  std::mt19937_64 voxel_rng(streamSeed(config_.seed, global_step, scene, kVoxels));
+  // Up to voxels_per_frame distinct voxels of each frame, as the released sampler does per frame;
+  // each slot has its own stream, so the draw does not depend on the other frames of the batch.
   std::vector<int32_t> rows;
   for (size_t f = 0; f + 1 < encoded.frame_offsets.size(); ++f) {
+    std::mt19937_64 voxel_rng(streamSeed(config_.seed, global_step, (scene << 20) + first + f, kVoxels));
     std::vector<int32_t> frame_rows(encoded.frame_offsets[f + 1] - encoded.frame_offsets[f]);
     std::iota(frame_rows.begin(), frame_rows.end(), static_cast<int32_t>(encoded.frame_offsets[f]));
     const size_t take = std::min<size_t>(frame_rows.size(), config_.voxels_per_frame);
@@ -196,6 +222,9 @@ double BackboneTrainer::accumulateScene(size_t scene, uint64_t global_step, bool
     }
     rows.insert(rows.end(), frame_rows.begin(), frame_rows.begin() + long(take));
   }
+  // The maps are built: the rows are known before the encoder runs, so a count exchange here
+  // overlaps nothing but costs no submit.
+  const double scale = row_scale ? row_scale(rows.size()) : 1.0;
   const uint64_t total_rows = encoded.descriptors.rows(), channels = encoder_->outChannels();
   const ops::GatherIndex index = ops::GatherIndex::build(context_, "backbone.samples", rows, total_rows);
   ops::Tensor x(context_, "backbone.x", rows.size(), channels);
@@ -208,12 +237,14 @@ double BackboneTrainer::accumulateScene(size_t scene, uint64_t global_step, bool
   model::RegressorHead& head = *heads_[scene];
   const ops::Tensor& pred = head.forward(stream, x, {true, nullptr});
   ops::l1Loss(stream, pred, target, row_loss, scene_loss_[scene], &grad_pred);
+  // This rank's rows are a share of the scene's: d(global mean)/d(row) = sign / (all rows).
+  if (scale != 1.0) ops::scale(stream, grad_pred, static_cast<float>(scale), grad_pred);
   const ops::Tensor* dx = head.backward(stream, grad_pred, {true, false});
   // Unsampled voxels get zero gradient.
   ops::scatterAddRows(stream, *dx, index, d_descriptors, false);
   encoder_->backwardSparse(stream, manager, d_descriptors, {false, accumulate});
   stream.submitAndWait();
-  return scene_loss_[scene].download()[0];
+  return {scene_loss_[scene].download()[0], rows.size()};
 }
 
 double BackboneTrainer::applyUpdate(uint64_t global_step) {
@@ -224,24 +255,6 @@ double BackboneTrainer::applyUpdate(uint64_t global_step) {
   optimizer_->record(stream, &clipper_->state());  // the clip factor is fused into the update
   stream.submitAndWait();
   return clipper_->state().download()[0];
-}
-
-BackboneStepReport BackboneTrainer::step() {
-  if (steps_done_ >= totalSteps()) throw Error("backbone trainer: all " + std::to_string(totalSteps()) + " steps done");
-  const auto start = std::chrono::steady_clock::now();
-  BackboneStepReport r;
-  r.global_step = steps_done_;
-  r.epoch = epochsDone();
-  r.step_in_epoch = steps_done_ % steps_per_epoch_;
-  r.steps_per_epoch = steps_per_epoch_;
-  r.total_steps = totalSteps();
-  r.lr = ops::oneCycleLr({config_.max_lr, totalSteps()}, steps_done_);
-  for (size_t s = 0; s < scenes_.size(); ++s) r.scene_losses.push_back(accumulateScene(s, steps_done_, s > 0));
-  r.grad_norm = applyUpdate(steps_done_);
-  ++steps_done_;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  r.frames_per_second = double(config_.frames_per_step * scenes_.size()) / std::max(r.seconds, 1e-9);
-  return r;
 }
 
 void BackboneTrainer::train(const std::filesystem::path& checkpoint, const StepCallback& on_step,
@@ -258,7 +271,7 @@ void BackboneTrainer::train(const std::filesystem::path& checkpoint, const StepC
       if (on_step) on_step(r);
     } while (steps_done_ % steps_per_epoch_ != 0);
     history_.push_back(log);
-    if (!checkpoint.empty()) saveCheckpoint(checkpoint);
+    if (!checkpoint.empty() && comm_->isRoot()) saveCheckpoint(checkpoint);  // one writer per job
     if (on_epoch) on_epoch(log);
   }
 }

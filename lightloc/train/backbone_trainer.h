@@ -6,15 +6,27 @@
 // one scene at a time), then one AdamW update with global gradient clipping and a one-cycle
 // learning rate moves the encoder and every head. What comes out is the scene-agnostic encoder.
 //
-// Every random draw of a step (frames, augmentation, voxels) is a function of (seed, step, scene),
-// so a run resumed from an epoch checkpoint is bit-identical to an uninterrupted one.
+// Every random draw of a step (frames, augmentation, voxels) is a function of (seed, step, scene,
+// frame slot), so a run resumed from an epoch checkpoint is bit-identical to an uninterrupted one,
+// and the frames a rank trains on do not depend on how many ranks there are.
+//
+// Data parallel (docs/scale-out.md): a step's work units are its (scene, frame slot) pairs in
+// scene-major order; each rank takes a contiguous block (parallel::shareOf), scales its gradients
+// by its share of each scene's sampled voxels (a small count allreduce per scene), and the
+// gradients are summed with one allreduce over the host-staged flat vector; every rank then makes
+// the same clipped AdamW update. With `deterministic_reduce` each unit is its own forward/backward
+// and the units are folded in the global order (parallel::OrderedSum): bit-identical for any
+// number of ranks. Frames are read ahead by a FramePrefetcher holding at most `prefetch_frames`.
 #pragma once
 
 #include "lightloc/data/sequence.h"
 #include "lightloc/model/encoder.h"
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/regressor_head.h"
+#include "lightloc/parallel/communicator.h"
+#include "lightloc/train/frame_prefetch.h"
 #include "lightloc/train/frame_screening.h"
+#include "lightloc/train/gradient_staging.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
 #include "ops/schedule.h"
@@ -69,6 +81,14 @@ struct BackboneConfig {
   nlohmann::json toJson() const;
 };
 
+// How a trainer takes part in a data-parallel job (not part of the checkpointed config: a run may
+// resume with another number of ranks or another reduction).
+struct BackboneParallel {
+  parallel::Communicator* comm = nullptr;  // the job (not owned); null = this process alone
+  bool deterministic_reduce = false;       // per-unit passes folded in a fixed order (bit-reproducible)
+  uint32_t prefetch_frames = 8;            // frames read ahead (memory: this many frames + one batch)
+};
+
 // What one step did (passed to the progress callback).
 struct BackboneStepReport {
   uint32_t epoch = 0;             // 0-based
@@ -81,6 +101,11 @@ struct BackboneStepReport {
   double grad_norm = 0.0;         // global norm before clipping
   double seconds = 0.0;           // wall time of the step
   double frames_per_second = 0.0; // frames of all scenes / seconds
+  // Parts of `seconds` on this rank: forward/backward on the device (frame loads included),
+  // gradient download and upload, and the exchanges (count allreduces, gradient allreduce or
+  // ordered fold, waiting for slower ranks included). The update is the rest.
+  double compute_seconds = 0.0, staging_seconds = 0.0, reduce_seconds = 0.0;
+  uint64_t local_frames = 0;      // frames this rank trained on
 };
 
 // One finished epoch (kept in checkpoints, written to the JSON log).
@@ -99,7 +124,9 @@ class BackboneTrainer {
   // scene, an empty scene or a bad config. Scenes are copied (sequences are light metadata).
   // Every frame is loaded once first: unusable ones are skipped (warned, listed in the scene's
   // `skipped`, its mean taken over the rest), too many refuse the scene (frame_screening.h).
-  BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes, const BackboneConfig& config);
+  BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes, const BackboneConfig& config,
+                  const BackboneParallel& parallel = {});
+  ~BackboneTrainer();
 
   const BackboneConfig& config() const { return config_; }
   model::Encoder& encoder() { return *encoder_; }
@@ -113,20 +140,25 @@ class BackboneTrainer {
   uint32_t epochsDone() const { return static_cast<uint32_t>(steps_done_ / steps_per_epoch_); }
   const std::vector<BackboneEpochLog>& history() const { return history_; }
 
-  // Forward and backward of scene `scene`'s batch of step `global_step` (submitted and waited):
-  // the head's gradients are overwritten, the encoder's overwritten or, with `accumulate`, added
-  // to. Returns the batch's mean L1 loss. No parameter changes.
+  // Forward and backward of scene `scene`'s whole batch of step `global_step` in this process
+  // (submitted and waited): the head's gradients are overwritten, the encoder's overwritten or,
+  // with `accumulate`, added to. Returns the batch's mean L1 loss. No parameter changes.
   double accumulateScene(size_t scene, uint64_t global_step, bool accumulate);
   // One AdamW update of the encoder and every head from the gradients now held, clipped to
   // max_grad_norm, at the one-cycle learning rate of `global_step`; returns the norm before clipping.
   double applyUpdate(uint64_t global_step);
-  // The next step: accumulateScene over all scenes, then applyUpdate.
+  // The next step: this rank's share of every scene's batch, the exchange, then applyUpdate.
   BackboneStepReport step();
+  // This process's rank and the job's size.
+  int rank() const { return comm_->rank(); }
+  int ranks() const { return comm_->size(); }
+  // The most frames the read-ahead held at once so far.
+  size_t peakPrefetchedFrames() const { return peak_prefetched_; }
 
   using StepCallback = std::function<void(const BackboneStepReport&)>;
   using EpochCallback = std::function<void(const BackboneEpochLog&)>;
-  // Runs the remaining epochs; after each, writes `checkpoint` atomically (unless empty) and then
-  // calls on_epoch. `stop_after_epochs` (tests) returns early once that many epochs are done.
+  // Runs the remaining epochs; after each, rank 0 writes `checkpoint` atomically (unless empty) and
+  // every rank calls on_epoch. `stop_after_epochs` (tests) returns early once that many epochs are done.
   void train(const std::filesystem::path& checkpoint, const StepCallback& on_step = {},
              const EpochCallback& on_epoch = {}, uint32_t stop_after_epochs = 0);
 
@@ -141,6 +173,22 @@ class BackboneTrainer {
  private:
   // The frames of scene `scene` in step `global_step` (indices into the scene's flattened frames).
   std::vector<size_t> drawFrames(size_t scene, uint64_t global_step) const;
+  // The shuffled frame order of scene `scene` in epoch `epoch`.
+  std::vector<size_t> epochOrder(size_t scene, uint64_t epoch) const;
+  // Forward/backward of slots [first, end) of scene `scene` in step `global_step`: loss, backward
+  // with the gradient scaled by rowScale(local rows) (which may exchange counts). Returns the
+  // batch's mean loss (unscaled) and its sampled rows.
+  std::pair<double, uint64_t> runBatch(size_t scene, uint64_t global_step, uint32_t first, uint32_t end,
+                                       bool accumulate, const std::function<double(uint64_t)>& row_scale);
+  // The points of slot `slot` of scene `scene` in step `global_step`, from the read-ahead (restarted
+  // there when the order moved, e.g. after a resume) and the frame's (sequence, frame).
+  std::pair<std::pair<size_t, size_t>, data::PointCloud> takeFrame(size_t scene, uint64_t global_step, uint32_t slot);
+  // Starts the read-ahead at unit `unit` of step `global_step` of this rank's order.
+  void startPrefetch(uint64_t global_step, uint64_t unit);
+  // A step in one process without exchange (the original path: one batch per scene).
+  void localStep(BackboneStepReport& r);
+  // A step of a job of several ranks, or with deterministic_reduce.
+  void sharedStep(BackboneStepReport& r);
 
   rt::Context& context_;
   std::vector<BackboneScene> scenes_;
@@ -155,6 +203,14 @@ class BackboneTrainer {
   std::vector<ops::Tensor> scene_loss_;      // 1 x 1 per scene
   uint64_t steps_done_ = 0;
   std::vector<BackboneEpochLog> history_;
+  std::unique_ptr<parallel::Communicator> own_comm_;
+  parallel::Communicator* comm_ = nullptr;
+  BackboneParallel parallel_;
+  std::unique_ptr<GradientStaging> staging_;
+  std::vector<size_t> head_tensor_begin_;  // per head, its first tensor in grads_; then grads_.size()
+  std::unique_ptr<FramePrefetcher> prefetch_;
+  uint64_t prefetch_next_key_ = 0;
+  size_t peak_prefetched_ = 0;
 };
 
 }  // namespace lightloc::train

@@ -6,6 +6,7 @@
 #include "lightloc/train/data_fingerprint.h"
 #include "lightloc/train/scene_map_training.h"
 #include "lightloc/train/fine_classification.h"
+#include "lightloc/train/gradient_staging.h"
 #include "lightloc/train/kmeans.h"
 #include "lightloc/train/scene_training_phases.h"
 #include "lightloc/train/rsd.h"
@@ -37,7 +38,7 @@ nlohmann::json rsdJson(const RsdConfig& c) {
 
 // Checks (and clears of a killed run's temporaries) the model, checkpoint and log files before any
 // work, filling in the default checkpoint and log names.
-void prepareOutputs(SceneTrainingConfig& config, const std::function<void(const std::string&)>& say) {
+void prepareOutputs(SceneTrainingConfig& config, bool root, const std::function<void(const std::string&)>& say) {
   if (config.output.empty()) throw InputError("train: no output model file given");
   if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
   if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
@@ -45,6 +46,7 @@ void prepareOutputs(SceneTrainingConfig& config, const std::function<void(const 
                                    std::pair{config.checkpoint, "train: checkpoint"},
                                    std::pair{config.log, "train: log"}}) {
     data::checkOutputFile(file, what);
+    if (!root) continue;  // one rank clears: the others' files are its files
     for (const auto& stale : data::removeStaleTemporaries(file)) {
       say("Removed " + stale.string() + " (left by a killed run)");
     }
@@ -170,7 +172,9 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   auto say = [&](const std::string& line) {
     if (events.message) events.message(line);
   };
-  prepareOutputs(config, say);  // everything checkable without the encoder is checked before its passes
+  parallel::Communicator* comm = config.parallel.comm;
+  const bool root = !comm || comm->isRoot();
+  prepareOutputs(config, root, say);  // everything checkable without the encoder is checked before its passes
 
   // Data and labels. Unusable frames are skipped now, before K-means and the mean see them.
   TrainingSet set = TrainingSet::fromManifest(manifest);
@@ -222,7 +226,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   const std::vector<int32_t> frame_labels(clusters.labels.begin(), clusters.labels.end());
 
   ScgTrainer scg(context, model.classifier(), *features.pooled, buffer_labels, config.scg);
-  ScrTrainer scr(context, model, features, frame_labels, config.scr);
+  ScrTrainer scr(context, model, features, frame_labels, config.scr, config.parallel);
 
   // Resume.
   TrainingProgress progress;
@@ -251,6 +255,7 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
                    {"frames_per_second", features.encoded_frames / std::max(1e-9, features.seconds)},
                    {"cached_voxels", features.descriptors->rows()}};
   auto checkpoint = [&]() {
+    if (!root) return;  // one writer per job
     saveTrainingCheckpoint(config.checkpoint, fingerprint, data_fingerprint, model, scg.optimizer(),
                            &scr.step().optimizer(), progress);
     writeFileAtomically(config.log, log.dump(2) + "\n");
@@ -283,6 +288,12 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
     checkpoint();
   }
 
+  if (comm && comm->size() > 1) {
+    // Every rank trained the classifiers alike; rank 0's are the model's on every rank.
+    broadcastParameters(*comm, ops::parameters(model.classifier()));
+    if (hierarchical) broadcastParameters(*comm, ops::parameters(model.fineClassifier()));
+  }
+
   if (config.regressor == model::RegressorKind::kMemory) {
     // The scene memory: the cached descriptors with their targets (in metres) and frames' classes.
     log["memory"] = buildSceneMemory(model, features, cachedRowClasses(features, labels, config.class_guidance), config);
@@ -309,9 +320,11 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
 
   const double seconds = secondsSince(start);
   log["seconds_last_run"] = seconds;
-  model.save(config.output, log);
-  writeFileAtomically(config.log, log.dump(2) + "\n");
-  std::filesystem::remove(config.checkpoint);  // training is complete: the model file holds it all
+  if (root) {
+    model.save(config.output, log);
+    writeFileAtomically(config.log, log.dump(2) + "\n");
+    std::filesystem::remove(config.checkpoint);  // training is complete: the model file holds it all
+  }
   summary.finished = true;
   summary.seconds = seconds;
   summary.log = log;

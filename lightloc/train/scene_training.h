@@ -58,6 +58,9 @@ struct SceneTrainingConfig {
   std::filesystem::path checkpoint;      // default: output + ".ckpt"
   std::filesystem::path log;             // default: output + ".log.json"
   bool resume = true;                    // continue from the checkpoint when one exists
+  // The job SCR is split over (docs/scale-out.md; not in the fingerprint: any number of ranks may
+  // resume a checkpoint). Every rank runs the other phases; rank 0 alone writes files.
+  ScrParallel parallel;
 
   // The settings a checkpoint must agree with to be resumed (everything but paths and resume).
   nlohmann::json fingerprint() const;

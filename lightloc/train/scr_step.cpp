@@ -1,6 +1,7 @@
 // The fused regression-head training step on the ops/ operators and the module layer.
 #include "lightloc/train/scr_step.h"
 
+#include "ops/elementwise.h"
 #include "ops/l1_loss.h"
 #include "ops/module.h"
 #include "base/error.h"
@@ -27,6 +28,12 @@ ScrTrainStep::ScrTrainStep(rt::Context& context, model::RegressorHead& head, con
 }
 
 void ScrTrainStep::record(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target) {
+  recordGradients(stream, x, target);
+  recordUpdate(stream);
+}
+
+void ScrTrainStep::recordGradients(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target,
+                                   float gradient_scale) {
   if (!target.defined() || target.rows() != x.rows() || target.cols() != 3) {
     throw Error("scr step: targets must be " + std::to_string(x.rows()) + " x 3 for '" + x.name() + "'");
   }
@@ -34,8 +41,12 @@ void ScrTrainStep::record(rt::Stream& stream, const ops::Tensor& x, const ops::T
   ops::ensureShape(context_, grad_pred_, "scr.grad_pred", x.rows(), 3);
   const ops::Tensor& pred = head_.forward(stream, x, {true, nullptr});
   ops::l1Loss(stream, pred, target, row_loss_, mean_loss_, &grad_pred_);
+  if (gradient_scale != 1.0f) ops::scale(stream, grad_pred_, gradient_scale, grad_pred_);
   // The first layer's input gradient is never needed; every parameter gradient is overwritten.
   head_.backward(stream, grad_pred_, {false, false});
+}
+
+void ScrTrainStep::recordUpdate(rt::Stream& stream) {
   clipper_->recordNorm(stream);
   optimizer_->record(stream, &clipper_->state());  // the clip factor is fused into the update
 }
@@ -47,11 +58,11 @@ double ScrTrainStep::setLearningRate(uint64_t schedule_step) {
   return lr;
 }
 
-ScrStepResult ScrTrainStep::collect(double lr) {
+ScrStepResult ScrTrainStep::collect(double lr, std::optional<double> loss) {
   ScrStepResult result;
   result.lr = lr;
   ++steps_;
-  result.loss = mean_loss_.download()[0];
+  result.loss = loss ? *loss : mean_loss_.download()[0];
   result.grad_norm = clipper_->state().download()[0];
   return result;
 }

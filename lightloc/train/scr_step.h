@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 namespace lightloc::train {
 
@@ -47,11 +48,18 @@ class ScrTrainStep {
   // Records one whole step for inputs x (N x C) and targets (N x 3) into `stream`; no submit.
   // The hyper-parameters of the step must have been set (run() does both).
   void record(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
+  // The first half of record(): forward, loss and backward (every gradient overwritten), the loss
+  // gradient multiplied by `gradient_scale` (a rank's share of a batch split over ranks).
+  void recordGradients(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target,
+                       float gradient_scale = 1.0f);
+  // The second half: clipping and the AdamW update from the gradients now in the arena.
+  void recordUpdate(rt::Stream& stream);
   // Sets the learning rate of the next step to the schedule's value at `schedule_step` (the step
   // count by default; RSD epochs map their shorter epochs onto the nominal schedule) and returns it.
   double setLearningRate(uint64_t schedule_step);
-  // After the submit of a recorded step: counts it and reads back its loss and gradient norm.
-  ScrStepResult collect(double lr);
+  // After the submit of a recorded step: counts it and reads back its loss (unless the caller has
+  // the batch's loss, e.g. summed over ranks) and gradient norm.
+  ScrStepResult collect(double lr, std::optional<double> loss = std::nullopt);
   // Sets the learning rate of the next schedule step, records the step and submits it once.
   ScrStepResult run(rt::Stream& stream, const ops::Tensor& x, const ops::Tensor& target);
   // Per-row L1 losses of the last recorded step (1 x rows; RSD takes per-frame medians of it).

@@ -72,6 +72,27 @@ TEST_F(NoiseTest, ReproduciblePerKey) {
   EXPECT_NE(a, runNoise(in, 33, 10, 6, 2, 10)) << "another seed";
 }
 
+// A rank holding rows [a, b) of a batch draws exactly those rows' noise of the whole batch.
+TEST_F(NoiseTest, FirstRowGivesTheWholeBatchsDraws) {
+  auto& ctx = context();
+  const uint64_t rows = 37, cols = 9, first = 11, part = 13;
+  const auto in = test::randomFloats(rows * cols, 21);
+  const auto whole = runNoise(in, rows, cols, 77, 4, 5);
+  const std::vector<float> slice(in.begin() + long(first * cols), in.begin() + long((first + part) * cols));
+  Tensor x = Tensor::fromHost(ctx, "x", part, cols, slice), y(ctx, "y", part, cols);
+  Tensor key = makePhiloxKey(ctx, "key", 77, 4);
+  NoiseOptions options{0.1f, 5, {&key, 1}};
+  options.first_row = first;
+  rt::Stream s(ctx);
+  addGaussianNoise(s, x, y, options);
+  s.submitAndWait();
+  const auto got = y.download();
+  ASSERT_EQ(0, std::memcmp(got.data(), whole.data() + first * cols, got.size() * 4)) << "rows 11-23 of the batch";
+  options.random.key = nullptr;
+  test::expectClose(got, gaussianNoiseReference(slice, part, cols, {77, 4}, options), 1e-5, 1e-5, "reference");
+  EXPECT_NE(got, std::vector<float>(whole.begin(), whole.begin() + long(part * cols))) << "not the first rows' draws";
+}
+
 TEST_F(NoiseTest, InPlaceAndMoreThan65535Workgroups) {
   auto& ctx = context();
   const uint64_t rows = 65536 * 64 + 8, cols = 2;  // one vec4 per row: > 65,535 groups of 64

@@ -1,6 +1,7 @@
 // Entry point of the `lightloc` CLI: builds the sub-commands registered by commands/*.cpp,
 // parses the command line and maps errors to exit codes (2 bad input, 3 device, 1 other).
 #include "base/error.h"
+#include "lightloc/parallel/communicator.h"
 #include "tools/lightloc/command.h"
 
 #include <algorithm>
@@ -35,19 +36,28 @@ int main(int argc, char** argv) {
     // out of range) is bad input: exit 2, like the commands' own input errors.
     return app.exit(e) == 0 ? 0 : 2;
   }
+  // In a job of several ranks a failing rank ends them all (the others would wait in a collective).
+  auto fail = [](int code) {
+    if (parallel::parallelJobActive()) parallel::processCommunicator().abortJob(code);
+    return code;
+  };
+  auto prefix = []() -> std::string {
+    if (!parallel::parallelJobActive()) return "lightloc";
+    return "lightloc (rank " + std::to_string(parallel::processCommunicator().rank()) + ")";
+  };
   try {
     for (auto& [sub, run] : commands) {
       if (sub->parsed()) return run();
     }
   } catch (const InputError& e) {
-    std::fprintf(stderr, "lightloc: error: %s\n", e.what());
-    return 2;
+    std::fprintf(stderr, "%s: error: %s\n", prefix().c_str(), e.what());
+    return fail(2);
   } catch (const DeviceError& e) {
-    std::fprintf(stderr, "lightloc: device error: %s\n", e.what());
-    return 3;
+    std::fprintf(stderr, "%s: device error: %s\n", prefix().c_str(), e.what());
+    return fail(3);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "lightloc: error: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "%s: error: %s\n", prefix().c_str(), e.what());
+    return fail(1);
   }
   return 1;
 }

@@ -1,5 +1,5 @@
 lightloc_add_test(lightloc_train_tests
-  SOURCES kmeans_test.cpp rsd_test.cpp descriptor_probe_test.cpp frame_screening_test.cpp
+  SOURCES kmeans_test.cpp rsd_test.cpp descriptor_probe_test.cpp frame_screening_test.cpp frame_prefetch_test.cpp
   LIBS lightloc_train)
 # The fused regression-head step runs shaders: its own executable under the GPU test settings.
 lightloc_add_test(lightloc_train_gpu_tests
@@ -8,7 +8,7 @@ lightloc_add_test(lightloc_train_gpu_tests
   GPU)
 # Backbone pre-training (trainable encoder + one head per scene) on tiny synthetic scenes.
 lightloc_add_test(lightloc_backbone_tests
-  SOURCES backbone_trainer_test.cpp
+  SOURCES backbone_trainer_test.cpp synthetic_backbone_scene.cpp
   LIBS lightloc_train lightloc_model
   GPU)
 # Training pipeline: the chunked row store and end-to-end scene training on a tiny simulated street.

@@ -7,6 +7,7 @@
 #include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
+#include "tests/lightloc/train/synthetic_backbone_scene.h"
 
 #include <Eigen/Geometry>
 
@@ -20,54 +21,6 @@
 
 namespace lightloc::train {
 namespace {
-
-// World points of a small street: a jittered ground grid and the faces of a few boxes.
-std::shared_ptr<const std::vector<Eigen::Vector3f>> syntheticWorld(uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> jitter(-0.1f, 0.1f), unit(0.0f, 1.0f);
-  auto world = std::make_shared<std::vector<Eigen::Vector3f>>();
-  for (float x = -24.0f; x <= 24.0f; x += 0.6f)
-    for (float y = -12.0f; y <= 12.0f; y += 0.6f) world->emplace_back(x + jitter(rng), y + jitter(rng), 0.0f);
-  for (int b = 0; b < 6; ++b) {
-    const Eigen::Vector3f centre(-20.0f + 40.0f * unit(rng), (b % 2 ? 1.0f : -1.0f) * (6.0f + 4.0f * unit(rng)), 0.0f);
-    const Eigen::Vector3f size(2.0f + 4.0f * unit(rng), 2.0f + 3.0f * unit(rng), 2.0f + 6.0f * unit(rng));
-    for (int i = 0; i < 900; ++i) {
-      Eigen::Vector3f p(unit(rng), unit(rng), unit(rng));
-      p[i % 3] = (i / 3) % 2 ? 1.0f : 0.0f;  // on one of the six faces
-      world->push_back(centre + (p - Eigen::Vector3f(0.5f, 0.5f, 0.0f)).cwiseProduct(size));
-    }
-  }
-  return world;
-}
-
-// A scene of `frames` scans driven along x, each the world points within 20 m in the sensor frame.
-BackboneScene syntheticScene(const std::string& name, uint64_t seed, size_t frames) {
-  const auto world = syntheticWorld(seed);
-  std::vector<data::FrameInfo> infos;
-  for (size_t i = 0; i < frames; ++i) {
-    data::FrameInfo f;
-    f.timestamp = double(i);
-    f.sensor_to_world = Eigen::Translation3d(-8.0 + 16.0 * double(i) / double(frames - 1), 0.3 * std::sin(double(i)),
-                                             1.8) *
-                        Eigen::AngleAxisd(0.05 * double(i), Eigen::Vector3d::UnitZ());
-    f.file = name + "/" + std::to_string(i) + ".bin";
-    infos.push_back(f);
-  }
-  auto loader = [world](const data::FrameInfo& frame) {
-    data::PointCloud cloud;
-    const Eigen::Isometry3f to_sensor = frame.sensor_to_world.inverse().cast<float>();
-    for (const Eigen::Vector3f& w : *world) {
-      const Eigen::Vector3f p = to_sensor * w;
-      if (p.norm() < 20.0f) data::addPoint(cloud, p.x(), p.y(), p.z(), 0.5f);
-    }
-    return cloud;
-  };
-  BackboneScene scene;
-  scene.name = name;
-  scene.sequences.emplace_back(name, infos, loader);
-  scene.mean = trainingMean(scene.sequences);
-  return scene;
-}
 
 class BackboneTrainerTest : public test::GpuTest {
  protected:
@@ -114,9 +67,10 @@ TEST_F(BackboneTrainerTest, LossFallsOnBothScenes) {
   ASSERT_EQ(trainer.history().size(), 14u);
   for (size_t s = 0; s < 2; ++s) {
     // Initially the heads output ~0, i.e. the loss is the mean |centred world coordinate| (~18 m).
-    // Measured over 84 steps: the last six average 12.1-12.2 m (34-36 % lower; the issue asks for
-    // 30 %); without a working gradient through heads and encoder the loss only jitters around its
-    // start (+-1.5 m).
+    // Measured over 84 steps: the last six average 11.6-12.3 m (32 and 39 % lower; the issue asks
+    // for 30 %); without a working gradient through heads and encoder the loss only jitters around
+    // its start (+-1.5 m). The margin depends on the voxel draws: the earlier per-scene stream gave
+    // 34 and 36 %, another per-slot stream 23 and 37 %.
     double first = 0.0, last = 0.0;
     for (size_t i = 0; i < 6; ++i) first += losses[i][s] / 6.0;
     for (size_t i = losses.size() - 6; i < losses.size(); ++i) last += losses[i][s] / 6.0;
@@ -177,6 +131,20 @@ TEST_F(BackboneTrainerTest, ResumedRunIsBitIdentical) {
   model::Encoder frozen(context(), info.config);
   model::loadEncoderWeights(dir / "encoder.llt", frozen);
   EXPECT_EQ(frozen.kernelOf(9).value.download(), resumed.encoder().kernelOf(9).value.download());
+}
+
+// Memory bounded by the read-ahead, not by the list: 2,000 frames through a queue of 3.
+TEST_F(BackboneTrainerTest, AFrameListFarLargerThanTheReadAheadTrainsWithinIt) {
+  std::vector<BackboneScene> one;
+  one.push_back(syntheticScene("long", 3, 2000));
+  BackboneParallel parallel;
+  parallel.prefetch_frames = 3;
+  BackboneTrainer trainer(context(), std::move(one), tinyConfig(1, 4), parallel);
+  trainer.train({});
+  EXPECT_EQ(trainer.stepsDone(), 4u);
+  EXPECT_EQ(trainer.peakPrefetchedFrames(), 3u) << "the read-ahead fills while the device trains, and stops there";
+  parallel.prefetch_frames = 0;
+  EXPECT_THROW(BackboneTrainer(context(), scenes(), tinyConfig(1, 1), parallel), InputError);
 }
 
 TEST_F(BackboneTrainerTest, RefusesCorruptTruncatedAndForeignCheckpoints) {

@@ -10,6 +10,7 @@
 #include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
+#include "tools/lightloc/rank_job.h"
 
 #include <algorithm>
 #include <array>
@@ -40,6 +41,8 @@ struct TrainBackboneArgs {
   double max_lr = 1e-3;
   uint64_t seed = 1;
   bool resume = false;
+  bool deterministic_reduce = false;
+  uint32_t prefetch_frames = 8;
 };
 
 // "16,32,..." -> the 9 encoder widths; InputError naming --widths otherwise.
@@ -82,6 +85,7 @@ void writeLog(const std::filesystem::path& path, train::BackboneTrainer& trainer
 }
 
 int runTrainBackbone(const TrainBackboneArgs& args) {
+  RankJob job = openRankJob("train-backbone");
   const std::filesystem::path out(args.out);
   const std::filesystem::path checkpoint = out.string() + ".checkpoint";
   std::filesystem::path log_path = out;
@@ -90,6 +94,7 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
   for (const auto& [file, what] : {std::pair{out, "--out"}, std::pair{checkpoint, "checkpoint"},
                                    std::pair{log_path, "log"}}) {
     data::checkOutputFile(file, std::string("train-backbone: ") + what);
+    if (!job.root) continue;  // one rank clears: the others' files are its files
     for (const auto& stale : data::removeStaleTemporaries(file)) {
       std::fprintf(stderr, "train-backbone: removed %s (left by a killed run)\n", stale.c_str());
     }
@@ -117,26 +122,38 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
     config.voxels.voxel_size = args.voxel_size ? *args.voxel_size : static_cast<float>(manifest.voxel_size);
     scenes.push_back(train::sceneFromManifest(m));
     names.push_back(scenes.back().name);
-    std::fprintf(stderr, "train-backbone: scene %s: %zu training frames\n", names.back().c_str(),
-                 scenes.back().frames());
+    if (job.root) {
+      std::fprintf(stderr, "train-backbone: scene %s: %zu training frames\n", names.back().c_str(),
+                   scenes.back().frames());
+    }
   }
 
-  auto context = rt::Context::create();
-  train::BackboneTrainer trainer(*context, std::move(scenes), config);
+  train::BackboneParallel parallel;
+  parallel.comm = job.comm;
+  parallel.deterministic_reduce = args.deterministic_reduce;
+  parallel.prefetch_frames = args.prefetch_frames;
+  train::BackboneTrainer trainer(*job.context, std::move(scenes), config, parallel);
   for (size_t s = 0; s < trainer.scenes(); ++s) {
-    if (trainer.scene(s).skipped.empty()) continue;
+    if (trainer.scene(s).skipped.empty() || !job.root) continue;
     std::fprintf(stderr, "train-backbone: scene %s: skipped %zu unusable frame(s) of %zu (warnings above name them)\n",
                  trainer.scene(s).name.c_str(), trainer.scene(s).skipped.size(), trainer.scene(s).frames());
   }
-  std::fprintf(stderr, "train-backbone: encoder %llu parameters, %zu heads, %llu steps/epoch x %u epochs, %u frames "
-               "per scene and step\n",
-               static_cast<unsigned long long>(trainer.encoder().parameterCount()), trainer.scenes(),
-               static_cast<unsigned long long>(trainer.stepsPerEpoch()), config.epochs, config.frames_per_step);
+  if (job.root) {
+    std::fprintf(stderr, "train-backbone: encoder %llu parameters, %zu heads, %llu steps/epoch x %u epochs, %u frames "
+                 "per scene and step%s\n",
+                 static_cast<unsigned long long>(trainer.encoder().parameterCount()), trainer.scenes(),
+                 static_cast<unsigned long long>(trainer.stepsPerEpoch()), config.epochs, config.frames_per_step,
+                 job.comm->size() > 1 ? (", split over " + std::to_string(job.comm->size()) + " ranks" +
+                                         (args.deterministic_reduce ? " (deterministic reduction)" : "")).c_str()
+                                      : "");
+  }
   double previous_seconds = 0.0;
   if (args.resume && std::filesystem::exists(checkpoint)) {
     trainer.loadCheckpoint(checkpoint);
     for (const train::BackboneEpochLog& e : trainer.history()) previous_seconds += e.seconds;
-    std::fprintf(stderr, "train-backbone: resumed from %s after epoch %u\n", checkpoint.c_str(), trainer.epochsDone());
+    if (job.root) {
+      std::fprintf(stderr, "train-backbone: resumed from %s after epoch %u\n", checkpoint.c_str(), trainer.epochsDone());
+    }
   }
 
   // Counts frames so that the bar's rate is frames/s; its ETA covers the whole run.
@@ -147,6 +164,7 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
   auto on_step = [&](const train::BackboneStepReport& r) {
     seconds += r.seconds;
     last = r;
+    if (!job.root) return;
     double mean_loss = 0.0;
     for (double l : r.scene_losses) mean_loss += l / double(r.scene_losses.size());
     char detail[96];
@@ -154,6 +172,7 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
     bar.update((r.global_step + 1) * frames_per_step, seconds, detail);
   };
   auto on_epoch = [&](const train::BackboneEpochLog& e) {
+    if (!job.root) return;
     std::string losses;
     for (size_t s = 0; s < e.scene_losses.size(); ++s) {
       char item[96];
@@ -163,10 +182,15 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
     std::fprintf(stderr, "\nepoch %u/%u: loss %s; %.1f frames/s, lr %.2e, grad norm %.3f, %.0f s\n", e.epoch + 1,
                  config.epochs, losses.c_str(), double(e.frames) / std::max(e.seconds, 1e-9), last.lr, last.grad_norm,
                  e.seconds);
+    if (job.comm->size() > 1) {
+      std::fprintf(stderr, "last step on rank 0: %.3f s = compute %.3f + staging %.3f + exchange %.3f + update\n",
+                   last.seconds, last.compute_seconds, last.staging_seconds, last.reduce_seconds);
+    }
     writeLog(log_path, trainer, names, seconds);
   };
   const auto start = std::chrono::steady_clock::now();
   trainer.train(checkpoint, on_step, on_epoch);
+  if (!job.root) return 0;
   trainer.saveEncoderFile(out, seconds);
   writeLog(log_path, trainer, names, seconds);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -201,7 +225,13 @@ std::function<int()> setupTrainBackbone(CLI::App& app) {
   app.add_option("--max-lr", args->max_lr, "Peak one-cycle learning rate")->capture_default_str()
       ->check(CLI::Range(1e-7, 1.0));
   app.add_option("--seed", args->seed, "Seed of the initialisation and of every random draw")->capture_default_str();
-  app.add_flag("--resume", args->resume, "Continue from <out>.checkpoint when it exists");
+  app.add_flag("--resume", args->resume, "Continue from <out>.checkpoint when it exists (any number of ranks)");
+  app.add_flag("--deterministic-reduce", args->deterministic_reduce,
+               "Under mpirun: one pass per frame, summed in a fixed order, so that any number of ranks gives "
+               "bit-identical weights (slower; docs/scale-out.md)");
+  app.add_option("--prefetch-frames", args->prefetch_frames,
+                 "Frames read ahead from disk (memory: this many frames plus one batch)")
+      ->capture_default_str()->check(CLI::Range(1, 4096));
   return [args] { return runTrainBackbone(*args); };
 }
 

@@ -7,6 +7,7 @@
 #include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
+#include "tools/lightloc/rank_job.h"
 
 #include <chrono>
 #include <cmath>
@@ -36,6 +37,7 @@ struct TrainArgs {
   bool no_rsd = false;
   std::string second_stage = "intended";
   bool restart = false;
+  bool deterministic_reduce = false;
 };
 
 // The encoder shipped with the repository (docs/pretraining.md).
@@ -82,10 +84,15 @@ int runTrain(TrainArgs& args) {
                        ": encoder file not found (train one with `lightloc train-backbone`, or pass --random-encoder)");
     }
   }
-  auto context = rt::Context::create();
-  std::fprintf(stderr, "train: scene %s on %s, %u classes, SCG %s, RSD %s\n", manifest.name.c_str(),
-               context->description().name.c_str(), config.classes, config.class_guidance ? "on" : "off",
-               config.scr.rsd.enabled ? "on" : "off");
+  RankJob job = openRankJob("train");
+  config.parallel.comm = job.comm;
+  config.parallel.deterministic_reduce = args.deterministic_reduce;
+  if (job.root) {
+    std::fprintf(stderr, "train: scene %s on %s, %u classes, SCG %s, RSD %s%s\n", manifest.name.c_str(),
+                 job.context->description().name.c_str(), config.classes, config.class_guidance ? "on" : "off",
+                 config.scr.rsd.enabled ? "on" : "off",
+                 job.comm->size() > 1 ? (", SCR over " + std::to_string(job.comm->size()) + " ranks").c_str() : "");
+  }
 
   const auto start = std::chrono::steady_clock::now();
   std::unique_ptr<ProgressBar> bar;
@@ -93,9 +100,10 @@ int runTrain(TrainArgs& args) {
   std::chrono::steady_clock::time_point phase_start;
   train::TrainingEvents events;
   events.message = [&](const std::string& line) {
-    std::fprintf(stderr, "%s\n", line.c_str());
+    if (job.root) std::fprintf(stderr, "%s\n", line.c_str());
   };
   events.progress = [&](const std::string& phase, uint64_t done, uint64_t total, double loss) {
+    if (!job.root) return;  // one progress bar per job
     if (!bar || phase != bar_phase) {
       const char* unit = phase == "encode" || phase == "map" ? "frames" : "steps";
       bar = std::make_unique<ProgressBar>(phase, total, unit);
@@ -110,8 +118,9 @@ int runTrain(TrainArgs& args) {
     (void)e;
     return true;
   };
-  const train::SceneTrainingSummary summary = train::trainScene(*context, manifest, config, events);
+  const train::SceneTrainingSummary summary = train::trainScene(*job.context, manifest, config, events);
   if (bar) bar.reset();
+  if (!job.root) return 0;
   const nlohmann::json& log = summary.log;
   double scg_s = 0, scr_s = 0;
   for (const auto& e : log["scg"]) scg_s += e.value("seconds", 0.0);
@@ -216,6 +225,9 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_option("--max-lr", c.scr.max_lr, "Regressor one-cycle peak learning rate")->capture_default_str();
   app.add_option("--seed", c.features.seed, "Seed of the augmentation draws")->capture_default_str();
   app.add_flag("--restart", args->restart, "Ignore an existing training checkpoint and start over");
+  app.add_flag("--deterministic-reduce", args->deterministic_reduce,
+               "Under mpirun: SCR in fixed units of 32 frames summed in a fixed order, so that any number of "
+               "ranks gives bit-identical weights (slower; docs/scale-out.md)");
   return [args] { return runTrain(*args); };
 }
 
