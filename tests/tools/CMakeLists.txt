@@ -78,6 +78,15 @@ lightloc_cli_error_test(cli.train_too_many_classes_exits_2 "use fewer classes"
 lightloc_cli_error_test(cli.train_unwritable_out_exits_2 "cannot create the folder"
   ${cli} train --manifest ${PROJECT_SOURCE_DIR}/data/balm.json --out /proc/lightloc/never.llt --random-encoder)
 
+# The training commands under mpirun (issue 17): same weights as one process, one writer, resume
+# with another number of ranks, a failing rank ends the job (labels gpu, e2e and mpi).
+if(LIGHTLOC_HAVE_MPI)
+  add_test(NAME cli.mpi_training_matches_one_process
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/mpi_cli.sh ${cli} ${tmp}/mpi_cli ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(cli.mpi_training_matches_one_process PROPERTIES
+    ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1" LABELS "gpu;e2e;mpi" PROCESSORS 2 TIMEOUT 900)
+endif()
+
 # Issue 18 (reliability) through the CLI: a scene and a tiny model made once (fixture), then
 # one test per defect (tests/tools/reliability.sh).
 set(reliability sh ${CMAKE_CURRENT_SOURCE_DIR}/reliability.sh ${cli} ${tmp}/reliability)

@@ -22,3 +22,10 @@ lightloc_add_test(lightloc_scene_memory_tests
   LIBS lightloc_train lightloc_sim lightloc_localize
   GPU
   SLOW SceneMemoryTrainingTest.LocalizesThreeTimesBetterThanTheClassCentreAndFailsWithoutDescriptors)
+# Pre-training and SCR split over an MPI job against one process (labels gpu and mpi): under
+# mpirun -np 2 every test, under -np 3 the bit-identical ones.
+lightloc_add_mpi_test(lightloc_training_mpi_tests
+  SOURCES training_mpi_test.cpp synthetic_backbone_scene.cpp ../data/sim/sim_test_scene.cpp
+  LIBS lightloc_train lightloc_sim
+  RANKS 2 3
+  FILTER_3 *Deterministic*:*Resume*)
