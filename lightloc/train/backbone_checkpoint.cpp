@@ -94,8 +94,16 @@ void BackboneTrainer::loadCheckpoint(const std::filesystem::path& path) {
   std::vector<BackboneEpochLog> history;
   for (const nlohmann::json& e : required(meta, "history", source)) {
     try {
-      history.push_back({e.at("epoch").get<uint32_t>(), e.at("scene_losses").get<std::vector<double>>(),
-                         e.at("seconds").get<double>(), e.at("frames").get<uint64_t>()});
+      BackboneEpochLog log{e.at("epoch").get<uint32_t>(), e.at("scene_losses").get<std::vector<double>>(),
+                           e.at("seconds").get<double>(), e.at("frames").get<uint64_t>()};
+      if (e.contains("step_parts_seconds")) {  // an epoch trained by several ranks
+        const nlohmann::json& parts = e.at("step_parts_seconds");
+        log.ranks = e.at("ranks").get<int>();
+        log.compute_seconds = parts.at("compute").get<double>();
+        log.staging_seconds = parts.at("staging").get<double>();
+        log.reduce_seconds = parts.at("exchange").get<double>();
+      }
+      history.push_back(log);
     } catch (const nlohmann::json::exception& ex) {
       throw InputError(source + ": metadata.history: " + ex.what());
     }

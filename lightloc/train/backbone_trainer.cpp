@@ -99,7 +99,13 @@ nlohmann::json BackboneConfig::toJson() const {
 }
 
 nlohmann::json BackboneEpochLog::toJson() const {
-  return {{"epoch", epoch}, {"scene_losses", scene_losses}, {"seconds", seconds}, {"frames", frames}};
+  nlohmann::json j = {{"epoch", epoch}, {"scene_losses", scene_losses}, {"seconds", seconds}, {"frames", frames}};
+  if (ranks > 1) {
+    j["ranks"] = ranks;
+    j["step_parts_seconds"] = {{"compute", compute_seconds}, {"staging", staging_seconds}, {"exchange", reduce_seconds},
+                               {"update", seconds - compute_seconds - staging_seconds - reduce_seconds}};
+  }
+  return j;
 }
 
 BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes,
@@ -262,12 +268,16 @@ void BackboneTrainer::train(const std::filesystem::path& checkpoint, const StepC
   while (steps_done_ < totalSteps() && (stop_after_epochs == 0 || epochsDone() < stop_after_epochs)) {
     BackboneEpochLog log;
     log.epoch = epochsDone();
+    log.ranks = comm_->size();
     log.scene_losses.assign(scenes_.size(), 0.0);
     do {
       const BackboneStepReport r = step();
       for (size_t s = 0; s < scenes_.size(); ++s) log.scene_losses[s] += r.scene_losses[s] / double(steps_per_epoch_);
       log.seconds += r.seconds;
       log.frames += config_.frames_per_step * scenes_.size();
+      log.compute_seconds += r.compute_seconds;
+      log.staging_seconds += r.staging_seconds;
+      log.reduce_seconds += r.reduce_seconds;
       if (on_step) on_step(r);
     } while (steps_done_ % steps_per_epoch_ != 0);
     history_.push_back(log);

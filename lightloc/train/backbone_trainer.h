@@ -114,6 +114,9 @@ struct BackboneEpochLog {
   std::vector<double> scene_losses;  // mean over the epoch's steps
   double seconds = 0.0;              // training time of the epoch
   uint64_t frames = 0;
+  // Rank 0's step time split over the epoch (BackboneStepReport's parts, summed; 0 alone).
+  double compute_seconds = 0.0, staging_seconds = 0.0, reduce_seconds = 0.0;
+  int ranks = 1;
   nlohmann::json toJson() const;
 };
 

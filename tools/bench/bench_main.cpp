@@ -1,6 +1,7 @@
 // lightloc-bench: performance figures of LightLoc-VK next to a peer run in the same process.
 // Speed is shown here, never by timed tests.
 #include "base/error.h"
+#include "tools/bench/exchange_bench.h"
 #include "tools/bench/gemm_bench.h"
 #include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"
@@ -57,6 +58,13 @@ int main(int argc, char** argv) {
   training_cmd->add_option("--frames-per-step", training.frames_per_step, "SCR frames per step")->capture_default_str();
   training_cmd->add_flag("--half-width", training.half_width, "the demo encoder's widths");
 
+  lightloc::bench::ExchangeBenchOptions exchange;
+  auto* exchange_cmd = app.add_subcommand(
+      "exchange", "data-parallel gradient exchange per step (run under mpirun -np N): staging, allreduce, ordered chain");
+  exchange_cmd->add_flag("--half-width", exchange.half_width, "the demo encoder's widths");
+  exchange_cmd->add_option("--heads", exchange.heads, "pre-training scenes (one head each)")->capture_default_str();
+  exchange_cmd->add_option("--rounds", exchange.rounds, "timed rounds after a warm-up")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);
   try {
@@ -65,6 +73,7 @@ int main(int argc, char** argv) {
     if (heads_cmd->parsed()) return lightloc::bench::runHeadsBench(heads);
     if (training_cmd->parsed()) return lightloc::bench::runTrainingBench(training);
     if (inference_cmd->parsed()) return lightloc::bench::runInferenceBench(inference);
+    if (exchange_cmd->parsed()) return lightloc::bench::runExchangeBench(exchange);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
     return 1;
