@@ -134,7 +134,8 @@ function(lightloc_add_mpi_test name)
       COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${n} ${placement} $<TARGET_FILE:${name}> ${filter}
       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
     # Open MPI refuses root unless both variables are set (CI containers run as root).
-    set(env "LIGHTLOC_TEST_RANKS=${n};OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+    # No single-copy (CMA) transfers: containers often forbid the ptrace they need.
+    set(env "LIGHTLOC_TEST_RANKS=${n};OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl_vader_single_copy_mechanism=none")
     if(T_CPU)
       set(labels "cpu;mpi")
       list(APPEND env "VK_ICD_FILENAMES=${LIGHTLOC_NO_VULKAN_DRIVER}" "VK_DRIVER_FILES=${LIGHTLOC_NO_VULKAN_DRIVER}")

@@ -96,7 +96,7 @@ bool runScrEpochs(ScrTrainer& scr, uint32_t epochs, EpochLoop& loop,
       if (loop.events.progress) loop.events.progress("scr", std::min(done, total), total, loss);
     });
     if (!r.rsd_message.empty()) say(r.rsd_message);
-    const nlohmann::json line = {{"epoch", e},
+    nlohmann::json line = {{"epoch", e},
                                  {"loss", r.loss},
                                  {"frames", r.frames},
                                  {"steps", r.steps},
@@ -105,6 +105,10 @@ bool runScrEpochs(ScrTrainer& scr, uint32_t epochs, EpochLoop& loop,
                                  {"seconds", r.seconds},
                                  {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
                                  {"rsd", r.rsd_message}};
+    if (r.staging_seconds > 0.0 || r.reduce_seconds > 0.0) {  // split over ranks: rank 0's share of the time
+      line["staging_seconds"] = r.staging_seconds;
+      line["exchange_seconds"] = r.reduce_seconds;
+    }
     loop.progress.log["scr"].push_back(line);
     loop.progress.scr_next_epoch = e + 1;
     loop.progress.scr_steps = scr.step().stepsDone();

@@ -8,7 +8,7 @@ set -eu
 cli=$1
 work=$2
 mpiexec=$3
-export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
 mpi2() { "$mpiexec" -n 2 --bind-to core "$@"; }
 rm -rf "$work"
 mkdir -p "$work"

@@ -27,17 +27,7 @@ class BackboneTrainerTest : public test::GpuTest {
   static std::vector<BackboneScene> scenes() { return {syntheticScene("alpha", 1, 10), syntheticScene("beta", 2, 8)}; }
 
   static BackboneConfig tinyConfig(uint32_t epochs, uint32_t steps_per_epoch) {
-    BackboneConfig config;
-    config.encoder.conv_planes = {4, 8, 8, 16, 8, 8, 16, 16, 16};
-    config.encoder.seed = 5;
-    config.head_blocks = 1;
-    config.frames_per_step = 2;
-    config.voxels_per_frame = 64;
-    config.epochs = epochs;
-    config.steps_per_epoch = steps_per_epoch;
-    config.max_lr = 3e-2;  // tiny widths learn slowly at the default
-    config.seed = 9;
-    return config;
+    return tinyBackboneConfig(epochs, steps_per_epoch, 2);
   }
 
   // Every parameter of the encoder and the heads, downloaded.

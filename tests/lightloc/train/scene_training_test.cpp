@@ -23,23 +23,9 @@ using test::GpuTest;
 
 class SceneTrainingTest : public GpuTest {
  protected:
-  // One simulated dataset shared by the tests of this process.
+  // One simulated dataset shared by the tests of this process (sim_test_scene.h).
   static const data::Manifest& manifest() {
-    static const data::Manifest m = [] {
-      const auto dir = test::makeTempDir();
-      // 240 m of street, a frame every 12 m and a 40 m range: frames far apart compared to a scan's
-      // extent, so that the classifier's guidance alone must lower the regression loss clearly.
-      nlohmann::json scene = test::testSceneJson(dir);
-      scene["stretch"] = {{"start_m", 20.0}, {"length_m", 240.0}};
-      scene["drives"][0]["frame_spacing_m"] = 12.0;
-      scene["drives"][1]["frame_spacing_m"] = 20.0;
-      scene["sensor"]["range_max_m"] = 40.0;
-      data::sim::SimulationOptions options;
-      options.max_frames = 20;
-      const data::sim::Simulation sim(test::loadTestScene(dir, scene), options);
-      const data::sim::SurveySummary summary = data::sim::writeKittiDataset(sim, dir / "data", {});
-      return data::readManifest(summary.manifest);
-    }();
+    static const data::Manifest m = test::writeTrainingTestDataset(test::makeTempDir());
     return m;
   }
 

@@ -62,4 +62,18 @@ BackboneScene syntheticScene(const std::string& name, uint64_t seed, size_t fram
   return scene;
 }
 
+BackboneConfig tinyBackboneConfig(uint32_t epochs, uint32_t steps_per_epoch, uint32_t frames_per_step) {
+  BackboneConfig config;
+  config.encoder.conv_planes = {4, 8, 8, 16, 8, 8, 16, 16, 16};
+  config.encoder.seed = 5;
+  config.head_blocks = 1;
+  config.frames_per_step = frames_per_step;
+  config.voxels_per_frame = 64;
+  config.epochs = epochs;
+  config.steps_per_epoch = steps_per_epoch;
+  config.max_lr = 3e-2;  // tiny widths learn slowly at the default
+  config.seed = 9;
+  return config;
+}
+
 }  // namespace lightloc::train

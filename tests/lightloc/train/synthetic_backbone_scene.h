@@ -12,4 +12,8 @@ namespace lightloc::train {
 // A scene named `name` of `frames` scans of the street of seed `seed`.
 BackboneScene syntheticScene(const std::string& name, uint64_t seed, size_t frames);
 
+// The tests' tiny pre-training run: encoder widths 4-16, one head block, 64 voxels per frame, a
+// learning rate that moves tiny widths (3e-2), fixed seeds.
+BackboneConfig tinyBackboneConfig(uint32_t epochs, uint32_t steps_per_epoch, uint32_t frames_per_step);
+
 }  // namespace lightloc::train

@@ -13,9 +13,6 @@
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
-#include "lightloc/data/manifest.h"
-#include "lightloc/data/sim/dataset_writer.h"
-#include "lightloc/data/sim/simulation.h"
 
 #include <cmath>
 #include <cstring>
@@ -40,19 +37,7 @@ class TrainingMpiTest : public test::GpuTest {
   static std::vector<BackboneScene> scenes() {
     return {syntheticScene("alpha", 1, 10), syntheticScene("beta", 2, 8), syntheticScene("gamma", 3, 9)};
   }
-  static BackboneConfig config(uint32_t epochs = 1, uint32_t steps = 3) {
-    BackboneConfig c;
-    c.encoder.conv_planes = {4, 8, 8, 16, 8, 8, 16, 16, 16};
-    c.encoder.seed = 5;
-    c.head_blocks = 1;
-    c.frames_per_step = 3;
-    c.voxels_per_frame = 64;
-    c.epochs = epochs;
-    c.steps_per_epoch = steps;
-    c.max_lr = 3e-2;
-    c.seed = 9;
-    return c;
-  }
+  static BackboneConfig config(uint32_t epochs = 1, uint32_t steps = 3) { return tinyBackboneConfig(epochs, steps, 3); }
   static BackboneParallel job(parallel::Communicator* comm, bool deterministic) {
     BackboneParallel p;
     p.comm = comm;
@@ -173,17 +158,7 @@ TEST_F(TrainingMpiTest, CheckpointsResumeWithAnotherNumberOfRanks) {
 TEST_F(TrainingMpiTest, DeterministicSceneTrainingWritesOneProcesssModel) {
   const std::filesystem::path dir = sharedDir();
   // Every rank simulates the same small dataset (deterministic) into its own folder.
-  const auto data_dir = test::makeTempDir();
-  nlohmann::json scene = test::testSceneJson(data_dir);
-  scene["stretch"] = {{"start_m", 20.0}, {"length_m", 240.0}};
-  scene["drives"][0]["frame_spacing_m"] = 12.0;
-  scene["drives"][1]["frame_spacing_m"] = 20.0;
-  scene["sensor"]["range_max_m"] = 40.0;
-  data::sim::SimulationOptions options;
-  options.max_frames = 20;
-  const data::sim::Simulation sim(test::loadTestScene(data_dir, scene), options);
-  const data::Manifest manifest =
-      data::readManifest(data::sim::writeKittiDataset(sim, data_dir / "data", {}).manifest);
+  const data::Manifest manifest = test::writeTrainingTestDataset(test::makeTempDir());
 
   SceneTrainingConfig c;
   c.encoder_config.conv_planes = {4, 6, 8, 12, 12, 12, 12, 16, 16};

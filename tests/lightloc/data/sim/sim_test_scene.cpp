@@ -1,6 +1,9 @@
 // Test scene files.
 #include "tests/lightloc/data/sim/sim_test_scene.h"
 
+#include "lightloc/data/sim/dataset_writer.h"
+#include "lightloc/data/sim/simulation.h"
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -49,6 +52,18 @@ data::sim::SceneConfig loadTestScene(const std::filesystem::path& dir, const nlo
   const std::filesystem::path file = dir / "scene.json";
   std::ofstream(file) << scene.dump(2);
   return data::sim::loadSceneConfig(file);
+}
+
+data::Manifest writeTrainingTestDataset(const std::filesystem::path& dir) {
+  nlohmann::json scene = testSceneJson(dir);
+  scene["stretch"] = {{"start_m", 20.0}, {"length_m", 240.0}};
+  scene["drives"][0]["frame_spacing_m"] = 12.0;
+  scene["drives"][1]["frame_spacing_m"] = 20.0;
+  scene["sensor"]["range_max_m"] = 40.0;
+  data::sim::SimulationOptions options;
+  options.max_frames = 20;
+  const data::sim::Simulation sim(loadTestScene(dir, scene), options);
+  return data::readManifest(data::sim::writeKittiDataset(sim, dir / "data", {}).manifest);
 }
 
 }  // namespace lightloc::test

@@ -2,6 +2,7 @@
 // UTM-sized offset, driven twice, with a short stretch so that a world builds in well under a second.
 #pragma once
 
+#include "lightloc/data/manifest.h"
 #include "lightloc/data/sim/scene_config.h"
 
 #include <nlohmann/json.hpp>
@@ -24,5 +25,11 @@ nlohmann::json testSceneJson(const std::filesystem::path& dir);
 
 // Writes `scene` as scene.json into `dir` and loads it.
 data::sim::SceneConfig loadTestScene(const std::filesystem::path& dir, const nlohmann::json& scene);
+
+// The training tests' dataset, simulated into `dir`/data (KITTI layout): 240 m of street, a
+// training frame every 12 m and a test frame every 20 m, a 40 m range, at most 20 frames per drive,
+// frames far apart compared to a scan's extent (so that class guidance alone lowers the regression
+// loss clearly). Deterministic: two calls give the same frames.
+data::Manifest writeTrainingTestDataset(const std::filesystem::path& dir);
 
 }  // namespace lightloc::test
