@@ -1,7 +1,9 @@
 // GEMM launcher: shape checks, per-device tiles, C split over up to four storage bindings, and
 // chunking over rows (NN, NT) or over the reduction (TN) only where operands exceed the limits.
+// The subgroup family (shaders/gemm.comp) is here; the tiled family is ops/gemm_tiled.cpp.
 #include "ops/gemm.h"
 
+#include "ops/gemm_tiled.h"
 #include "ops/shape_check.h"
 #include "ops/transpose.h"
 #include "runtime/context.h"
@@ -158,6 +160,10 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   }
   if (d.n == 0 && e.a_sums && d.m > 0) throw Error("gemm: a_sums '" + e.a_sums->name() + "' needs N > 0");
   if (d.m == 0 || d.n == 0) return;
+  if (rt::resolveKernelFamily(ctx, options.kernel) == rt::KernelFamily::Tiled) {
+    gemmTiled(stream, t, a, b, c, e, options);
+    return;
+  }
 
   uint64_t limit_storage = ctx.limits().max_storage_buffer_range;
   uint64_t limit_texel = ctx.limits().max_texel_buffer_elements * 16;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "ops/tensor.h"
+#include "runtime/kernel_profile.h"
 #include "runtime/stream.h"
 
 #include <cstdint>
@@ -50,11 +51,17 @@ struct GemmOptions {
   // Auto: on CPU devices transpose + NN when one scratch chunk covers the reduction (the NN kernel
   // is faster there), else the direct kernel (one dispatch instead of two per chunk).
   TnPath tn_path = TnPath::Auto;
+  // Kernel family: Auto follows the device (rt::kernelProfile: subgroup kernels on CPU devices,
+  // the shared-memory tiled kernels of ops/gemm_tiled.h elsewhere; LIGHTLOC_KERNELS overrides).
+  rt::KernelFamily kernel = rt::KernelFamily::Auto;
+  rt::GemmTile tile{};              // tiled family: the tile ({} = the device's row of the tile table)
+  uint32_t split_k = 0;             // tiled family: slices of the reduction (0: chosen for the device)
 };
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.
 // One dispatch whenever the operands fit: A and B are texel bindings, and C spans up to four
 // storage bindings; larger operands (or a long TN reduction) are split into several dispatches.
+// The tiled family adds a fixed-order reduce dispatch when it splits the reduction (split-K).
 void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Tensor& c,
           const GemmEpilogue& epilogue = {}, const GemmOptions& options = {});
 

@@ -9,6 +9,7 @@ add_library(lightloc_runtime STATIC
   device_info.cpp
   device_requirements.cpp
   env.cpp
+  kernel_profile.cpp
   pipeline.cpp
   shader_registry.cpp
   spirv_reflect.cpp

@@ -4,6 +4,7 @@
 #include "runtime/allocator.h"
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
+#include "runtime/kernel_profile.h"
 #include "runtime/pipeline.h"
 #include "runtime/vk_check.h"
 
@@ -52,6 +53,7 @@ ContextOptions ContextOptions::fromEnvironment() {
   o.validation = env.validation;
   o.sync_validation = env.sync_validation;
   o.pipeline_cache = env.pipeline_cache;
+  o.kernels = env.kernels;
   return o;
 }
 
@@ -64,6 +66,7 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
     throw DeviceError("device '" + devices[device_index].name + "' cannot run LightLoc-VK; it lacks " +
                       joinReasons(missing) + " (`lightloc devices` lists every device and what it lacks)");
   }
+  kernelProfile(devices[device_index], options.kernels);  // an unknown LIGHTLOC_KERNELS fails here, not mid-run
   std::unique_ptr<Context> ctx(new Context());
   ctx->options_ = options;
   const bool validate = options.validation;

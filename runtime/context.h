@@ -55,6 +55,7 @@ struct ContextOptions {
   bool validation = false;      // Khronos validation layer + debug messenger
   bool sync_validation = false; // also the layer's synchronization validation (with validation only)
   std::string pipeline_cache;   // directory of the on-disk pipeline cache; "" or "off" = none
+  std::string kernels;          // kernel family: "auto" or "" (by device type), "gpu", "cpu" (runtime/kernel_profile.h)
   // The options the LIGHTLOC_* environment variables ask for.
   static ContextOptions fromEnvironment();
 };

@@ -5,6 +5,7 @@
 #include "runtime/pipeline.h"
 
 #include "runtime/device_requirements.h"
+#include "runtime/kernel_profile.h"
 #include "base/error.h"
 
 #include <algorithm>
@@ -71,6 +72,7 @@ std::unique_ptr<Context> Context::adopt(const ExternalDevice& external, const Co
                       joinReasons(missing) + " (enable them in VkDeviceCreateInfo and declare them in ExternalDevice::enabled; "
                       "rt::requiredHostFeatures lists them)");
   }
+  kernelProfile(ctx->description_, options.kernels);  // an unknown kernel family fails here
   uint32_t family_count = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(ctx->physical_, &family_count, nullptr);
   std::vector<VkQueueFamilyProperties> families(family_count);

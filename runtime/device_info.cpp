@@ -95,6 +95,7 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   d.limits.max_texel_buffer_elements = l.maxTexelBufferElements;
   d.limits.max_push_constants = l.maxPushConstantsSize;
   d.limits.max_workgroup_invocations = l.maxComputeWorkGroupInvocations;
+  d.limits.max_shared_memory = l.maxComputeSharedMemorySize;
   for (int i = 0; i < 3; ++i) d.limits.max_workgroup_count[i] = l.maxComputeWorkGroupCount[i];
   d.limits.subgroup_size = subgroup.subgroupSize;
   d.limits.min_texel_offset_alignment = l.minTexelBufferOffsetAlignment;

@@ -24,6 +24,7 @@ const Environment& environment() {
     e.validation = isTrue(getEnv("LIGHTLOC_VALIDATION")) || e.sync_validation;
     e.profile = isTrue(getEnv("LIGHTLOC_PROFILE"));
     e.pipeline_cache = getEnv("LIGHTLOC_PIPELINE_CACHE").value_or(defaultCacheDir());
+    e.kernels = getEnv("LIGHTLOC_KERNELS").value_or("");
     e.lavapipe_width = getEnv("LIGHTLOC_LAVAPIPE_WIDTH").value_or("");
     return e;
   }();
