@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <vector>
 
 namespace lightloc::ops::sparse {
 
@@ -78,6 +79,38 @@ uint32_t convTileRows(const rt::Context& ctx, const SparseConvOptions& options) 
   return sg <= 8 ? 32 : sg;
 }
 
+// The convolution kernel of a call: shader, specialization constants, output rows and vec4
+// columns per workgroup.
+struct ConvKernel {
+  const char* shader;
+  std::vector<uint32_t> spec;
+  uint32_t rows, cols4;
+};
+
+ConvKernel convKernel(const rt::Context& ctx, const SparseConvOptions& options, uint64_t cout, const Tensor& out) {
+  if (rt::resolveKernelFamily(ctx, options.kernel) != rt::KernelFamily::Tiled) {
+    const uint32_t sg = ctx.limits().subgroup_size;
+    const uint32_t tm = convTileRows(ctx, options);
+    return {"sparse_conv", {sg, tm}, tm, sg};
+  }
+  rt::SparseConvTile t = options.tile.rows ? options.tile : rt::kernelProfile(ctx).sparse;
+  if (!t.rows || !t.cols4 || !t.chunk4 || !t.rows_per_thread || t.rows % t.rows_per_thread != 0) {
+    throw Error("sparse conv (tiled): " + std::to_string(t.rows) + " rows, " + std::to_string(t.cols4) +
+                " vec4 columns, " + std::to_string(t.rows_per_thread) + " rows per thread is not a valid tile");
+  }
+  // Narrow outputs (3 or 32 channels) take a narrower tile rather than idle threads.
+  const uint64_t n4 = (cout + 3) / 4;
+  while (t.cols4 > 1 && t.cols4 / 2 >= n4) t.cols4 /= 2;
+  const uint64_t shared = uint64_t(t.rows) * 4 + uint64_t(t.rows) * t.chunk4 * 16 + 4ull * t.chunk4 * t.cols4 * 16;
+  if (t.threads() > ctx.limits().max_workgroup_invocations || shared > ctx.limits().max_shared_memory) {
+    throw DeviceError("sparse conv (tiled) into '" + out.name() + "': a tile of " + std::to_string(t.threads()) +
+                      " threads and " + std::to_string(shared) + " bytes of shared memory exceeds the device (" +
+                      std::to_string(ctx.limits().max_workgroup_invocations) + " invocations, " +
+                      std::to_string(ctx.limits().max_shared_memory) + " bytes)");
+  }
+  return {"sparse_conv_tiled", {t.threads(), t.rows, t.cols4, t.rows_per_thread, t.chunk4}, t.rows, t.cols4};
+}
+
 // Input channels per weight-gradient workgroup: the whole channel block up to 32, so that a round
 // handles one map row and skips exactly the rows without the offset (a multiple of 4 dividing 4 SG).
 uint32_t wgradChannels(uint64_t cin, uint32_t sg) {
@@ -123,11 +156,11 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   if (weights.bytes() > lim.texel) {
     throw DeviceError(std::string(op) + ": weights '" + weights.name() + "' exceed one texel binding");
   }
-  const uint32_t sg = ctx.limits().subgroup_size;
-  const uint32_t tm = convTileRows(ctx, options);
+  const ConvKernel kernel = convKernel(ctx, options, cout, out);
+  const uint32_t tm = kernel.rows;
   const rt::Pipeline& p = ctx.pipelines().get(
-      {"sparse_conv", {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
-       sizeof(SparseConvParams), {sg, tm}});
+      {kernel.shader, {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
+       sizeof(SparseConvParams), kernel.spec});
   const Tensor& bias = epilogue.bias ? *epilogue.bias : weights;  // any valid binding when unused
   if (order) checkMap(op, *order, out.rows(), 1);
   // Permuted rows scatter over the whole output, so the ordered path binds it whole.
@@ -137,7 +170,7 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
                        rowsPerChunk(lim.texel32, nbr.stride() * 4, tm));
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   const uint64_t in_rows = std::max<uint64_t>(in.rows(), 1);  // an empty input still binds (all -1)
-  const uint64_t groups_x = ((cout + 3) / 4 + sg - 1) / sg;
+  const uint64_t groups_x = ((cout + 3) / 4 + kernel.cols4 - 1) / kernel.cols4;
   for (uint64_t o0 = 0; o0 < out.rows(); o0 += out_step) {
     const uint64_t rows = std::min(out_step, out.rows() - o0);
     for (uint64_t i0 = 0; i0 < in_rows; i0 += in_step) {
@@ -155,7 +188,7 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
       const rt::BufferView order_view = order ? order->view() : nbr.rowView(o0, rows);
       stream.dispatch(p,
                       {in_view, weights.view(), bias.view(), nbr.rowView(o0, rows), out.rowView(o0, rows), order_view},
-                      &params, groups_x, (rows + tm - 1) / tm, "sparse_conv");
+                      &params, groups_x, (rows + tm - 1) / tm, kernel.shader);
     }
   }
 }

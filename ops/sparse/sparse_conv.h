@@ -30,6 +30,10 @@ struct SparseConvOptions {
   uint32_t wgrad_splits = 0;       // row ranges of the weight gradient; 0: chosen for the device
   uint32_t wgrad_channels = 0;     // input channels per weight-gradient workgroup (4, 8, 16, 32); 0: auto
   bool natural_order = false;      // process rows in map order instead of mask order (tests)
+  // Kernel family of the convolution (the weight gradient has one kernel): Auto follows the
+  // device (rt::kernelProfile); Tiled is shaders/sparse_conv_tiled.comp with `tile` ({}: the device's).
+  rt::KernelFamily kernel = rt::KernelFamily::Auto;
+  rt::SparseConvTile tile{};
 };
 
 // Records out = [out +] [bias +] sum_k in[nbr[o][k']] W[k] [ReLU] (epilogue order as in gemm), where
