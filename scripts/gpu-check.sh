@@ -3,9 +3,10 @@
 # go (docs/testing.md, "GPU check"): installs what is missing, builds, lists the devices, runs the
 # GPU-labelled tests on the chosen device with the validation layer and then with synchronization
 # validation, reruns the determinism tests, and prints the figures the speed issue asks for: GEMM
-# GFLOP/s, the regression-head step, the sparse convolutions per layer and ms/frame per stage at
-# full and half width. About 10 minutes on a GPU. Without a GPU it runs on lavapipe; --quick then
-# keeps to a smaller budget (a subset of the tests, short benchmarks).
+# GFLOP/s and the sparse convolutions per layer, both for the subgroup and the tiled kernel family
+# side by side, the regression-head step, and ms/frame per stage at full and half width. About 10
+# minutes on a GPU. Without a GPU it runs on lavapipe; --quick then keeps to a smaller budget (a
+# subset of the tests, short benchmarks).
 #
 # Usage: scripts/gpu-check.sh [--quick] [--build-dir DIR] [--out DIR]
 #   LIGHTLOC_DEVICE=<index|name substring> picks the device (`lightloc devices` lists them);
@@ -24,7 +25,7 @@ while [[ $# -gt 0 ]]; do
     --quick) quick=1 ;;
     --build-dir) build=$(realpath -m "$2"); shift ;;
     --out) out=$(realpath -m "$2"); shift ;;
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "gpu-check: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -47,7 +48,9 @@ cmake --build "$build" -j"$jobs" > "$out/build.txt" 2>&1 || { tail -40 "$out/bui
 "$build/bin/lightloc" devices | tee "$out/devices.txt"
 device=$(sed -n 's/^\* \[[0-9]*\] //p' "$out/devices.txt" | head -1)
 log "device: ${device:-none}"
+cpu_device=0
 if grep -A1 '^\*' "$out/devices.txt" | grep -q "type cpu"; then
+  cpu_device=1
   log "the chosen device is a CPU (lavapipe): the figures below are not a GPU's"
 fi
 
@@ -75,14 +78,22 @@ run_bench() {  # name, then the benchmark's arguments
   log "lightloc-bench $*"
   "$bench" "$@" 2>&1 | tee "$out/$name.txt" || log "lightloc-bench $1 failed"
 }
+# The GEMM and the sparse convolutions run both kernel families side by side (the lavapipe-tuned
+# subgroup kernels and the tiled GPU kernels, docs/architecture.md), with their ratio. On lavapipe
+# the tiled family is 30-60x slower, so --quick skips it there (the tests cover its correctness).
 if [[ $quick -eq 1 ]]; then
-  run_bench gemm gemm --quick --seconds 0.3
+  if [[ $cpu_device -eq 1 ]]; then
+    run_bench gemm gemm --quick --seconds 0.3 --kernels subgroup
+    log "tiled family on lavapipe: correctness is in the tests (GemmTiledTest, SparseConvTiledTest, *.tiled_env)"
+  else
+    run_bench gemm gemm --quick --seconds 0.3
+  fi
   run_bench heads heads --rows 8192 --steps 1 --no-peer
   run_bench inference inference --half-width --frames 2
 else
-  run_bench gemm gemm --seconds 0.5
+  run_bench gemm gemm --seconds 0.5 --kernels both
   run_bench heads heads --steps 2
-  run_bench sparse sparse --seconds 0.3 --export ""
+  run_bench sparse sparse --seconds 0.3 --export "" --kernels both
   run_bench inference inference --frames 8
   run_bench inference-half inference --half-width --frames 8
 fi

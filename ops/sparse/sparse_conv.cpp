@@ -312,6 +312,13 @@ void checkLayer(const char* op, const SparseTensor& in, const SparseConvSpec& sp
 
 bool isPlainGemm(const SparseConvSpec& spec) { return spec.kernel_size == 1 && spec.stride == 1; }
 
+// A 1x1 stride-1 layer's GEMMs run in the kernel family the layer was asked for.
+GemmOptions plainGemmOptions(const SparseConvOptions& o) {
+  GemmOptions g;
+  g.kernel = o.kernel;
+  return g;
+}
+
 // The mask-ordered table when the kernels may use it (they bind `whole` in one piece), else null.
 const TiledTable* usableTiled(const TiledTable& t, const Tensor& whole, const SparseConvOptions& o) {
   if (o.natural_order || !t.defined()) return nullptr;
@@ -342,7 +349,7 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
   epilogue.relu = relu;
   if (isPlainGemm(spec)) {
     Tensor out(ctx, "sparse conv 1x1 output", in.rows(), spec.out_channels);
-    gemm(stream, Transpose::NN, in.features, weights, out, epilogue);
+    gemm(stream, Transpose::NN, in.features, weights, out, epilogue, plainGemmOptions(options));
     return {in.map, std::move(out)};
   }
   const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
@@ -370,8 +377,8 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
                         Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
   sumColumns(stream, grad_out, g.bias);
   if (plain) {
-    gemm(stream, Transpose::NT, grad_out, weights, g.input);
-    gemm(stream, Transpose::TN, in.features, grad_out, g.weights);
+    gemm(stream, Transpose::NT, grad_out, weights, g.input, {}, plainGemmOptions(options));
+    gemm(stream, Transpose::TN, in.features, grad_out, g.weights, {}, plainGemmOptions(options));
     return g;
   }
   Tensor wt(ctx, "sparse conv transposed weights", uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);

@@ -131,9 +131,12 @@ TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
 
 // A reduction longer than the transposed path's 32 MiB scratch chunk (M = 600: 13,981 rows) runs as
 // one direct-kernel dispatch; a short one keeps transpose + NN (faster per FLOP) on CPU devices.
+// (The subgroup family's choice: the tiled family, the default on GPUs, has no TN paths.)
 TEST_F(GemmEpilogueTest, AutoTnPathTakesFewestDispatches) {
-  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false).dispatches, context().isLavapipe() ? 2u : 1u);
-  EXPECT_EQ(check(Transpose::TN, {600, 8, 20000}, false, true, false).dispatches, 1u);
+  GemmOptions subgroup;
+  subgroup.kernel = rt::KernelFamily::Subgroup;
+  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false, subgroup).dispatches, context().isLavapipe() ? 2u : 1u);
+  EXPECT_EQ(check(Transpose::TN, {600, 8, 20000}, false, true, false, subgroup).dispatches, 1u);
 }
 
 TEST_F(GemmEpilogueTest, DeterministicBitIdentical) {

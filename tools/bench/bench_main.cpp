@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   gemm_cmd->add_flag("--quick", gemm.quick, "only the 16384x512x512 shapes");
   gemm_cmd->add_flag("--sweep", gemm.sweep, "compare tile configurations (interleaved rounds)");
+  gemm_cmd->add_option("--kernels", gemm.kernels, "kernel families side by side: both, subgroup (cpu), tiled (gpu)")
+      ->capture_default_str();
 
   lightloc::bench::HeadsBenchOptions heads;
   auto* heads_cmd = app.add_subcommand("heads", "regression-head training step and inference vs PyTorch CPU");
@@ -40,6 +42,8 @@ int main(int argc, char** argv) {
   sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
   sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
   sparse_cmd->add_flag("--maps-only", sparse.maps_only, "only voxelization and the encoder's maps (on demand vs prepared)");
+  sparse_cmd->add_option("--kernels", sparse.kernels, "convolution kernel families side by side: both, subgroup (cpu), tiled (gpu)")
+      ->capture_default_str();
 
   lightloc::bench::InferenceBenchOptions inference;
   auto* inference_cmd =

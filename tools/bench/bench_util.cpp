@@ -1,7 +1,10 @@
 // Timing helpers for the benchmarks.
 #include "tools/bench/bench_util.h"
 
+#include "base/error.h"
+
 #include <algorithm>
+#include <cstdio>
 #include <vector>
 
 namespace lightloc::bench {
@@ -18,6 +21,20 @@ double timeMedian(const std::function<void()>& fn, double min_seconds, int min_r
   }
   std::sort(samples.begin(), samples.end());
   return samples[samples.size() / 2];
+}
+
+std::vector<rt::KernelFamily> benchFamilies(const std::string& which) {
+  if (which == "both") return {rt::KernelFamily::Subgroup, rt::KernelFamily::Tiled};
+  if (which == "subgroup" || which == "cpu") return {rt::KernelFamily::Subgroup};
+  if (which == "tiled" || which == "gpu") return {rt::KernelFamily::Tiled};
+  throw InputError("--kernels '" + which + "': expected both, subgroup (cpu) or tiled (gpu)");
+}
+
+std::string cell(double value, const char* format) {
+  if (!(value > 0)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), format, value);
+  return buf;
 }
 
 }  // namespace lightloc::bench

@@ -1,9 +1,12 @@
 // Small helpers shared by the benchmarks: timing, table printing.
 #pragma once
 
+#include "runtime/kernel_profile.h"
+
 #include <chrono>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace lightloc::bench {
 
@@ -15,5 +18,12 @@ double timeMedian(const std::function<void()>& fn, double min_seconds = 1.0, int
 inline double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
+
+// The kernel families a benchmark runs for --kernels: "both" (subgroup, then tiled), "subgroup"
+// (or "cpu"), "tiled" (or "gpu"); throws InputError otherwise.
+std::vector<rt::KernelFamily> benchFamilies(const std::string& which);
+
+// `value` printed with `format`, or "-" when it is not positive (a family that did not run).
+std::string cell(double value, const char* format);
 
 }  // namespace lightloc::bench

@@ -1,9 +1,11 @@
-// GEMM benchmark: the shapes LightLoc trains with, on the Vulkan device, next to Eigen's GEMM on
-// the host CPU in the same process, with the ratio. Every device result is spot-checked against a
+// GEMM benchmark: the shapes LightLoc trains with, on the Vulkan device with both kernel families
+// (subgroup and tiled, side by side with their ratio), next to Eigen's GEMM on the host CPU in the
+// same process. Every device result is spot-checked against a
 // double-precision dot product, so a fast wrong kernel cannot report a figure.
 #include "tools/bench/gemm_bench.h"
 
 #include "ops/gemm.h"
+#include "ops/gemm_tiled.h"
 #include "ops/tensor.h"
 #include "runtime/context.h"
 #include "runtime/stream.h"
@@ -130,9 +132,15 @@ int runGemmBench(const GemmBenchOptions& options) {
       {ops::Transpose::TN, 537, 1074, 65536, "head H->C weight grad"},
   };
   if (options.quick) shapes.resize(3);
-  std::printf("\n%-4s %-22s %-30s %10s %10s %8s %10s\n", "form", "M x N x K", "role", "Vulkan", "Eigen", "ratio",
-              "max rel err");
-  std::printf("%-4s %-22s %-30s %10s %10s %8s %10s\n", "", "", "", "GFLOP/s", "GFLOP/s", "", "");
+  const std::vector<rt::KernelFamily> families = benchFamilies(options.kernels);
+  const rt::KernelProfile profile = rt::kernelProfile(*ctx);
+  std::printf("kernels: default %s; tiled tile %ux%ux%u (%ux%u per thread, %u threads), table row '%s'\n",
+              rt::kernelFamilyName(profile.family), profile.gemm.bm, profile.gemm.bn, profile.gemm.bk, profile.gemm.tm,
+              profile.gemm.tn, profile.gemm.threads(), profile.name.c_str());
+  std::printf("\n%-4s %-22s %-30s %10s %10s %8s %6s %10s %8s %10s\n", "form", "M x N x K", "role", "subgroup", "tiled",
+              "tiled/sg", "slices", "Eigen", "best/Eig", "max rel err");
+  std::printf("%-4s %-22s %-30s %10s %10s %8s %6s %10s %8s %10s\n", "", "", "", "GFLOP/s", "GFLOP/s", "", "", "GFLOP/s",
+              "", "");
   bool all_ok = true;
   for (const auto& s : shapes) {
     const uint64_t ar = s.t == ops::Transpose::TN ? s.k : s.m, ac = s.t == ops::Transpose::TN ? s.m : s.k;
@@ -142,22 +150,32 @@ int runGemmBench(const GemmBenchOptions& options) {
     ops::Tensor tb = ops::Tensor::fromHost(*ctx, "B", br, bc, {b.data(), size_t(b.size())});
     ops::Tensor tc(*ctx, "C", s.m, s.n);
     rt::Stream stream(*ctx);
-    const double t_gpu = timeMedian([&] {
-      ops::gemm(stream, s.t, ta, tb, tc);
-      stream.submitAndWait();
-    }, options.min_seconds);
-    const double err = spotCheck(s, a, b, tc.download());
+    const double flops = ops::gemmFlops(s.m, s.n, s.k);
+    double g_family[2] = {0.0, 0.0};  // subgroup, tiled; 0 = not run
+    double err = 0.0;
+    for (rt::KernelFamily f : families) {
+      ops::GemmOptions o;
+      o.kernel = f;
+      const double t = timeMedian([&] {
+        ops::gemm(stream, s.t, ta, tb, tc, {}, o);
+        stream.submitAndWait();
+      }, options.min_seconds);
+      err = std::max(err, spotCheck(s, a, b, tc.download()));
+      g_family[f == rt::KernelFamily::Tiled ? 1 : 0] = flops / t * 1e-9;
+    }
     RowMatrix c(s.m, s.n);
     const double t_cpu = timeMedian([&] {
       if (s.t == ops::Transpose::NN) c.noalias() = a * b;
       else if (s.t == ops::Transpose::NT) c.noalias() = a * b.transpose();
       else c.noalias() = a.transpose() * b;
     }, options.min_seconds);
-    const double flops = ops::gemmFlops(s.m, s.n, s.k);
-    const double g_gpu = flops / t_gpu * 1e-9, g_cpu = flops / t_cpu * 1e-9;
+    const double g_cpu = flops / t_cpu * 1e-9;
     const std::string dims = std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k);
-    std::printf("%-4s %-22s %-30s %10.1f %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role, g_gpu, g_cpu,
-                g_gpu / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
+    const std::string ratio = g_family[0] > 0 && g_family[1] > 0 ? cell(g_family[1] / g_family[0], "%.2f") : "-";
+    const uint32_t slices = ops::gemmSplitK(profile, profile.gemm, s.m, s.n, s.k);
+    std::printf("%-4s %-22s %-30s %10s %10s %8s %6u %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role,
+                cell(g_family[0], "%.1f").c_str(), cell(g_family[1], "%.1f").c_str(), ratio.c_str(), slices, g_cpu,
+                std::max(g_family[0], g_family[1]) / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
     std::fflush(stdout);
     if (err > 1e-4) all_ok = false;
   }

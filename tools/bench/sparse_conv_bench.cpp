@@ -3,7 +3,8 @@
 // stride-1 convs) timed on the Vulkan device, forward and backward. Every layer's output is spot-
 // checked against a double-precision sum over its kernel map, so a fast wrong kernel cannot report
 // a figure. The kernel maps are exported for tools/sparse_conv_torch.py, which runs the same
-// layers on the same coordinates with PyTorch on the CPU.
+// layers on the same coordinates with PyTorch on the CPU. Both convolution kernel families run
+// side by side (--kernels), with the speed-up of the tiled one (t/sg: subgroup ms / tiled ms).
 #include "tools/bench/sparse_conv_bench.h"
 
 #include "base/atomic_file.h"
@@ -159,8 +160,14 @@ int runSparseConvBench(const SparseBenchOptions& options) {
 
   std::map<int32_t, std::shared_ptr<const CoordinateMap>> maps{{1, vox.map}};
   for (int32_t s = 2; s <= 8; s *= 2) maps[s] = manager.strided(stream, maps[s / 2], 2);
-  std::printf("%-11s %9s %3s %7s %7s %9s %9s %8s %9s %8s\n", "layer", "channels", "s", "rows_in", "rows_out", "pairs",
-              "fwd_ms", "GFLOP/s", "bwd_ms", "GFLOP/s");
+  const std::vector<rt::KernelFamily> families = benchFamilies(options.kernels);
+  const rt::KernelProfile profile = rt::kernelProfile(*ctx);
+  std::printf("kernels: default %s; tiled tile %u rows x %u channels (%u rows per thread), table row '%s'\n",
+              rt::kernelFamilyName(profile.family), profile.sparse.rows, 4 * profile.sparse.cols4,
+              profile.sparse.rows_per_thread, profile.name.c_str());
+  std::printf("%-11s %9s %3s %7s %7s %9s | %9s %8s %9s | %9s %8s %9s | %8s %8s\n", "layer", "channels", "s", "rows_in",
+              "rows_out", "pairs", "sg fwd_ms", "GFLOP/s", "bwd_ms", "tl fwd_ms", "GFLOP/s", "bwd_ms", "fwd t/sg",
+              "bwd t/sg");
   std::vector<Measured> measured;
   bool ok = true;
   std::mt19937_64 rng(1);
@@ -188,26 +195,41 @@ int runSparseConvBench(const SparseBenchOptions& options) {
       m.nbr = manager.kernelMap(stream, in.map, l.kernel, l.stride).nbr.downloadInts();
     }
     m.pairs = uint64_t(std::count_if(m.nbr.begin(), m.nbr.end(), [](int32_t v) { return v >= 0; }));
-    m.check = spotCheck(l, m, x, w, b, out.features.download());
     const double flops = 2.0 * double(m.pairs) * l.cin * l.cout;
-    // Results stay alive until the submit has run: their buffers are bound by the recorded work.
-    m.fwd_ms = 1e3 * timeMedian([&] {
-      SparseTensor y = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu);
+    Tensor grad_out = Tensor::fromHost(*ctx, "dY", out.rows(), l.cout, out.features.download());
+    double fwd[2] = {0, 0}, bwd[2] = {0, 0};  // subgroup, tiled (ms; 0 = not run)
+    for (rt::KernelFamily f : families) {
+      SparseConvOptions o;
+      o.kernel = f;
+      const int i = f == rt::KernelFamily::Tiled ? 1 : 0;
+      // Results stay alive until the submit has run: their buffers are bound by the recorded work.
+      SparseTensor y = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
       stream.submitAndWait();
-    }, options.min_seconds);
-    if (options.backward) {
-      Tensor grad_out = Tensor::fromHost(*ctx, "dY", out.rows(), l.cout, out.features.download());
-      m.bwd_ms = 1e3 * timeMedian([&] {
-        SparseConvGradients g = sparseConvBackward(stream, manager, in, spec, weights, grad_out);
+      m.check = std::max(m.check, spotCheck(l, m, x, w, b, y.features.download()));
+      fwd[i] = 1e3 * timeMedian([&] {
+        SparseTensor t = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
         stream.submitAndWait();
       }, options.min_seconds);
+      if (options.backward) {
+        bwd[i] = 1e3 * timeMedian([&] {
+          SparseConvGradients g = sparseConvBackward(stream, manager, in, spec, weights, grad_out, o);
+          stream.submitAndWait();
+        }, options.min_seconds);
+      }
     }
+    const int def = profile.family == rt::KernelFamily::Tiled && fwd[1] > 0 ? 1 : fwd[0] > 0 ? 0 : 1;
+    m.fwd_ms = fwd[def];
+    m.bwd_ms = bwd[def];
     const bool good = m.check < 1e-4;
     ok = ok && good;
-    std::printf("%-11s %4u->%-4u %3d %7llu %7llu %9llu %9.2f %8.1f %9.2f %8.1f%s\n", l.name, l.cin, l.cout,
-                l.stride, (unsigned long long)m.n_in, (unsigned long long)m.n_out, (unsigned long long)m.pairs,
-                m.fwd_ms, flops / (m.fwd_ms * 1e6), m.bwd_ms, m.bwd_ms > 0 ? 2 * flops / (m.bwd_ms * 1e6) : 0.0,
-                good ? "" : "  CHECK FAILED");
+    auto rate = [&](double ms, double f) { return ms > 0 ? f / (ms * 1e6) : 0.0; };
+    auto ratio = [](double tiled_ms, double sg_ms) { return tiled_ms > 0 && sg_ms > 0 ? sg_ms / tiled_ms : 0.0; };
+    std::printf("%-11s %4u->%-4u %3d %7llu %7llu %9llu | %9s %8s %9s | %9s %8s %9s | %8s %8s%s\n", l.name, l.cin,
+                l.cout, l.stride, (unsigned long long)m.n_in, (unsigned long long)m.n_out,
+                (unsigned long long)m.pairs, cell(fwd[0], "%.2f").c_str(), cell(rate(fwd[0], flops), "%.1f").c_str(),
+                cell(bwd[0], "%.2f").c_str(), cell(fwd[1], "%.2f").c_str(), cell(rate(fwd[1], flops), "%.1f").c_str(),
+                cell(bwd[1], "%.2f").c_str(), cell(ratio(fwd[1], fwd[0]), "%.2f").c_str(),
+                cell(ratio(bwd[1], bwd[0]), "%.2f").c_str(), good ? "" : "  CHECK FAILED");
     std::fflush(stdout);
     measured.push_back(std::move(m));
   }

@@ -14,6 +14,7 @@ struct SparseBenchOptions {
   std::string export_path = "sparse_conv_layers.bin";  // kernel maps for the PyTorch peer; "" = none
   bool backward = true;             // time the backward pass too
   bool maps_only = false;           // stop after the voxelization and map-building figures
+  std::string kernels = "both";     // convolution kernel families timed side by side: both, subgroup, tiled
 };
 
 // Runs the benchmark and prints the table; returns 1 when a device result fails its spot check.

@@ -19,4 +19,11 @@ add_test(NAME ops.sparse.sync_validation
 set_tests_properties(ops.sparse.sync_validation PROPERTIES
   ENVIRONMENT "LIGHTLOC_SYNC_VALIDATION=1;LP_NUM_THREADS=1"
   TIMEOUT 600)
-lightloc_label_tests(gpu TESTS ops.sparse.subgroup16 ops.sparse.sync_validation)
+# The convolution tests again with LIGHTLOC_KERNELS=gpu: layers that do not choose run the tiled kernel.
+add_test(NAME ops.sparse.tiled_env
+  COMMAND lightloc_sparse_test --gtest_filter=SparseConvTest.ForwardAndGradientsMatchDenseConvolution:SparseConvTest.HandBuiltWeightLayout:SparseConvTest.ChunkedBindingsAndSplitsMatchUnchunked:SparseConvTest.RerunsAreBitIdentical
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(ops.sparse.tiled_env PROPERTIES
+  ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LIGHTLOC_KERNELS=gpu"
+  TIMEOUT 600)
+lightloc_label_tests(gpu TESTS ops.sparse.subgroup16 ops.sparse.sync_validation ops.sparse.tiled_env)
