@@ -3,7 +3,8 @@
 //   NN: A is M x K, B is K x N        NT: A is M x K, B is N x K        TN: A is K x M, B is K x N
 // A workgroup of (BM / TM) x (BN / TN) threads owns a BM x BN tile of C; each step it stages BK
 // values of the reduction of A and B in shared memory (k-major, so every thread reads its TM rows
-// and TN columns as vec4s), and each thread accumulates TM x TN outputs. No subgroup operation:
+// and TN columns as vec4s; the next step's texels are fetched into registers meanwhile), and each
+// thread accumulates TM x TN outputs. No subgroup operation:
 // the result does not depend on the subgroup size or on how the driver splits the workgroup.
 // Split-K: workgroup column x / tiles_n is a slice of k_split values of the reduction; with
 // PARTIAL each slice writes its raw sums (and its share of ASums) to its own slab, and
@@ -60,42 +61,63 @@ vec4 acc[TM][TN4];
 // Zero where k + 0..3 is not below `kend`.
 vec4 maskK(vec4 v, uint k, uint kend) { return mix(vec4(0), v, lessThan(uvec4(k) + uvec4(0, 1, 2, 3), uvec4(kend))); }
 
-void loadTiles(uint m0, uint n0, uint k0, uint kend, uint lid) {
+// The next step's tiles are fetched into registers while the current one is computed (one
+// texel per `lid + t WG`); both layouts of an operand tile are BM x BK / 4 (BN x BK / 4) texels.
+const uint LA = (BM * BK4 + WG - 1) / WG, LB = (BN * BK4 + WG - 1) / WG;
+vec4 ra[LA], rb[LB];
+
+void fetchTiles(uint m0, uint n0, uint k0, uint kend, uint lid) {
   uint lda4 = p.lda / 4, ldb4 = p.ldb / 4;
+  for (uint t = 0; t < LA; ++t) {
+    uint i = lid + t * WG;
+    ra[t] = vec4(0);
 #if !TRANS_A
-  // A row-major M x K: a texel is 4 consecutive k of one row, scattered into 4 k-rows of As.
-  for (uint i = lid; i < BM * BK4; i += WG) {
-    uint r = i / BK4, kq = i % BK4, k = k0 + 4 * kq;
-    vec4 v = vec4(0);
-    if (m0 + r < p.M && k < kend) v = maskK(texelFetch(A, int((m0 + r) * lda4 + k / 4)), k, kend);
-    for (uint j = 0; j < 4; ++j) As[(4 * kq + j) * BM4 + r / 4][r % 4] = v[j];
-  }
+    // A row-major M x K: a texel is 4 consecutive k of row r.
+    uint r = i / BK4, k = k0 + 4 * (i % BK4);
+    if (i < BM * BK4 && m0 + r < p.M && k < kend) ra[t] = maskK(texelFetch(A, int((m0 + r) * lda4 + k / 4)), k, kend);
 #else
-  // A row-major K x M: a texel is 4 consecutive m of one k, stored as is.
-  for (uint i = lid; i < BK * BM4; i += WG) {
+    // A row-major K x M: a texel is 4 consecutive m of row k.
     uint kr = i / BM4, mq = i % BM4;
-    vec4 v = vec4(0);
-    if (k0 + kr < kend && m0 + 4 * mq < p.M) v = texelFetch(A, int((k0 + kr) * lda4 + m0 / 4 + mq));
-    As[i] = v;
-  }
+    if (i < BK * BM4 && k0 + kr < kend && m0 + 4 * mq < p.M) ra[t] = texelFetch(A, int((k0 + kr) * lda4 + m0 / 4 + mq));
 #endif
+  }
+  for (uint t = 0; t < LB; ++t) {
+    uint i = lid + t * WG;
+    rb[t] = vec4(0);
 #if !TRANS_B
-  // B row-major K x N: stored as is.
-  for (uint i = lid; i < BK * BN4; i += WG) {
+    // B row-major K x N: a texel is 4 consecutive n of row k.
     uint kr = i / BN4, nq = i % BN4;
-    vec4 v = vec4(0);
-    if (k0 + kr < kend && n0 + 4 * nq < p.N) v = texelFetch(B, int((k0 + kr) * ldb4 + n0 / 4 + nq));
-    Bs[i] = v;
-  }
+    if (i < BK * BN4 && k0 + kr < kend && n0 + 4 * nq < p.N) rb[t] = texelFetch(B, int((k0 + kr) * ldb4 + n0 / 4 + nq));
 #else
-  // B row-major N x K: a texel is 4 consecutive k of one column, scattered like A of NN.
-  for (uint i = lid; i < BN * BK4; i += WG) {
-    uint r = i / BK4, kq = i % BK4, k = k0 + 4 * kq;
-    vec4 v = vec4(0);
-    if (n0 + r < p.N && k < kend) v = maskK(texelFetch(B, int((n0 + r) * ldb4 + k / 4)), k, kend);
-    for (uint j = 0; j < 4; ++j) Bs[(4 * kq + j) * BN4 + r / 4][r % 4] = v[j];
-  }
+    // B row-major N x K: a texel is 4 consecutive k of column r.
+    uint r = i / BK4, k = k0 + 4 * (i % BK4);
+    if (i < BN * BK4 && n0 + r < p.N && k < kend) rb[t] = maskK(texelFetch(B, int((n0 + r) * ldb4 + k / 4)), k, kend);
 #endif
+  }
+}
+
+// Writes the fetched texels k-major: a texel along k is scattered over 4 rows of the tile.
+void storeTiles(uint lid) {
+  for (uint t = 0; t < LA; ++t) {
+    uint i = lid + t * WG;
+    if (i >= BM * BK4) break;
+#if !TRANS_A
+    uint r = i / BK4, kq = i % BK4;
+    for (uint j = 0; j < 4; ++j) As[(4 * kq + j) * BM4 + r / 4][r % 4] = ra[t][j];
+#else
+    As[i] = ra[t];
+#endif
+  }
+  for (uint t = 0; t < LB; ++t) {
+    uint i = lid + t * WG;
+    if (i >= BN * BK4) break;
+#if !TRANS_B
+    Bs[i] = rb[t];
+#else
+    uint r = i / BK4, kq = i % BK4;
+    for (uint j = 0; j < 4; ++j) Bs[(4 * kq + j) * BN4 + r / 4][r % 4] = rb[t][j];
+#endif
+  }
 }
 
 vec4 loadC(uint row, uint n4) {
@@ -138,9 +160,11 @@ void main() {
   // Only the first column of tiles sums op(A), which every column of tiles loads alike.
   bool sums = WITH_ASUMS && n0 == 0;
 
+  if (kbegin < kend) fetchTiles(m0, n0, kbegin, kend, lid);
   for (uint k0 = kbegin; k0 < kend; k0 += BK) {
-    loadTiles(m0, n0, k0, kend, lid);
+    storeTiles(lid);
     barrier();
+    if (k0 + BK < kend) fetchTiles(m0, n0, k0 + BK, kend, lid);  // in flight during the math below
     for (uint k = 0; k < BK; ++k) {
       vec4 a[TM4], b[TN4];
       for (uint q = 0; q < TM4; ++q) a[q] = As[k * BM4 + ty + q * RT];
