@@ -54,8 +54,8 @@ struct GemmOptions {
   // Kernel family: Auto follows the device (rt::kernelProfile: subgroup kernels on CPU devices,
   // the shared-memory tiled kernels of ops/gemm_tiled.h elsewhere; LIGHTLOC_KERNELS overrides).
   rt::KernelFamily kernel = rt::KernelFamily::Auto;
-  rt::GemmTile tile{};              // tiled family: the tile ({} = the device's row of the tile table)
-  uint32_t split_k = 0;             // tiled family: slices of the reduction (0: chosen for the device)
+  rt::GemmTile tile{};   // tiled family: the tile ({} = the device's row of the tile table)
+  uint32_t split_k = 0;  // tiled family: slices of the reduction (0: chosen for the device)
 };
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.

@@ -52,16 +52,18 @@ const char* shaderName(Transpose t) {
   }
 }
 
+const char* formName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
+
 uint64_t ceilDiv(uint64_t a, uint64_t b) { return (a + b - 1) / b; }
 
 std::string describeTile(const rt::GemmTile& t) {
-  return std::to_string(t.bm) + "x" + std::to_string(t.bn) + "x" + std::to_string(t.bk) + " (" +
-         std::to_string(t.tm) + "x" + std::to_string(t.tn) + " per thread)";
+  return std::to_string(t.bm) + "x" + std::to_string(t.bn) + "x" + std::to_string(t.bk) + " (" + std::to_string(t.tm) +
+         "x" + std::to_string(t.tn) + " per thread)";
 }
 
 void checkTile(const rt::Context& ctx, const rt::GemmTile& t, const Tensor& c) {
-  const bool shape_ok = t.bm && t.bn && t.bk && t.tm && t.tn && t.bm % t.tm == 0 && t.bn % t.tn == 0 &&
-                        t.tm % 4 == 0 && t.tn % 4 == 0 && t.bk % 4 == 0;
+  const bool shape_ok = t.bm && t.bn && t.bk && t.tm && t.tn && t.bm % t.tm == 0 && t.bn % t.tn == 0 && t.tm % 4 == 0 &&
+                        t.tn % 4 == 0 && t.bk % 4 == 0;
   if (!shape_ok) {
     throw Error("gemm (tiled): tile " + describeTile(t) +
                 " must have BM, BN multiples of TM, TN, and TM, TN, BK multiples of 4");
@@ -124,19 +126,22 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   const std::vector<K> gemm_bindings{K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage,
                                      K::Storage,   K::Storage,   K::TexelVec4, K::Storage};
   auto pipeline = [&](uint64_t parts, bool partial) -> const rt::Pipeline& {
-    return ctx.pipelines().get({shaderName(t), gemm_bindings, sizeof(GemmTiledParams),
-                                {tile.threads(), tile.bm, tile.bn, tile.bk, tile.tm, tile.tn,
-                                 static_cast<uint32_t>(parts), (e.mask && !partial) ? 1u : 0u, e.a_sums ? 1u : 0u,
-                                 partial ? 1u : 0u}});
+    return ctx.pipelines().get(
+        {shaderName(t),
+         gemm_bindings,
+         sizeof(GemmTiledParams),
+         {tile.threads(), tile.bm, tile.bn, tile.bk, tile.tm, tile.tn, static_cast<uint32_t>(parts),
+          (e.mask && !partial) ? 1u : 0u, e.a_sums ? 1u : 0u, partial ? 1u : 0u}});
   };
   const rt::BufferView unused = c.rowView(0, 1);  // valid for any binding kind, never read
   const rt::BufferView bias = e.bias ? e.bias->view() : unused;
   const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
   const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
   auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
-  const std::string label = std::string("gemm_tiled_") + (t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN") +
-                            " " + std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k);
-  const uint32_t base_flags = (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
+  const std::string label = std::string("gemm_tiled_") + formName(t) + " " + std::to_string(m) + "x" +
+                            std::to_string(n) + "x" + std::to_string(k);
+  const uint32_t base_flags =
+      (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
 
   // One pass: rows x K of the product into `outputs` (C's rows r0.., over `parts` bindings).
   auto pass = [&](const rt::BufferView& av, const rt::BufferView& bv, uint64_t r0, uint64_t rows, uint64_t kk,
@@ -164,10 +169,16 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
     const uint64_t groups_y = ceilDiv(rows, tile.bm);
     const double flops = gemmFlops(rows, n, kk);
     auto params = [&](uint64_t ldc, uint32_t f) {
-      return GemmTiledParams{static_cast<uint32_t>(rows), static_cast<uint32_t>(n), static_cast<uint32_t>(kk),
-                             static_cast<uint32_t>(a.stride()), static_cast<uint32_t>(b.stride()),
-                             static_cast<uint32_t>(ldc), f, static_cast<uint32_t>(rows_per_c),
-                             static_cast<uint32_t>(mask_stride), static_cast<uint32_t>(r0),
+      return GemmTiledParams{static_cast<uint32_t>(rows),
+                             static_cast<uint32_t>(n),
+                             static_cast<uint32_t>(kk),
+                             static_cast<uint32_t>(a.stride()),
+                             static_cast<uint32_t>(b.stride()),
+                             static_cast<uint32_t>(ldc),
+                             f,
+                             static_cast<uint32_t>(rows_per_c),
+                             static_cast<uint32_t>(mask_stride),
+                             static_cast<uint32_t>(r0),
                              static_cast<uint32_t>(k_split)};
     };
     if (slices == 1) {
@@ -186,12 +197,13 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
     stream.dispatch(pipeline(1, true), {av, bv, bias, pv, pv, pv, pv, unused, sums_view}, &pc, groups_x, groups_y,
                     label, flops);
     const rt::Pipeline& reduce =
-        ctx.pipelines().get({"gemm_tiled_reduce", {K::TexelVec4, K::TexelVec4, K::Storage, K::TexelVec4, K::TexelFloat,
-                                                   K::Storage},
-                             sizeof(GemmReduceParams), {kReduceWorkgroup, e.mask ? 1u : 0u, e.a_sums ? 1u : 0u}});
-    const GemmReduceParams rp{static_cast<uint32_t>(rows),          static_cast<uint32_t>(n),
-                              static_cast<uint32_t>(c.stride()),    static_cast<uint32_t>(partials.stride()),
-                              static_cast<uint32_t>(mask_stride),   flags,
+        ctx.pipelines().get({"gemm_tiled_reduce",
+                             {K::TexelVec4, K::TexelVec4, K::Storage, K::TexelVec4, K::TexelFloat, K::Storage},
+                             sizeof(GemmReduceParams),
+                             {kReduceWorkgroup, e.mask ? 1u : 0u, e.a_sums ? 1u : 0u}});
+    const GemmReduceParams rp{static_cast<uint32_t>(rows),        static_cast<uint32_t>(n),
+                              static_cast<uint32_t>(c.stride()),  static_cast<uint32_t>(partials.stride()),
+                              static_cast<uint32_t>(mask_stride), flags,
                               static_cast<uint32_t>(slices)};
     const uint64_t threads = std::max<uint64_t>(rows * ((n + 3) / 4), rows);
     stream.dispatchLinear(reduce, {pv, bias, c.view(), maskRows(0, rows), sums_view, a_sums}, &rp,

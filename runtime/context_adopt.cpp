@@ -4,9 +4,9 @@
 #include "runtime/allocator.h"
 #include "runtime/pipeline.h"
 
+#include "base/error.h"
 #include "runtime/device_requirements.h"
 #include "runtime/kernel_profile.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <vector>

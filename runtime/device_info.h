@@ -18,7 +18,7 @@ struct DeviceLimits {
   uint64_t device_local_bytes = 0;         // size of the largest device-local heap
   uint32_t max_workgroup_count[3] = {0, 0, 0};
   uint32_t max_workgroup_invocations = 0;
-  uint32_t max_shared_memory = 0;          // bytes of shared memory per workgroup (maxComputeSharedMemorySize)
+  uint32_t max_shared_memory = 0;  // bytes of shared memory per workgroup (maxComputeSharedMemorySize)
   uint32_t max_push_constants = 0;
   uint32_t subgroup_size = 0;              // queried, never assumed (8 or 16 on lavapipe, 32 NVIDIA)
   uint64_t min_texel_offset_alignment = 0;

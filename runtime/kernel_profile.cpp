@@ -72,12 +72,12 @@ KernelProfile tiledProfile(const DeviceDescription& d) {
 
 KernelProfile kernelProfile(const DeviceDescription& device, const std::string& request) {
   const bool cpu = device.vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU;
-  bool tiled = !cpu;
-  if (request == "gpu" || request == "tiled") tiled = true;
-  else if (request == "cpu" || request == "subgroup") tiled = false;
-  else if (!request.empty() && request != "auto") {
+  const bool force_tiled = request == "gpu" || request == "tiled";
+  const bool force_subgroup = request == "cpu" || request == "subgroup";
+  if (!force_tiled && !force_subgroup && !request.empty() && request != "auto") {
     throw InputError("LIGHTLOC_KERNELS='" + request + "': expected auto, gpu or cpu");
   }
+  const bool tiled = force_tiled || (!force_subgroup && !cpu);
   KernelProfile p = tiledProfile(device);  // the tile table is kept for explicit tiled calls
   if (!tiled) p.family = KernelFamily::Subgroup;
   return p;

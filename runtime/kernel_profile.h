@@ -35,13 +35,13 @@ struct SparseConvTile {
 
 struct KernelProfile {
   KernelFamily family = KernelFamily::Subgroup;  // never Auto
-  std::string name;               // row of the tile table: "cpu", "nvidia", "amd", "intel", "mobile", "gpu"
-  GemmTile gemm;                  // tiled family: the GEMM tile
+  std::string name;  // row of the tile table: "cpu", "nvidia", "amd", "intel", "mobile", "gpu"
+  GemmTile gemm;     // tiled family: the GEMM tile
   // Split-K: the reduction is split until about this many workgroups are in flight (a few per
   // compute unit), into at most `max_splits` slices summed in a fixed order.
   uint32_t split_target_groups = 0;
   uint32_t max_splits = 0;
-  SparseConvTile sparse;          // tiled family: the sparse-convolution tile
+  SparseConvTile sparse;  // tiled family: the sparse-convolution tile
 };
 
 // The profile for `device`; `request` is "auto" (or ""), "gpu" (tiled) or "cpu" (subgroup), as in

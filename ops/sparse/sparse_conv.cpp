@@ -158,9 +158,11 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   }
   const ConvKernel kernel = convKernel(ctx, options, cout, out);
   const uint32_t tm = kernel.rows;
-  const rt::Pipeline& p = ctx.pipelines().get(
-      {kernel.shader, {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
-       sizeof(SparseConvParams), kernel.spec});
+  const rt::Pipeline& p =
+      ctx.pipelines().get({kernel.shader,
+                           {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
+                           sizeof(SparseConvParams),
+                           kernel.spec});
   const Tensor& bias = epilogue.bias ? *epilogue.bias : weights;  // any valid binding when unused
   if (order) checkMap(op, *order, out.rows(), 1);
   // Permuted rows scatter over the whole output, so the ordered path binds it whole.

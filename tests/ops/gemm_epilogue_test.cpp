@@ -135,7 +135,8 @@ TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
 TEST_F(GemmEpilogueTest, AutoTnPathTakesFewestDispatches) {
   GemmOptions subgroup;
   subgroup.kernel = rt::KernelFamily::Subgroup;
-  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false, subgroup).dispatches, context().isLavapipe() ? 2u : 1u);
+  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false, subgroup).dispatches,
+            context().isLavapipe() ? 2u : 1u);
   EXPECT_EQ(check(Transpose::TN, {600, 8, 20000}, false, true, false, subgroup).dispatches, 1u);
 }
 

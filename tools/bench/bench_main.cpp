@@ -42,7 +42,9 @@ int main(int argc, char** argv) {
   sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
   sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
   sparse_cmd->add_flag("--maps-only", sparse.maps_only, "only voxelization and the encoder's maps (on demand vs prepared)");
-  sparse_cmd->add_option("--kernels", sparse.kernels, "convolution kernel families side by side: both, subgroup (cpu), tiled (gpu)")
+  sparse_cmd
+      ->add_option("--kernels", sparse.kernels,
+                   "convolution kernel families side by side: both, subgroup (cpu), tiled (gpu)")
       ->capture_default_str();
 
   lightloc::bench::InferenceBenchOptions inference;

@@ -156,10 +156,12 @@ int runGemmBench(const GemmBenchOptions& options) {
     for (rt::KernelFamily f : families) {
       ops::GemmOptions o;
       o.kernel = f;
-      const double t = timeMedian([&] {
-        ops::gemm(stream, s.t, ta, tb, tc, {}, o);
-        stream.submitAndWait();
-      }, options.min_seconds);
+      const double t = timeMedian(
+          [&] {
+            ops::gemm(stream, s.t, ta, tb, tc, {}, o);
+            stream.submitAndWait();
+          },
+          options.min_seconds);
       err = std::max(err, spotCheck(s, a, b, tc.download()));
       g_family[f == rt::KernelFamily::Tiled ? 1 : 0] = flops / t * 1e-9;
     }

@@ -206,15 +206,20 @@ int runSparseConvBench(const SparseBenchOptions& options) {
       SparseTensor y = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
       stream.submitAndWait();
       m.check = std::max(m.check, spotCheck(l, m, x, w, b, y.features.download()));
-      fwd[i] = 1e3 * timeMedian([&] {
-        SparseTensor t = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
-        stream.submitAndWait();
-      }, options.min_seconds);
+      fwd[i] = 1e3 * timeMedian(
+                         [&] {
+                           SparseTensor t = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
+                           stream.submitAndWait();
+                         },
+                         options.min_seconds);
       if (options.backward) {
-        bwd[i] = 1e3 * timeMedian([&] {
-          SparseConvGradients g = sparseConvBackward(stream, manager, in, spec, weights, grad_out, o);
-          stream.submitAndWait();
-        }, options.min_seconds);
+        bwd[i] = 1e3 * timeMedian(
+                           [&] {
+                             SparseConvGradients g =
+                                 sparseConvBackward(stream, manager, in, spec, weights, grad_out, o);
+                             stream.submitAndWait();
+                           },
+                           options.min_seconds);
       }
     }
     const int def = profile.family == rt::KernelFamily::Tiled && fwd[1] > 0 ? 1 : fwd[0] > 0 ? 0 : 1;
@@ -225,11 +230,11 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     auto rate = [&](double ms, double f) { return ms > 0 ? f / (ms * 1e6) : 0.0; };
     auto ratio = [](double tiled_ms, double sg_ms) { return tiled_ms > 0 && sg_ms > 0 ? sg_ms / tiled_ms : 0.0; };
     std::printf("%-11s %4u->%-4u %3d %7llu %7llu %9llu | %9s %8s %9s | %9s %8s %9s | %8s %8s%s\n", l.name, l.cin,
-                l.cout, l.stride, (unsigned long long)m.n_in, (unsigned long long)m.n_out,
-                (unsigned long long)m.pairs, cell(fwd[0], "%.2f").c_str(), cell(rate(fwd[0], flops), "%.1f").c_str(),
-                cell(bwd[0], "%.2f").c_str(), cell(fwd[1], "%.2f").c_str(), cell(rate(fwd[1], flops), "%.1f").c_str(),
-                cell(bwd[1], "%.2f").c_str(), cell(ratio(fwd[1], fwd[0]), "%.2f").c_str(),
-                cell(ratio(bwd[1], bwd[0]), "%.2f").c_str(), good ? "" : "  CHECK FAILED");
+                l.cout, l.stride, (unsigned long long)m.n_in, (unsigned long long)m.n_out, (unsigned long long)m.pairs,
+                cell(fwd[0], "%.2f").c_str(), cell(rate(fwd[0], flops), "%.1f").c_str(), cell(bwd[0], "%.2f").c_str(),
+                cell(fwd[1], "%.2f").c_str(), cell(rate(fwd[1], flops), "%.1f").c_str(), cell(bwd[1], "%.2f").c_str(),
+                cell(ratio(fwd[1], fwd[0]), "%.2f").c_str(), cell(ratio(bwd[1], bwd[0]), "%.2f").c_str(),
+                good ? "" : "  CHECK FAILED");
     std::fflush(stdout);
     measured.push_back(std::move(m));
   }

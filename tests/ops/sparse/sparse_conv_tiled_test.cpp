@@ -57,8 +57,8 @@ class SparseConvTiledTest : public GpuTest {
  protected:
   // Runs the implicit GEMM on a random map and compares with convForwardReference.
   void check(const MapCase& c, const SparseConvOptions& o, Epilogue e = {}) {
-    SCOPED_TRACE(std::to_string(c.rows) + " rows, " + std::to_string(c.in_rows) + " inputs, " +
-                 std::to_string(c.cin) + "->" + std::to_string(c.cout) + " x" + std::to_string(c.volume) + ", tile " +
+    SCOPED_TRACE(std::to_string(c.rows) + " rows, " + std::to_string(c.in_rows) + " inputs, " + std::to_string(c.cin) +
+                 "->" + std::to_string(c.cout) + " x" + std::to_string(c.volume) + ", tile " +
                  std::to_string(o.tile.rows) + "x" + std::to_string(o.tile.cols4) + "/" +
                  std::to_string(o.tile.rows_per_thread) + (e.mirror ? " mirror" : "") + (e.ordered ? " ordered" : "") +
                  (e.relu ? " relu" : "") + (e.accumulate ? " acc" : ""));
@@ -84,7 +84,8 @@ class SparseConvTiledTest : public GpuTest {
     s.submitAndWait();
 
     std::vector<int32_t> used = nbr;  // the map as the kernel reads it: columns reversed when mirrored
-    for (uint64_t r = 0; r < c.rows && e.mirror; ++r) std::reverse(used.begin() + r * c.volume, used.begin() + (r + 1) * c.volume);
+    for (uint64_t r = 0; r < c.rows && e.mirror; ++r)
+      std::reverse(used.begin() + r * c.volume, used.begin() + (r + 1) * c.volume);
     const std::vector<float> per_row = convForwardReference(used, c.volume, x, c.cin, w, c.cout, b);
     std::vector<float> want = old;
     for (uint64_t p = 0; p < c.rows; ++p) {
@@ -99,7 +100,7 @@ class SparseConvTiledTest : public GpuTest {
 };
 
 TEST_F(SparseConvTiledTest, AwkwardShapesEveryTile) {
-  const MapCase cases[] = {{1, 1, 1, 1, 1},    {13, 7, 3, 5, 27},  {100, 50, 7, 36, 27},
+  const MapCase cases[] = {{1, 1, 1, 1, 1},      {13, 7, 3, 5, 27},   {100, 50, 7, 36, 27},
                            {37, 20, 33, 70, 27}, {64, 64, 64, 64, 8}, {0, 5, 3, 4, 27}};
   for (const MapCase& c : cases) {
     for (const rt::SparseConvTile& t : kTiles) check(c, tiled(t));
@@ -167,7 +168,8 @@ TEST_F(SparseConvTiledTest, RerunsAreBitIdentical) {
   Tensor tn(ctx, "nbr", c.rows, c.volume, DType::I32);
   tn.uploadInts(randomMap(c, 1));
   Tensor tx = Tensor::fromHost(ctx, "x", c.in_rows, c.cin, randomFloats(c.in_rows * c.cin, 2));
-  Tensor tw = Tensor::fromHost(ctx, "W", uint64_t(c.volume) * c.cin, c.cout, randomFloats(c.volume * c.cin * c.cout, 3));
+  Tensor tw =
+      Tensor::fromHost(ctx, "W", uint64_t(c.volume) * c.cin, c.cout, randomFloats(c.volume * c.cin * c.cout, 3));
   std::vector<float> runs[2];
   for (auto& r : runs) {
     Tensor out(ctx, "out", c.rows, c.cout);
