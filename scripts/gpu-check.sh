@@ -12,7 +12,8 @@
 #   LIGHTLOC_DEVICE=<index|name substring> picks the device (`lightloc devices` lists them);
 #   JOBS sets the build and test parallelism (default: all cores).
 # Everything printed is also written to <out>/ (default gpu-check/): devices.txt, tests.txt,
-# sync-validation.txt, determinism.txt, gemm.txt, heads.txt, sparse.txt, inference.txt, summary.txt.
+# sync-validation.txt, determinism.txt, gemm.txt, gemm-sweep-tiled.txt (GPUs), heads.txt, sparse.txt,
+# inference.txt, summary.txt.
 # Exit status: 0 when every test passed, 1 otherwise (the benchmarks still run).
 set -uo pipefail
 
@@ -92,6 +93,7 @@ if [[ $quick -eq 1 ]]; then
   run_bench inference inference --half-width --frames 2
 else
   run_bench gemm gemm --seconds 0.5 --kernels both
+  [[ $cpu_device -eq 0 ]] && run_bench gemm-sweep-tiled gemm --sweep --kernels tiled --seconds 0.6
   run_bench heads heads --steps 2
   run_bench sparse sparse --seconds 0.3 --export "" --kernels both
   run_bench inference inference --frames 8

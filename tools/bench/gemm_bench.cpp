@@ -113,9 +113,77 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
   return 0;
 }
 
+// The tiled family's tiles and split-K in interleaved rounds: the forward and input-gradient
+// reference shapes and the head's widest weight gradient (1074 x 1074 x 65,536), for tuning the
+// tile table on a GPU. Prints the median GFLOP/s of each configuration.
+static int runTiledSweep(rt::Context& ctx, double min_seconds) {
+  struct Config {
+    ops::Transpose t;
+    rt::GemmTile tile;
+    uint32_t split;  // 0: the device's choice
+    std::vector<double> gflops;
+  };
+  const rt::GemmTile tiles[] = {{128, 128, 8, 8, 8}, {128, 128, 16, 8, 8}, {128, 64, 8, 8, 4},
+                                {64, 128, 8, 4, 8},  {64, 64, 8, 4, 4},    {64, 64, 16, 8, 8}, {32, 32, 8, 4, 4}};
+  std::vector<Config> configs;
+  for (const rt::GemmTile& tile : tiles) {
+    if (tile.threads() > ctx.limits().max_workgroup_invocations || tile.sharedBytes() > ctx.limits().max_shared_memory)
+      continue;
+    for (ops::Transpose t : {ops::Transpose::NT, ops::Transpose::NN}) configs.push_back({t, tile, 0, {}});
+    for (uint32_t split : {0u, 1u, 4u, 8u, 16u}) configs.push_back({ops::Transpose::TN, tile, split, {}});
+  }
+  const uint64_t m = 16384, n = 512, k = 512, wm = 1074, wk = 65536;
+  RowMatrix a = RowMatrix::Random(m, k), b = RowMatrix::Random(k, n), g = RowMatrix::Random(wk, wm);
+  ops::Tensor ta = ops::Tensor::fromHost(ctx, "A", m, k, {a.data(), size_t(a.size())});
+  ops::Tensor tb = ops::Tensor::fromHost(ctx, "B", k, n, {b.data(), size_t(b.size())});
+  ops::Tensor tg = ops::Tensor::fromHost(ctx, "dY", wk, wm, {g.data(), size_t(g.size())});
+  ops::Tensor tc(ctx, "C", m, n), tw(ctx, "dW", wm, wm);
+  rt::Stream stream(ctx);
+  for (int round = 0; round < 3; ++round) {
+    for (auto& c : configs) {
+      ops::GemmOptions o;
+      o.kernel = rt::KernelFamily::Tiled;
+      o.tile = c.tile;
+      o.split_k = c.split;
+      const double t = timeMedian([&] {
+        if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, tg, tg, tw, {}, o);
+        else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
+        stream.submitAndWait();
+      }, min_seconds / 3, 1);
+      c.gflops.push_back((c.t == ops::Transpose::TN ? ops::gemmFlops(wm, wm, wk) : ops::gemmFlops(m, n, k)) / t * 1e-9);
+    }
+  }
+  const rt::KernelProfile profile = rt::kernelProfile(ctx);
+  std::printf("\n%-4s %-24s %-7s %-16s %10s   (NT/NN 16384x512x512, TN 1074x1074x65536; median of 3 rounds)\n",
+              "form", "tile BMxBNxBK (TMxTN)", "threads", "slices", "GFLOP/s");
+  for (auto& c : configs) {
+    std::sort(c.gflops.begin(), c.gflops.end());
+    const uint64_t gm = c.t == ops::Transpose::TN ? wm : m, gn = c.t == ops::Transpose::TN ? wm : n;
+    const uint64_t gk = c.t == ops::Transpose::TN ? wk : k;
+    const uint32_t used = ops::gemmSplitK(profile, c.tile, gm, gn, gk, c.split);
+    const std::string tile = std::to_string(c.tile.bm) + "x" + std::to_string(c.tile.bn) + "x" +
+                             std::to_string(c.tile.bk) + " (" + std::to_string(c.tile.tm) + "x" +
+                             std::to_string(c.tile.tn) + ")";
+    const std::string slices = std::to_string(used) + (c.split ? "" : " (auto)");
+    std::printf("%-4s %-24s %-7u %-16s %10.1f\n", tname(c.t), tile.c_str(), c.tile.threads(), slices.c_str(),
+                c.gflops[1]);
+  }
+  return 0;
+}
+
 int runGemmBench(const GemmBenchOptions& options) {
   auto ctx = rt::Context::create();
-  if (options.sweep) return runSweep(*ctx, options.min_seconds);
+  if (options.sweep) {
+    // Each family's own sweep; the tiled one only where asked for on CPU devices (it is slow there).
+    const std::vector<rt::KernelFamily> families = benchFamilies(options.kernels);
+    const bool cpu = ctx->description().vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    int rc = 0;
+    for (rt::KernelFamily f : families) {
+      if (f == rt::KernelFamily::Subgroup) rc |= runSweep(*ctx, options.min_seconds);
+      if (f == rt::KernelFamily::Tiled && (!cpu || families.size() == 1)) rc |= runTiledSweep(*ctx, options.min_seconds);
+    }
+    return rc;
+  }
   std::printf("device: %s (subgroup %u)\n", ctx->description().name.c_str(), ctx->limits().subgroup_size);
   std::printf("peer:   Eigen %d.%d.%d GEMM on the host CPU, %d threads\n", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
               EIGEN_MINOR_VERSION, Eigen::nbThreads());
