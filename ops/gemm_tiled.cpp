@@ -43,6 +43,9 @@ constexpr uint64_t kMinSliceK = 256;
 // Scratch for the slices' partial sums (also bounded by the binding limits).
 constexpr uint64_t kSlabBudgetBytes = 256ull << 20;
 constexpr uint32_t kReduceWorkgroup = 64;
+// Rows per alignment unit of a chunk: 16 rows of at least 16 bytes are 256 bytes, the largest
+// offset alignment Vulkan allows (ops/tensor.h, kSubTensorAlignmentBytes).
+constexpr uint64_t kRowAlignment = 16;
 
 const char* shaderName(Transpose t) {
   switch (t) {
@@ -219,11 +222,13 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
     const auto rowsWithin = [](uint64_t limit, const Tensor& x) {
       return std::max<uint64_t>(limit / std::max<uint64_t>(x.stride() * 4, 16), 1);
     };
+    // Chunks start at multiples of kRowAlignment rows, so that every row view is 256-byte aligned;
+    // a tile may span two bindings of C (the kernel picks the binding per row).
     uint64_t rows_per_c = rowsWithin(limit_storage, c);
-    if (rows_per_c >= tile.bm) rows_per_c = rows_per_c / tile.bm * tile.bm;
+    if (rows_per_c >= kRowAlignment) rows_per_c = rows_per_c / kRowAlignment * kRowAlignment;
     uint64_t step = std::min(rowsWithin(limit_texel, a), kOutputBindings * rows_per_c);
     if (e.mask) step = std::min(step, rowsWithin(limit_texel, *e.mask));
-    if (step >= tile.bm) step = step / tile.bm * tile.bm;
+    if (step >= kRowAlignment) step = step / kRowAlignment * kRowAlignment;
     for (uint64_t r0 = 0; r0 < m; r0 += step) {
       const uint64_t rows = std::min(step, m - r0);
       std::vector<rt::BufferView> outputs;

@@ -5,9 +5,10 @@ lightloc_add_test(lightloc_ops_test
   LIBS lightloc_ops
   GPU
   SLOW GemmEpilogueTest.MaskAndASumsOnAwkwardShapes GemmEpilogueTest.ASumsOverChunkedReductionAndRows)
-# The GEMM tests again at lavapipe's 512-bit width, where a subgroup has 16 lanes.
+# The GEMM tests again at lavapipe's 512-bit width, where a subgroup has 16 lanes (the tiled
+# kernels too: they must not depend on the subgroup size).
 add_test(NAME ops.gemm.subgroup16
-  COMMAND lightloc_ops_test --gtest_filter=GemmTest.AwkwardShapesAllTransposes:GemmTest.BiasReluAccumulate:GemmTest.MoreThan65535WorkgroupsAlongOneAxis:GemmTest.ExpectedSubgroupSize
+  COMMAND lightloc_ops_test --gtest_filter=GemmTest.AwkwardShapesAllTransposes:GemmTest.BiasReluAccumulate:GemmTest.MoreThan65535WorkgroupsAlongOneAxis:GemmTest.ExpectedSubgroupSize:GemmTiledTest.EpiloguesWithAndWithoutSplit:GemmTiledTest.SplitKIsBitIdenticalFromRunToRun
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(ops.gemm.subgroup16 PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LP_NATIVE_VECTOR_WIDTH=512;LIGHTLOC_EXPECT_SUBGROUP=16"
