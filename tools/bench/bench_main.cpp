@@ -24,7 +24,9 @@ int main(int argc, char** argv) {
   gemm_cmd->add_option("--seconds", gemm.min_seconds, "timing budget per shape and implementation")
       ->capture_default_str();
   gemm_cmd->add_flag("--quick", gemm.quick, "only the 16384x512x512 shapes");
-  gemm_cmd->add_flag("--sweep", gemm.sweep, "compare tile configurations (interleaved rounds; with --kernels tiled, the tiled tiles and split-K)");
+  gemm_cmd->add_flag(
+      "--sweep", gemm.sweep,
+      "compare tile configurations (interleaved rounds; with --kernels tiled, the tiled tiles and split-K)");
   gemm_cmd->add_option("--kernels", gemm.kernels, "kernel families side by side: both, subgroup (cpu), tiled (gpu)")
       ->capture_default_str();
 

@@ -123,8 +123,8 @@ static int runTiledSweep(rt::Context& ctx, double min_seconds) {
     uint32_t split;  // 0: the device's choice
     std::vector<double> gflops;
   };
-  const rt::GemmTile tiles[] = {{128, 128, 8, 8, 8}, {128, 128, 16, 8, 8}, {128, 64, 8, 8, 4},
-                                {64, 128, 8, 4, 8},  {64, 64, 8, 4, 4},    {64, 64, 16, 8, 8}, {32, 32, 8, 4, 4}};
+  const rt::GemmTile tiles[] = {{128, 128, 8, 8, 8}, {128, 128, 16, 8, 8}, {128, 64, 8, 8, 4}, {64, 128, 8, 4, 8},
+                                {64, 64, 8, 4, 4},   {64, 64, 16, 8, 8},   {32, 32, 8, 4, 4}};
   std::vector<Config> configs;
   for (const rt::GemmTile& tile : tiles) {
     if (tile.threads() > ctx.limits().max_workgroup_invocations || tile.sharedBytes() > ctx.limits().max_shared_memory)
@@ -145,17 +145,20 @@ static int runTiledSweep(rt::Context& ctx, double min_seconds) {
       o.kernel = rt::KernelFamily::Tiled;
       o.tile = c.tile;
       o.split_k = c.split;
-      const double t = timeMedian([&] {
-        if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, tg, tg, tw, {}, o);
-        else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
+      const bool tn = c.t == ops::Transpose::TN;  // dW = dY^T dY over the 65,536 rows
+      const ops::Tensor &x = tn ? tg : ta, &y = tn ? tg : tb;
+      ops::Tensor& z = tn ? tw : tc;
+      auto run = [&] {
+        ops::gemm(stream, c.t, x, y, z, {}, o);
         stream.submitAndWait();
-      }, min_seconds / 3, 1);
+      };
+      const double t = timeMedian(run, min_seconds / 3, 1);
       c.gflops.push_back((c.t == ops::Transpose::TN ? ops::gemmFlops(wm, wm, wk) : ops::gemmFlops(m, n, k)) / t * 1e-9);
     }
   }
   const rt::KernelProfile profile = rt::kernelProfile(ctx);
-  std::printf("\n%-4s %-24s %-7s %-16s %10s   (NT/NN 16384x512x512, TN 1074x1074x65536; median of 3 rounds)\n",
-              "form", "tile BMxBNxBK (TMxTN)", "threads", "slices", "GFLOP/s");
+  std::printf("\n%-4s %-24s %-7s %-16s %10s   (NT/NN 16384x512x512, TN 1074x1074x65536; median of 3 rounds)\n", "form",
+              "tile BMxBNxBK (TMxTN)", "threads", "slices", "GFLOP/s");
   for (auto& c : configs) {
     std::sort(c.gflops.begin(), c.gflops.end());
     const uint64_t gm = c.t == ops::Transpose::TN ? wm : m, gn = c.t == ops::Transpose::TN ? wm : n;
@@ -180,7 +183,8 @@ int runGemmBench(const GemmBenchOptions& options) {
     int rc = 0;
     for (rt::KernelFamily f : families) {
       if (f == rt::KernelFamily::Subgroup) rc |= runSweep(*ctx, options.min_seconds);
-      if (f == rt::KernelFamily::Tiled && (!cpu || families.size() == 1)) rc |= runTiledSweep(*ctx, options.min_seconds);
+      if (f == rt::KernelFamily::Tiled && (!cpu || families.size() == 1))
+        rc |= runTiledSweep(*ctx, options.min_seconds);
     }
     return rc;
   }
