@@ -1,9 +1,11 @@
-// GEMM benchmark: the shapes LightLoc trains with, on the Vulkan device, next to Eigen's GEMM on
-// the host CPU in the same process, with the ratio. Every device result is spot-checked against a
+// GEMM benchmark: the shapes LightLoc trains with, on the Vulkan device with both kernel families
+// (subgroup and tiled, side by side with their ratio), next to Eigen's GEMM on the host CPU in the
+// same process. Every device result is spot-checked against a
 // double-precision dot product, so a fast wrong kernel cannot report a figure.
 #include "tools/bench/gemm_bench.h"
 
 #include "ops/gemm.h"
+#include "ops/gemm_tiled.h"
 #include "ops/tensor.h"
 #include "runtime/context.h"
 #include "runtime/stream.h"
@@ -111,9 +113,81 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
   return 0;
 }
 
+// The tiled family's tiles and split-K in interleaved rounds: the forward and input-gradient
+// reference shapes and the head's widest weight gradient (1074 x 1074 x 65,536), for tuning the
+// tile table on a GPU. Prints the median GFLOP/s of each configuration.
+static int runTiledSweep(rt::Context& ctx, double min_seconds) {
+  struct Config {
+    ops::Transpose t;
+    rt::GemmTile tile;
+    uint32_t split;  // 0: the device's choice
+    std::vector<double> gflops;
+  };
+  const rt::GemmTile tiles[] = {{128, 128, 8, 8, 8}, {128, 128, 16, 8, 8}, {128, 64, 8, 8, 4}, {64, 128, 8, 4, 8},
+                                {64, 64, 8, 4, 4},   {64, 64, 16, 8, 8},   {32, 32, 8, 4, 4}};
+  std::vector<Config> configs;
+  for (const rt::GemmTile& tile : tiles) {
+    if (tile.threads() > ctx.limits().max_workgroup_invocations || tile.sharedBytes() > ctx.limits().max_shared_memory)
+      continue;
+    for (ops::Transpose t : {ops::Transpose::NT, ops::Transpose::NN}) configs.push_back({t, tile, 0, {}});
+    for (uint32_t split : {0u, 1u, 4u, 8u, 16u}) configs.push_back({ops::Transpose::TN, tile, split, {}});
+  }
+  const uint64_t m = 16384, n = 512, k = 512, wm = 1074, wk = 65536;
+  RowMatrix a = RowMatrix::Random(m, k), b = RowMatrix::Random(k, n), g = RowMatrix::Random(wk, wm);
+  ops::Tensor ta = ops::Tensor::fromHost(ctx, "A", m, k, {a.data(), size_t(a.size())});
+  ops::Tensor tb = ops::Tensor::fromHost(ctx, "B", k, n, {b.data(), size_t(b.size())});
+  ops::Tensor tg = ops::Tensor::fromHost(ctx, "dY", wk, wm, {g.data(), size_t(g.size())});
+  ops::Tensor tc(ctx, "C", m, n), tw(ctx, "dW", wm, wm);
+  rt::Stream stream(ctx);
+  for (int round = 0; round < 3; ++round) {
+    for (auto& c : configs) {
+      ops::GemmOptions o;
+      o.kernel = rt::KernelFamily::Tiled;
+      o.tile = c.tile;
+      o.split_k = c.split;
+      const bool tn = c.t == ops::Transpose::TN;  // dW = dY^T dY over the 65,536 rows
+      const ops::Tensor &x = tn ? tg : ta, &y = tn ? tg : tb;
+      ops::Tensor& z = tn ? tw : tc;
+      auto run = [&] {
+        ops::gemm(stream, c.t, x, y, z, {}, o);
+        stream.submitAndWait();
+      };
+      const double t = timeMedian(run, min_seconds / 3, 1);
+      c.gflops.push_back((c.t == ops::Transpose::TN ? ops::gemmFlops(wm, wm, wk) : ops::gemmFlops(m, n, k)) / t * 1e-9);
+    }
+  }
+  const rt::KernelProfile profile = rt::kernelProfile(ctx);
+  std::printf("\n%-4s %-24s %-7s %-16s %10s   (NT/NN 16384x512x512, TN 1074x1074x65536; median of 3 rounds)\n", "form",
+              "tile BMxBNxBK (TMxTN)", "threads", "slices", "GFLOP/s");
+  for (auto& c : configs) {
+    std::sort(c.gflops.begin(), c.gflops.end());
+    const uint64_t gm = c.t == ops::Transpose::TN ? wm : m, gn = c.t == ops::Transpose::TN ? wm : n;
+    const uint64_t gk = c.t == ops::Transpose::TN ? wk : k;
+    const uint32_t used = ops::gemmSplitK(profile, c.tile, gm, gn, gk, c.split);
+    const std::string tile = std::to_string(c.tile.bm) + "x" + std::to_string(c.tile.bn) + "x" +
+                             std::to_string(c.tile.bk) + " (" + std::to_string(c.tile.tm) + "x" +
+                             std::to_string(c.tile.tn) + ")";
+    const std::string slices = std::to_string(used) + (c.split ? "" : " (auto)");
+    std::printf("%-4s %-24s %-7u %-16s %10.1f\n", tname(c.t), tile.c_str(), c.tile.threads(), slices.c_str(),
+                c.gflops[1]);
+  }
+  return 0;
+}
+
 int runGemmBench(const GemmBenchOptions& options) {
   auto ctx = rt::Context::create();
-  if (options.sweep) return runSweep(*ctx, options.min_seconds);
+  if (options.sweep) {
+    // Each family's own sweep; the tiled one only where asked for on CPU devices (it is slow there).
+    const std::vector<rt::KernelFamily> families = benchFamilies(options.kernels);
+    const bool cpu = ctx->description().vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    int rc = 0;
+    for (rt::KernelFamily f : families) {
+      if (f == rt::KernelFamily::Subgroup) rc |= runSweep(*ctx, options.min_seconds);
+      if (f == rt::KernelFamily::Tiled && (!cpu || families.size() == 1))
+        rc |= runTiledSweep(*ctx, options.min_seconds);
+    }
+    return rc;
+  }
   std::printf("device: %s (subgroup %u)\n", ctx->description().name.c_str(), ctx->limits().subgroup_size);
   std::printf("peer:   Eigen %d.%d.%d GEMM on the host CPU, %d threads\n", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
               EIGEN_MINOR_VERSION, Eigen::nbThreads());
@@ -130,9 +204,15 @@ int runGemmBench(const GemmBenchOptions& options) {
       {ops::Transpose::TN, 537, 1074, 65536, "head H->C weight grad"},
   };
   if (options.quick) shapes.resize(3);
-  std::printf("\n%-4s %-22s %-30s %10s %10s %8s %10s\n", "form", "M x N x K", "role", "Vulkan", "Eigen", "ratio",
-              "max rel err");
-  std::printf("%-4s %-22s %-30s %10s %10s %8s %10s\n", "", "", "", "GFLOP/s", "GFLOP/s", "", "");
+  const std::vector<rt::KernelFamily> families = benchFamilies(options.kernels);
+  const rt::KernelProfile profile = rt::kernelProfile(*ctx);
+  std::printf("kernels: default %s; tiled tile %ux%ux%u (%ux%u per thread, %u threads), table row '%s'\n",
+              rt::kernelFamilyName(profile.family), profile.gemm.bm, profile.gemm.bn, profile.gemm.bk, profile.gemm.tm,
+              profile.gemm.tn, profile.gemm.threads(), profile.name.c_str());
+  std::printf("\n%-4s %-22s %-30s %10s %10s %8s %6s %10s %8s %10s\n", "form", "M x N x K", "role", "subgroup", "tiled",
+              "tiled/sg", "slices", "Eigen", "best/Eig", "max rel err");
+  std::printf("%-4s %-22s %-30s %10s %10s %8s %6s %10s %8s %10s\n", "", "", "", "GFLOP/s", "GFLOP/s", "", "", "GFLOP/s",
+              "", "");
   bool all_ok = true;
   for (const auto& s : shapes) {
     const uint64_t ar = s.t == ops::Transpose::TN ? s.k : s.m, ac = s.t == ops::Transpose::TN ? s.m : s.k;
@@ -142,22 +222,34 @@ int runGemmBench(const GemmBenchOptions& options) {
     ops::Tensor tb = ops::Tensor::fromHost(*ctx, "B", br, bc, {b.data(), size_t(b.size())});
     ops::Tensor tc(*ctx, "C", s.m, s.n);
     rt::Stream stream(*ctx);
-    const double t_gpu = timeMedian([&] {
-      ops::gemm(stream, s.t, ta, tb, tc);
-      stream.submitAndWait();
-    }, options.min_seconds);
-    const double err = spotCheck(s, a, b, tc.download());
+    const double flops = ops::gemmFlops(s.m, s.n, s.k);
+    double g_family[2] = {0.0, 0.0};  // subgroup, tiled; 0 = not run
+    double err = 0.0;
+    for (rt::KernelFamily f : families) {
+      ops::GemmOptions o;
+      o.kernel = f;
+      const double t = timeMedian(
+          [&] {
+            ops::gemm(stream, s.t, ta, tb, tc, {}, o);
+            stream.submitAndWait();
+          },
+          options.min_seconds);
+      err = std::max(err, spotCheck(s, a, b, tc.download()));
+      g_family[f == rt::KernelFamily::Tiled ? 1 : 0] = flops / t * 1e-9;
+    }
     RowMatrix c(s.m, s.n);
     const double t_cpu = timeMedian([&] {
       if (s.t == ops::Transpose::NN) c.noalias() = a * b;
       else if (s.t == ops::Transpose::NT) c.noalias() = a * b.transpose();
       else c.noalias() = a.transpose() * b;
     }, options.min_seconds);
-    const double flops = ops::gemmFlops(s.m, s.n, s.k);
-    const double g_gpu = flops / t_gpu * 1e-9, g_cpu = flops / t_cpu * 1e-9;
+    const double g_cpu = flops / t_cpu * 1e-9;
     const std::string dims = std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k);
-    std::printf("%-4s %-22s %-30s %10.1f %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role, g_gpu, g_cpu,
-                g_gpu / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
+    const std::string ratio = g_family[0] > 0 && g_family[1] > 0 ? cell(g_family[1] / g_family[0], "%.2f") : "-";
+    const uint32_t slices = ops::gemmSplitK(profile, profile.gemm, s.m, s.n, s.k);
+    std::printf("%-4s %-22s %-30s %10s %10s %8s %6u %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role,
+                cell(g_family[0], "%.1f").c_str(), cell(g_family[1], "%.1f").c_str(), ratio.c_str(), slices, g_cpu,
+                std::max(g_family[0], g_family[1]) / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
     std::fflush(stdout);
     if (err > 1e-4) all_ok = false;
   }
