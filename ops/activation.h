@@ -1,9 +1,9 @@
 // ReLU and the gradient plumbing of residual connections. ReLU's backward takes the forward OUTPUT
-// (y > 0 exactly where x > 0), so a ReLU fused into a GEMM epilogue (ops/linear.h) or into
+// (y > 0 exactly where x > 0), so a ReLU fused into a GEMM epilogue (ops/nn/linear.h) or into
 // BatchNorm (ops/batchnorm.h) can be differentiated without storing pre-activations.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <vector>

@@ -7,7 +7,7 @@
 // in a small device buffer rewritten by setStep(), so a recorded update reads them when it executes.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

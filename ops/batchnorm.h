@@ -5,7 +5,7 @@
 // results are bit-identical across runs. ReLU can be fused into the normalisation pass.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -2,7 +2,7 @@
 // encoder features]), and its backward, which splits dC into dA and dB.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

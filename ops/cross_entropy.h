@@ -3,7 +3,7 @@
 // and the number of correct argmax predictions; deterministic.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

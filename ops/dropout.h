@@ -4,7 +4,7 @@
 #pragma once
 
 #include "ops/philox.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <vector>

@@ -2,7 +2,7 @@
 // a Stream; nothing runs until the stream is submitted.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <vector>

@@ -4,7 +4,7 @@
 // hyper network with near-zero outputs start close to the identity.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -3,7 +3,7 @@
 // processed in chunks that respect the device's binding limits.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/kernel_profile.h"
 #include "runtime/stream.h"
 

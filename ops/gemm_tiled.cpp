@@ -44,7 +44,7 @@ constexpr uint64_t kMinSliceK = 256;
 constexpr uint64_t kSlabBudgetBytes = 256ull << 20;
 constexpr uint32_t kReduceWorkgroup = 64;
 // Rows per alignment unit of a chunk: 16 rows of at least 16 bytes are 256 bytes, the largest
-// offset alignment Vulkan allows (ops/tensor.h, kSubTensorAlignmentBytes).
+// offset alignment Vulkan allows (ops/tensor/tensor.h, kSubTensorAlignmentBytes).
 constexpr uint64_t kRowAlignment = 16;
 
 const char* shaderName(Transpose t) {

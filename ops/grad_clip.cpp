@@ -36,7 +36,7 @@ static_assert(sizeof(GradClipScaleParams) == 32, "must match shaders/grad_clip_s
 constexpr uint32_t kWorkgroup = 64;
 // Partials per tensor stay at most this many (the finish pass sums them all); a partial covers at
 // least kMinChunk4 vec4s and never so many that a lane passes lavapipe's 65,535 loop iterations.
-constexpr uint64_t kMaxPartialsPerTensor = 4096;  // spreads one flat arena (ops/parameter_arena.h) over many lanes
+constexpr uint64_t kMaxPartialsPerTensor = 4096;  // spreads one flat arena (ops/nn/parameter_arena.h) over many lanes
 constexpr uint64_t kMinChunk4 = 64;
 constexpr uint64_t kLoopBudget = 50000;
 

@@ -4,7 +4,7 @@
 // Deterministic: fixed partial chunks summed in a fixed order.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

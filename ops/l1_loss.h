@@ -2,7 +2,7 @@
 // per row the sum over columns of |pred - target|, then the mean over rows; deterministic.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <algorithm>

@@ -2,7 +2,7 @@
 // (LightLoc normalises classifier logits), with its backward.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

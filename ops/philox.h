@@ -3,7 +3,7 @@
 // every random operator, and the device-side key {seed, step}.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <array>

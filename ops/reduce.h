@@ -1,7 +1,7 @@
 // Row and column sums (deterministic: fixed summation order, no atomics).
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <vector>

@@ -4,7 +4,7 @@
 // EMPTY SEGMENTS give NaN: no value exists, and 0 would look like a perfectly learned frame to RSD.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -4,7 +4,7 @@
 // sums its rows in order, no atomics). EMPTY SEGMENTS give 0 (and argmax -1) and receive no gradient.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -1,7 +1,7 @@
 // Shape checks shared by the operator launchers; errors name the operator and the tensors.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 
 #include <string>

@@ -1,7 +1,7 @@
 // Matrix transpose on the device (used by the GEMM's weight-gradient path on CPU devices).
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <vector>

@@ -35,7 +35,7 @@ Buffer::Buffer(Context& context, uint64_t bytes, std::string name)
     vkDestroyBuffer(context.device(), buffer_, nullptr);
     throw;
   }
-  // Recycled ranges hold old data, and padding must read as zero (ops/tensor.h).
+  // Recycled ranges hold old data, and padding must read as zero (ops/tensor/tensor.h).
   if (allocation_.mapped) {
     std::memset(allocation_.mapped, 0, alloc_bytes);
   } else {

@@ -4,7 +4,7 @@
 // per workgroup, each lane owns a vec4 of output columns over TM rows; A and B are read through
 // uniform texel buffers, A is fetched cooperatively and shared with subgroupShuffle (never
 // subgroupBroadcast, never shared memory). Rows are padded to a multiple of 4 floats and the
-// padding is zero (ops/tensor.h); the K tail is still masked so that padding never matters.
+// padding is zero (ops/tensor/tensor.h); the K tail is still masked so that padding never matters.
 // C may span up to four storage bindings (rows_per_c rows each) so that one dispatch covers an
 // output larger than a binding (lavapipe: 128 MiB); the epilogue can multiply by a ReLU mask
 // (Mask > 0: the ReLU backward of this product's consumer) and write the reduction sums of op(A)

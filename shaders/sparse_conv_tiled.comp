@@ -73,7 +73,7 @@ void main() {
       for (uint i = lid; i < TR * CK4; i += WG) {
         uint r = i / CK4, q = i % CK4;
         int base = row_base[r];
-        // Padding channels of A are zero (ops/tensor.h); texels past the row are not read.
+        // Padding channels of A are zero (ops/tensor/tensor.h); texels past the row are not read.
         As[i] = (base >= 0 && c0 + q < CIN4) ? texelFetch(A, base + int(c0 + q)) : vec4(0);
       }
       for (uint i = lid; i < 4 * CK4 * BN4; i += WG) {

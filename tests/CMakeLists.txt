@@ -9,8 +9,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/support/gpu_test.cpp)
 endif()
 
 # tests/ mirrors the source tree; each folder with a CMakeLists.txt builds one test executable.
-set(LIGHTLOC_TEST_DIRS "base;runtime;ops;ops/sparse;lightloc/data;lightloc/data/sim;lightloc/parallel;lightloc/model;lightloc/train;lightloc/localize;lightloc/slam;tools"
+set(LIGHTLOC_TEST_DIRS "base;runtime;ops;ops/sparse;lightloc/data;lightloc/sim;lightloc/parallel;lightloc/model;lightloc/train;lightloc/localize;lightloc/slam;tools"
     CACHE STRING "test folders to build")
+# A build folder configured before the simulator moved out of data/ (session 11) keeps the old path.
+list(TRANSFORM LIGHTLOC_TEST_DIRS REPLACE "^lightloc/data/sim$" "lightloc/sim")
 foreach(dir ${LIGHTLOC_TEST_DIRS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

@@ -1,5 +1,5 @@
 """Python reader and writer of LightLoc-VK tensor files (docs/checkpoint.md; the C++ side is
-ops/tensor_file.{h,cpp}): magic "LLVKTNSR", u32 version 1, u64 metadata size, JSON metadata,
+ops/tensor/tensor_file.{h,cpp}): magic "LLVKTNSR", u32 version 1, u64 metadata size, JSON metadata,
 u32 tensor count, per tensor (u32 name size, name, u32 dtype, u32 rank, u64 dims, u64 data size,
 data), then a zlib CRC-32 of every byte before it; all integers little-endian.
 

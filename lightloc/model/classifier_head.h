@@ -3,8 +3,8 @@
 // names are the released state-dict keys (conv1_l1, norm1_l1, conv2_l1, norm2_l1, conv3_l1).
 #pragma once
 
-#include "ops/layers.h"
-#include "ops/module.h"
+#include "ops/nn/layers.h"
+#include "ops/nn/module.h"
 
 #include <cstdint>
 

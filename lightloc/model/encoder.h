@@ -8,7 +8,7 @@
 // as a (27 Cin) x Cout tensor, "<layer>.net.0.bias" is 1 x Cout.
 #pragma once
 
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_conv.h"
 #include "ops/sparse/sparse_tensor.h"

@@ -9,7 +9,7 @@
 #include "lightloc/model/encoder.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_tensor.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>

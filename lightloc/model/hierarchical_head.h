@@ -6,8 +6,8 @@
 // l1 * k2 + l2 is centre l2 of region l1, as train::kmeansHierarchical numbers them.
 #pragma once
 
-#include "ops/layers.h"
-#include "ops/module.h"
+#include "ops/nn/layers.h"
+#include "ops/nn/module.h"
 
 #include <cstdint>
 #include <vector>

@@ -6,7 +6,7 @@
 #include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l2norm.h"
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
 
 #include <algorithm>

@@ -6,7 +6,7 @@
 #pragma once
 
 #include "lightloc/model/scene_memory.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <Eigen/Core>

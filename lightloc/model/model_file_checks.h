@@ -4,7 +4,7 @@
 #pragma once
 
 #include "lightloc/model/lightloc_model.h"
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
 
 #include <nlohmann/json.hpp>

@@ -5,8 +5,8 @@
 // the released state-dict keys.
 #pragma once
 
-#include "ops/layers.h"
-#include "ops/module.h"
+#include "ops/nn/layers.h"
+#include "ops/nn/module.h"
 
 #include <cstdint>
 

@@ -5,7 +5,7 @@
 // file as the tensor "map.points" (points x 3) and the metadata field "map" ({points, voxel_m}).
 #pragma once
 
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 
 #include <Eigen/Core>
 

@@ -9,7 +9,7 @@
 // "memory": {"rows", "class_offsets", "dims"}.
 #pragma once
 
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 
 #include <Eigen/Core>
 

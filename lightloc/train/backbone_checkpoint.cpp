@@ -1,12 +1,12 @@
-// Checkpoints and the output file of backbone pre-training: one tensor file (ops/tensor_file.h,
+// Checkpoints and the output file of backbone pre-training: one tensor file (ops/tensor/tensor_file.h,
 // CRC-checked, written to a temporary name and renamed) holding the encoder ("encoder.*"), the
 // heads ("heads.<scene>.*"), the AdamW moments ("adamw.m.<i>", "adamw.v.<i>") and metadata
 // {"kind": "lightloc-backbone-checkpoint", "version", "config", "scenes", "steps_done", "history"}.
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/backbone_trainer.h"
 #include "lightloc/train/data_fingerprint.h"
-#include "ops/module.h"
-#include "ops/tensor_file.h"
+#include "ops/nn/module.h"
+#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
 
 #include <string>

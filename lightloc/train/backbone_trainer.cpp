@@ -6,7 +6,7 @@
 #include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l1_loss.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "base/error.h"
 

@@ -29,7 +29,7 @@
 #include "lightloc/train/gradient_staging.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
-#include "ops/schedule.h"
+#include "ops/nn/schedule.h"
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>

@@ -4,8 +4,8 @@
 #pragma once
 
 #include "lightloc/parallel/communicator.h"
-#include "ops/module.h"
-#include "ops/tensor.h"
+#include "ops/nn/module.h"
+#include "ops/tensor/tensor.h"
 
 #include <span>
 #include <vector>

@@ -5,7 +5,7 @@
 #pragma once
 
 #include "ops/gather.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

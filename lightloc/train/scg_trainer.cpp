@@ -2,7 +2,7 @@
 #include "lightloc/train/scg_trainer.h"
 
 #include "ops/cross_entropy.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "ops/philox.h"
 #include "base/error.h"
 

@@ -7,7 +7,7 @@
 #include "lightloc/model/classifier_head.h"
 #include "lightloc/train/row_store.h"
 #include "ops/adamw.h"
-#include "ops/schedule.h"
+#include "ops/nn/schedule.h"
 
 #include <cstdint>
 #include <memory>

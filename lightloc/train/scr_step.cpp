@@ -3,7 +3,7 @@
 
 #include "ops/elementwise.h"
 #include "ops/l1_loss.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "base/error.h"
 
 #include <algorithm>
@@ -18,7 +18,7 @@ ScrTrainStep::ScrTrainStep(rt::Context& context, model::RegressorHead& head, con
   ops::validateAdamW(config.adamw);
   if (!(config.max_grad_norm > 0.0f)) throw InputError("scr step: max_grad_norm must be positive");
   // The regression head is built of Linear layers only, which read Parameter::value/grad at each
-  // use, so it may be packed (no BatchNorm: see ops/parameter_arena.h).
+  // use, so it may be packed (no BatchNorm: see ops/nn/parameter_arena.h).
   arena_ = std::make_unique<ops::ParameterArena>(context, ops::parameters(head), "scr.params");
   clipper_ = std::make_unique<ops::GradientClipper>(context, std::vector<ops::Tensor>{arena_->grads()},
                                                     config.max_grad_norm);

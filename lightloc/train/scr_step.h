@@ -3,7 +3,7 @@
 // backward, global gradient-norm clipping on the true fp32 gradients, and AdamW whose learning rate
 // comes from the one-cycle schedule through the optimizer's hyper-parameter buffer, so the
 // recorded commands do not depend on the step (released recipe: docs in the reference, 4.3).
-// The head's parameters are packed into one ParameterArena (ops/parameter_arena.h), so clipping
+// The head's parameters are packed into one ParameterArena (ops/nn/parameter_arena.h), so clipping
 // and AdamW see one flat gradient and one flat value tensor: 3 dispatches per step on every device
 // (norm, finish, update) instead of one or more per parameter tensor.
 #pragma once
@@ -11,9 +11,9 @@
 #include "lightloc/model/regressor_head.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
-#include "ops/parameter_arena.h"
-#include "ops/schedule.h"
-#include "ops/tensor.h"
+#include "ops/nn/parameter_arena.h"
+#include "ops/nn/schedule.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -4,7 +4,7 @@
 #include "ops/concat.h"
 #include "ops/gather.h"
 #include "ops/l2norm.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "ops/noise.h"
 #include "ops/philox.h"
 #include "ops/segment_median.h"

@@ -3,8 +3,8 @@
 
 #include "lightloc/model/model_file_checks.h"
 #include "lightloc/train/data_fingerprint.h"
-#include "ops/module.h"
-#include "ops/tensor_file.h"
+#include "ops/nn/module.h"
+#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
 
 namespace lightloc::train {

@@ -5,7 +5,7 @@
 
 #include "lightloc/model/lightloc_model.h"
 #include "ops/adamw.h"
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 
 #include <nlohmann/json.hpp>
 

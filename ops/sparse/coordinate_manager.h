@@ -7,7 +7,7 @@
 #include "ops/sparse/coordinate_map.h"
 #include "ops/sparse/hash_table.h"
 #include "ops/sparse/kernel_map.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -7,7 +7,7 @@
 #pragma once
 
 #include "ops/sparse/hash_table.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "ops/sparse/coordinate_map.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <array>

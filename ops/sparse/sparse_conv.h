@@ -9,7 +9,7 @@
 #include "ops/gemm.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_tensor.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

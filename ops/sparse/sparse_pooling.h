@@ -5,7 +5,7 @@
 
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_tensor.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
 #include <cstdint>

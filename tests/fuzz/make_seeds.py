@@ -101,7 +101,7 @@ def manifests():
 
 
 def tensor_file(metadata, tensors):
-    """The LightLoc-VK tensor file (ops/tensor_file.cpp); tensors: (name, shape, floats)."""
+    """The LightLoc-VK tensor file (ops/tensor/tensor_file.cpp); tensors: (name, shape, floats)."""
     meta = json.dumps(metadata).encode()
     out = b"LLVKTNSR" + struct.pack("<IQ", 1, len(meta)) + meta + struct.pack("<I", len(tensors))
     for name, shape, values in tensors:

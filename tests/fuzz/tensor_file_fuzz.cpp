@@ -1,4 +1,4 @@
-// Fuzz target: the tensor file (ops/tensor_file) and the model/encoder checks that run on it before
+// Fuzz target: the tensor file (ops/tensor/tensor_file) and the model/encoder checks that run on it before
 // anything is allocated on a device: readEncoderInfo (kind, config, sizes against the stored
 // tensors) and, for scene-memory models, SceneMemory::read. No Vulkan device is needed.
 // The input's last 4 bytes are replaced by the CRC-32 of the others, or almost every mutation
@@ -6,7 +6,7 @@
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/model/model_file_checks.h"
 #include "lightloc/model/scene_memory.h"
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/fuzz/fuzz_support.h"
 
 #include <zlib.h>

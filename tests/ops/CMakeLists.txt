@@ -1,8 +1,10 @@
-# One executable for all dense operators; every tests/ops/*_test.cpp is part of it.
-file(GLOB LIGHTLOC_OPS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# One executable for all dense operators, the tensor and the network layer: every
+# tests/ops/{,tensor/,nn/}*_test.cpp is part of it.
+file(GLOB LIGHTLOC_OPS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/tensor/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/nn/*.cpp)
 lightloc_add_test(lightloc_ops_test
   SOURCES ${LIGHTLOC_OPS_TEST_SOURCES}
-  LIBS lightloc_ops
+  LIBS lightloc_ops lightloc_nn
   GPU
   SLOW GemmEpilogueTest.MaskAndASumsOnAwkwardShapes GemmEpilogueTest.ASumsOverChunkedReductionAndRows)
 # The GEMM tests again at lavapipe's 512-bit width, where a subgroup has 16 lanes (the tiled

@@ -2,7 +2,7 @@
 // determinism; the residual gradient accumulation.
 #include "ops/activation.h"
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"

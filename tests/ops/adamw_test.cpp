@@ -4,7 +4,7 @@
 #include "ops/adamw.h"
 
 #include "ops/grad_clip.h"
-#include "ops/schedule.h"
+#include "ops/nn/schedule.h"
 #include "base/error.h"
 #include "tests/support/gpu_test.h"
 

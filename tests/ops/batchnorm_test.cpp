@@ -4,8 +4,8 @@
 #include "ops/batchnorm.h"
 
 #include "ops/elementwise.h"
-#include "ops/linear.h"
-#include "ops/tensor.h"
+#include "ops/nn/linear.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"

@@ -3,7 +3,7 @@
 #include "ops/concat.h"
 
 #include "ops/elementwise.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"

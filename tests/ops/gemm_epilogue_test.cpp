@@ -3,7 +3,7 @@
 // Each against the double-precision reference, on awkward shapes, through every TN path.
 #include "ops/gemm.h"
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 #include "tests/support/gpu_test.h"
 

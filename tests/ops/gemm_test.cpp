@@ -2,7 +2,7 @@
 // chunking, more than 65,535 workgroups along one axis, determinism.
 #include "ops/gemm.h"
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/env.h"
 #include "runtime/transfer.h"
 #include "base/error.h"

@@ -5,7 +5,7 @@
 #include "ops/gemm_tiled.h"
 
 #include "base/error.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/context.h"
 #include "runtime/env.h"
 #include "tests/support/gpu_test.h"

@@ -4,7 +4,7 @@
 
 #include "ops/elementwise.h"
 #include "ops/philox.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "base/error.h"
 #include "tests/support/gpu_test.h"
 

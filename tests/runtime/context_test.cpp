@@ -4,7 +4,7 @@
 
 #include "ops/elementwise.h"
 #include "ops/gemm.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/device_info.h"
 #include "base/error.h"
 #include "runtime/pipeline.h"

@@ -5,7 +5,7 @@
 
 #include "ops/elementwise.h"
 #include "ops/gemm.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/buffer.h"
 #include "tests/support/gpu_test.h"
 

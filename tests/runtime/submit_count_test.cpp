@@ -3,7 +3,7 @@
 #include "runtime/context.h"
 
 #include "ops/elementwise.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 #include "tests/support/gpu_test.h"
 

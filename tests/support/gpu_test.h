@@ -3,7 +3,7 @@
 // any validation message during a test fails it.
 #pragma once
 
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/context.h"
 #include "runtime/stream.h"
 

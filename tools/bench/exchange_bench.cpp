@@ -7,7 +7,7 @@
 #include "lightloc/parallel/ordered_sum.h"
 #include "lightloc/parallel/rank_device.h"
 #include "lightloc/train/gradient_staging.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "runtime/context.h"
 #include "runtime/device_info.h"
 

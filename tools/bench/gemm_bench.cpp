@@ -6,7 +6,7 @@
 
 #include "ops/gemm.h"
 #include "ops/gemm_tiled.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/context.h"
 #include "runtime/stream.h"
 #include "tools/bench/bench_util.h"

@@ -6,7 +6,7 @@
 
 #include "lightloc/model/regressor_head.h"
 #include "lightloc/train/scr_step.h"
-#include "ops/tensor.h"
+#include "ops/tensor/tensor.h"
 #include "runtime/context.h"
 #include "runtime/stream.h"
 #include "tools/bench/bench_util.h"

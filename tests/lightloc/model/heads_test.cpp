@@ -5,7 +5,7 @@
 #include "lightloc/model/regressor_head.h"
 
 #include "ops/batchnorm.h"
-#include "ops/linear.h"
+#include "ops/nn/linear.h"
 #include "ops/philox.h"
 #include "base/error.h"
 #include "tests/support/gpu_test.h"

@@ -4,15 +4,15 @@
 // artificially drifting odometry (Kalman filter, Eq. 3-5, through localize::fuseSequence) removes
 // most drift. The scans are the training drive's (the tiny random-encoder model does not yet generalise to the test drive 0.8 m
 // beside it: measured fused error there is worse than the odometry's).
-#include "lightloc/data/sim/dataset_writer.h"
-#include "lightloc/data/sim/simulation.h"
+#include "lightloc/sim/dataset_writer.h"
+#include "lightloc/sim/simulation.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/sequence_fusion.h"
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
 #include "lightloc/train/scene_training.h"
-#include "tests/lightloc/data/sim/sim_test_scene.h"
+#include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

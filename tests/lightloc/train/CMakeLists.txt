@@ -13,19 +13,19 @@ lightloc_add_test(lightloc_backbone_tests
   GPU)
 # Training pipeline: the chunked row store and end-to-end scene training on a tiny simulated street.
 lightloc_add_test(lightloc_scene_training_tests
-  SOURCES row_store_test.cpp scene_training_test.cpp scene_training_phases_test.cpp ../data/sim/sim_test_scene.cpp
+  SOURCES row_store_test.cpp scene_training_test.cpp scene_training_phases_test.cpp ../sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim
   GPU)
 # A model that localizes: the scene memory trained on a small simulated street (<= 120 s).
 lightloc_add_test(lightloc_scene_memory_tests
-  SOURCES scene_memory_training_test.cpp ../data/sim/sim_test_scene.cpp
+  SOURCES scene_memory_training_test.cpp ../sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim lightloc_localize
   GPU
   SLOW SceneMemoryTrainingTest.LocalizesThreeTimesBetterThanTheClassCentreAndFailsWithoutDescriptors)
 # Pre-training and SCR split over an MPI job against one process (labels gpu and mpi): under
 # mpirun -np 2 every test, under -np 3 the bit-identical ones.
 lightloc_add_mpi_test(lightloc_training_mpi_tests
-  SOURCES training_mpi_test.cpp synthetic_backbone_scene.cpp ../data/sim/sim_test_scene.cpp
+  SOURCES training_mpi_test.cpp synthetic_backbone_scene.cpp ../sim/sim_test_scene.cpp
   LIBS lightloc_train lightloc_sim
   RANKS 2 3
   FILTER_3 *Deterministic*:*Resume*)

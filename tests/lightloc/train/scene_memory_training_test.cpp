@@ -9,12 +9,12 @@
 #include "lightloc/localize/metrics.h"
 #include "lightloc/train/scene_training.h"
 
-#include "lightloc/data/sim/dataset_writer.h"
-#include "lightloc/data/sim/simulation.h"
-#include "tests/lightloc/data/sim/sim_test_scene.h"
+#include "lightloc/sim/dataset_writer.h"
+#include "lightloc/sim/simulation.h"
+#include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 
 #include <gtest/gtest.h>
 

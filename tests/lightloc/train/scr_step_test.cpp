@@ -5,7 +5,7 @@
 #include "lightloc/train/scr_step.h"
 
 #include "ops/l1_loss.h"
-#include "ops/module.h"
+#include "ops/nn/module.h"
 #include "base/error.h"
 #include "tests/support/gpu_test.h"
 

@@ -4,7 +4,7 @@
 // reads the converted files and our heads must reproduce PyTorch's outputs on the same inputs.
 #include "lightloc/model/lightloc_model.h"
 
-#include "ops/tensor_file.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

@@ -1,8 +1,8 @@
 // `lightloc simulate`: simulates LiDAR drives through a procedural street along real routes and
 // writes a KITTI-layout dataset with its manifest (see docs/simulator.md).
-#include "lightloc/data/sim/dataset_writer.h"
-#include "lightloc/data/sim/scene_config.h"
-#include "lightloc/data/sim/simulation.h"
+#include "lightloc/sim/dataset_writer.h"
+#include "lightloc/sim/scene_config.h"
+#include "lightloc/sim/simulation.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 
