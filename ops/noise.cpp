@@ -45,9 +45,13 @@ void addGaussianNoise(rt::Stream& stream, const Tensor& in, Tensor& out, const N
   const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    NoiseParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
-                       static_cast<uint32_t>(out.cols()), static_cast<uint32_t>(options.first_row + r0),
-                       static_cast<uint32_t>(options.noisy_cols), options.sigma, options.random.stream,
+    NoiseParams params{static_cast<uint32_t>(n * out.stride() / 4),
+                       static_cast<uint32_t>(out.stride() / 4),
+                       static_cast<uint32_t>(out.cols()),
+                       static_cast<uint32_t>(options.first_row + r0),
+                       static_cast<uint32_t>(options.noisy_cols),
+                       options.sigma,
+                       options.random.stream,
                        static_cast<uint32_t>(PhiloxPurpose::Noise)};
     stream.dispatchLinear(pipe, {in.rowView(r0, n), options.random.key->view(), out.rowView(r0, n)}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, "gaussian_noise");
@@ -67,9 +71,9 @@ std::vector<float> gaussianNoiseReference(const std::vector<float>& in, uint64_t
   std::vector<float> out(in);
   for (uint64_t r = 0; r < rows; ++r) {
     for (uint64_t c = 0; c < std::min(options.noisy_cols, cols); ++c) {
-      out[r * cols + c] = static_cast<float>(double(in[r * cols + c]) +
-                                             double(options.sigma) *
-                                                 gaussianNoiseDraw(key, options.random.stream, options.first_row + r, c));
+      out[r * cols + c] = static_cast<float>(
+          double(in[r * cols + c]) +
+          double(options.sigma) * gaussianNoiseDraw(key, options.random.stream, options.first_row + r, c));
     }
   }
   return out;

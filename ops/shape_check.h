@@ -1,8 +1,8 @@
 // Shape checks shared by the operator launchers; errors name the operator and the tensors.
 #pragma once
 
-#include "ops/tensor/tensor.h"
 #include "base/error.h"
+#include "ops/tensor/tensor.h"
 
 #include <string>
 

@@ -1,13 +1,13 @@
 // The LightLoc model container: configuration, one-file save/load, and the inference heads.
 #include "lightloc/model/lightloc_model.h"
 
+#include "base/error.h"
 #include "lightloc/model/model_file_checks.h"
 #include "ops/concat.h"
 #include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l2norm.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

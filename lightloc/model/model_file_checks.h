@@ -3,9 +3,9 @@
 // not know (a typo that would silently fall back to a default).
 #pragma once
 
+#include "base/error.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 
 #include <nlohmann/json.hpp>
 

@@ -60,8 +60,9 @@ Communicator& processCommunicator() {
 #ifdef LIGHTLOC_HAVE_MPI
       slot = makeMpiCommunicator();
 #else
-      throw InputError("started by mpirun, but this lightloc was built without MPI: install libopenmpi-dev "
-                       "(scripts/install-deps.sh does) and rebuild, or run without mpirun");
+      throw InputError(
+          "started by mpirun, but this lightloc was built without MPI: install libopenmpi-dev "
+          "(scripts/install-deps.sh does) and rebuild, or run without mpirun");
 #endif
     } else {
       slot = makeLocalCommunicator();

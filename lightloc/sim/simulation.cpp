@@ -2,9 +2,9 @@
 // sensor range beyond it on both ends so that scans near the ends still see a full street.
 #include "lightloc/sim/simulation.h"
 
-#include "lightloc/sim/route_check.h"
-#include "lightloc/data/warnings.h"
 #include "base/error.h"
+#include "lightloc/data/warnings.h"
+#include "lightloc/sim/route_check.h"
 
 #include <cmath>
 #include <cstdio>

@@ -2,12 +2,12 @@
 // CRC-checked, written to a temporary name and renamed) holding the encoder ("encoder.*"), the
 // heads ("heads.<scene>.*"), the AdamW moments ("adamw.m.<i>", "adamw.v.<i>") and metadata
 // {"kind": "lightloc-backbone-checkpoint", "version", "config", "scenes", "steps_done", "history"}.
+#include "base/error.h"
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/backbone_trainer.h"
 #include "lightloc/train/data_fingerprint.h"
 #include "ops/nn/module.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 
 #include <string>
 

@@ -2,9 +2,9 @@
 // exchange between ranks, the update; and the frame read-ahead that feeds it.
 #include "lightloc/train/backbone_trainer.h"
 
+#include "base/error.h"
 #include "lightloc/parallel/ordered_sum.h"
 #include "lightloc/parallel/work_share.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>
@@ -55,7 +55,7 @@ void BackboneTrainer::startPrefetch(uint64_t global_step, uint64_t unit) {
 }
 
 std::pair<std::pair<size_t, size_t>, data::PointCloud> BackboneTrainer::takeFrame(size_t scene, uint64_t global_step,
-                                                                                 uint32_t slot) {
+                                                                                  uint32_t slot) {
   const uint64_t per_step = scenes_.size() * config_.frames_per_step;
   const uint64_t unit = scene * config_.frames_per_step + slot, key = global_step * per_step + unit;
   const parallel::Share share = parallel::shareOf(per_step, comm_->rank(), comm_->size());

@@ -2,13 +2,13 @@
 // gradients accumulated into the shared encoder, and the single clipped AdamW update.
 #include "lightloc/train/backbone_trainer.h"
 
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "ops/elementwise.h"
 #include "ops/gather.h"
 #include "ops/l1_loss.h"
 #include "ops/nn/module.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>
@@ -102,14 +102,16 @@ nlohmann::json BackboneEpochLog::toJson() const {
   nlohmann::json j = {{"epoch", epoch}, {"scene_losses", scene_losses}, {"seconds", seconds}, {"frames", frames}};
   if (ranks > 1) {
     j["ranks"] = ranks;
-    j["step_parts_seconds"] = {{"compute", compute_seconds}, {"staging", staging_seconds}, {"exchange", reduce_seconds},
+    j["step_parts_seconds"] = {{"compute", compute_seconds},
+                               {"staging", staging_seconds},
+                               {"exchange", reduce_seconds},
                                {"update", seconds - compute_seconds - staging_seconds - reduce_seconds}};
   }
   return j;
 }
 
-BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes,
-                                 const BackboneConfig& config, const BackboneParallel& parallel)
+BackboneTrainer::BackboneTrainer(rt::Context& context, std::vector<BackboneScene> scenes, const BackboneConfig& config,
+                                 const BackboneParallel& parallel)
     : context_(context), scenes_(std::move(scenes)), config_(config), parallel_(parallel) {
   if (parallel_.comm) {
     comm_ = parallel_.comm;
@@ -187,7 +189,8 @@ std::vector<size_t> BackboneTrainer::drawFrames(size_t scene, uint64_t global_st
   const uint64_t k = global_step % steps_per_epoch_;
   const std::vector<size_t> order = epochOrder(scene, global_step / steps_per_epoch_);
   std::vector<size_t> frames;
-  for (uint64_t j = 0; j < config_.frames_per_step; ++j) frames.push_back(order[(k * config_.frames_per_step + j) % order.size()]);
+  for (uint64_t j = 0; j < config_.frames_per_step; ++j)
+    frames.push_back(order[(k * config_.frames_per_step + j) % order.size()]);
   return frames;
 }
 
@@ -196,7 +199,8 @@ double BackboneTrainer::accumulateScene(size_t scene, uint64_t global_step, bool
 }
 
 std::pair<double, uint64_t> BackboneTrainer::runBatch(size_t scene, uint64_t global_step, uint32_t first, uint32_t end,
-                                                      bool accumulate, const std::function<double(uint64_t)>& row_scale) {
+                                                      bool accumulate,
+                                                      const std::function<double(uint64_t)>& row_scale) {
   const BackboneScene& sc = scenes_.at(scene);
   // One augmentation stream per (step, scene), drawn in slot order: a rank starting at a later
   // slot replays the draws before it, so every slot gets the draw one process would give it.

@@ -105,7 +105,7 @@ struct BackboneStepReport {
   // gradient download and upload, and the exchanges (count allreduces, gradient allreduce or
   // ordered fold, waiting for slower ranks included). The update is the rest.
   double compute_seconds = 0.0, staging_seconds = 0.0, reduce_seconds = 0.0;
-  uint64_t local_frames = 0;      // frames this rank trained on
+  uint64_t local_frames = 0;  // frames this rank trained on
 };
 
 // One finished epoch (kept in checkpoints, written to the JSON log).

@@ -2,16 +2,16 @@
 #include "lightloc/train/scene_training.h"
 
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/data_fingerprint.h"
-#include "lightloc/train/scene_map_training.h"
 #include "lightloc/train/fine_classification.h"
 #include "lightloc/train/gradient_staging.h"
 #include "lightloc/train/kmeans.h"
-#include "lightloc/train/scene_training_phases.h"
 #include "lightloc/train/rsd.h"
+#include "lightloc/train/scene_map_training.h"
+#include "lightloc/train/scene_training_phases.h"
 #include "lightloc/train/training_checkpoint.h"
-#include "base/error.h"
 
 #include <chrono>
 #include <cmath>
@@ -96,15 +96,11 @@ bool runScrEpochs(ScrTrainer& scr, uint32_t epochs, EpochLoop& loop,
       if (loop.events.progress) loop.events.progress("scr", std::min(done, total), total, loss);
     });
     if (!r.rsd_message.empty()) say(r.rsd_message);
-    nlohmann::json line = {{"epoch", e},
-                                 {"loss", r.loss},
-                                 {"frames", r.frames},
-                                 {"steps", r.steps},
-                                 {"rows", r.rows},
-                                 {"lr", r.lr_end},
-                                 {"seconds", r.seconds},
-                                 {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
-                                 {"rsd", r.rsd_message}};
+    nlohmann::json line = {{"epoch", e},           {"loss", r.loss},
+                           {"frames", r.frames},   {"steps", r.steps},
+                           {"rows", r.rows},       {"lr", r.lr_end},
+                           {"seconds", r.seconds}, {"rows_per_second", r.rows / std::max(1e-9, r.seconds)},
+                           {"rsd", r.rsd_message}};
     if (r.staging_seconds > 0.0 || r.reduce_seconds > 0.0) {  // split over ranks: rank 0's share of the time
       line["staging_seconds"] = r.staging_seconds;
       line["exchange_seconds"] = r.reduce_seconds;

@@ -1,10 +1,10 @@
 // The classification head's training loop over the SCG feature buffer.
 #include "lightloc/train/scg_trainer.h"
 
+#include "base/error.h"
 #include "ops/cross_entropy.h"
 #include "ops/nn/module.h"
 #include "ops/philox.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>

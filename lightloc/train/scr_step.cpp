@@ -1,10 +1,10 @@
 // The fused regression-head training step on the ops/ operators and the module layer.
 #include "lightloc/train/scr_step.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/l1_loss.h"
 #include "ops/nn/module.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <string>

@@ -1,6 +1,7 @@
 // The regression head's training loop over the descriptor cache, with RSD.
 #include "lightloc/train/scr_trainer.h"
 
+#include "base/error.h"
 #include "ops/concat.h"
 #include "ops/gather.h"
 #include "ops/l2norm.h"
@@ -8,7 +9,6 @@
 #include "ops/noise.h"
 #include "ops/philox.h"
 #include "ops/segment_median.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <chrono>
@@ -27,8 +27,12 @@ constexpr uint32_t kNoiseStream = 7;
 
 ScrTrainer::ScrTrainer(rt::Context& context, model::LightLocModel& model, const TrainingFeatures& features,
                        std::vector<int32_t> frame_labels, const ScrConfig& config, const ScrParallel& parallel)
-    : context_(context), model_(model), features_(features), config_(config),
-      deterministic_reduce_(parallel.deterministic_reduce), unit_frames_(parallel.unit_frames) {
+    : context_(context),
+      model_(model),
+      features_(features),
+      config_(config),
+      deterministic_reduce_(parallel.deterministic_reduce),
+      unit_frames_(parallel.unit_frames) {
   if (unit_frames_ == 0) throw InputError("SCR: unit_frames must be positive");
   if (parallel.comm) {
     comm_ = parallel.comm;
@@ -94,7 +98,8 @@ ScrTrainer::Batch ScrTrainer::drawBatch(uint64_t step, const std::vector<uint32_
        i < std::min<uint64_t>(frames.size(), (step + 1) * config_.frames_per_step); ++i) {
     const std::vector<uint32_t>& options = features_.frame_cached.at(frames[i]);
     if (options.empty()) continue;
-    batch.entries.push_back(&features_.cached[options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)]]);
+    batch.entries.push_back(
+        &features_.cached[options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)]]);
   }
   std::stable_sort(batch.entries.begin(), batch.entries.end(), [&](const CachedFrame* a, const CachedFrame* b) {
     return features_.descriptors->chunkOf(a->first_row) < features_.descriptors->chunkOf(b->first_row);
@@ -105,7 +110,8 @@ ScrTrainer::Batch ScrTrainer::drawBatch(uint64_t step, const std::vector<uint32_
     std::iota(local.begin(), local.end(), 0u);
     if (e->rows >= v) {
       // Without replacement: a partial shuffle of the frame's cached voxels.
-      for (uint32_t i = 0; i < v; ++i) std::swap(local[i], local[std::uniform_int_distribution<uint32_t>(i, e->rows - 1)(rng)]);
+      for (uint32_t i = 0; i < v; ++i)
+        std::swap(local[i], local[std::uniform_int_distribution<uint32_t>(i, e->rows - 1)(rng)]);
       local.resize(v);
     } else {
       // Fewer cached voxels than samples: draw with replacement so every frame weighs the same.
@@ -124,7 +130,8 @@ ScrTrainer::Batch ScrTrainer::drawBatch(uint64_t step, const std::vector<uint32_
 
 void ScrTrainer::recordEntries(rt::Stream& stream, const Batch& batch, size_t first, size_t end, float gradient_scale) {
   const uint64_t k = model_.classes(), c = features_.descriptors->cols();
-  const uint64_t row0 = static_cast<uint64_t>(batch.offsets[first]), row_end = static_cast<uint64_t>(batch.offsets[end]);
+  const uint64_t row0 = static_cast<uint64_t>(batch.offsets[first]),
+                 row_end = static_cast<uint64_t>(batch.offsets[end]);
   const uint64_t n = row_end - row0;
   ops::ensureShape(context_, desc_, "scr.batch_descriptors", n, c);
   ops::ensureShape(context_, target_, "scr.batch_targets", n, 3);
@@ -135,7 +142,8 @@ void ScrTrainer::recordEntries(rt::Stream& stream, const Batch& batch, size_t fi
   const RowGather plan = features_.descriptors->plan(rows);
   features_.descriptors->gather(stream, plan, desc_);
   features_.targets->gather(stream, plan, target_);
-  const ops::GatherIndex class_index = ops::GatherIndex::build(context_, "scr.row_class", row_class, class_features_.rows());
+  const ops::GatherIndex class_index =
+      ops::GatherIndex::build(context_, "scr.row_class", row_class, class_features_.rows());
   model::regressorInput(stream, class_features_, class_index, desc_, row_class_, input_);
   ops::setPhiloxKey(noise_key_, static_cast<uint32_t>(config_.seed + 24601), static_cast<uint32_t>(step_->stepsDone()));
   ops::NoiseOptions noise;

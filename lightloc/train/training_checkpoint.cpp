@@ -1,11 +1,11 @@
 // Training checkpoints on the tensor file format.
 #include "lightloc/train/training_checkpoint.h"
 
+#include "base/error.h"
 #include "lightloc/model/model_file_checks.h"
 #include "lightloc/train/data_fingerprint.h"
 #include "ops/nn/module.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 
 namespace lightloc::train {
 

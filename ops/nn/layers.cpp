@@ -2,11 +2,11 @@
 // activation, elementwise).
 #include "ops/nn/layers.h"
 
+#include "base/error.h"
 #include "ops/activation.h"
 #include "ops/dropout.h"
 #include "ops/elementwise.h"
 #include "ops/nn/linear.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <vector>

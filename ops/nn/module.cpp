@@ -1,9 +1,9 @@
 // Sequential composition, parameter bookkeeping and save/load of a module's named tensors.
 #include "ops/nn/module.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <set>

@@ -2,8 +2,8 @@
 // determinism; the residual gradient accumulation.
 #include "ops/activation.h"
 
-#include "ops/tensor/tensor.h"
 #include "base/error.h"
+#include "ops/tensor/tensor.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -3,9 +3,9 @@
 // dispatch count, a tensor needing > 65,535 workgroups, and bad configurations.
 #include "ops/adamw.h"
 
+#include "base/error.h"
 #include "ops/grad_clip.h"
 #include "ops/nn/schedule.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -3,10 +3,10 @@
 // statistics over 65,536 rows, folding into a Linear, large grids, errors.
 #include "ops/batchnorm.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/nn/linear.h"
 #include "ops/tensor/tensor.h"
-#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -2,10 +2,10 @@
 // reproducibility per key, keep rate, backward mask, large grids, bad probabilities.
 #include "ops/dropout.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/philox.h"
 #include "ops/tensor/tensor.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cstring>

@@ -2,9 +2,9 @@
 // 65,535 workgroups, determinism and shape errors.
 #include "ops/film.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/tensor/tensor.h"
-#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -2,8 +2,8 @@
 // finite differences, determinism, large grids, bad indices.
 #include "ops/gather.h"
 
-#include "ops/tensor/tensor.h"
 #include "base/error.h"
+#include "ops/tensor/tensor.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -3,8 +3,8 @@
 // Each against the double-precision reference, on awkward shapes, through every TN path.
 #include "ops/gemm.h"
 
-#include "ops/tensor/tensor.h"
 #include "base/error.h"
+#include "ops/tensor/tensor.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -2,10 +2,10 @@
 // chunking, more than 65,535 workgroups along one axis, determinism.
 #include "ops/gemm.h"
 
+#include "base/error.h"
 #include "ops/tensor/tensor.h"
 #include "runtime/env.h"
 #include "runtime/transfer.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

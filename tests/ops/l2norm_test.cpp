@@ -2,8 +2,8 @@
 // against finite differences, the eps clamp for zero rows, large grids, determinism.
 #include "ops/l2norm.h"
 
-#include "ops/tensor/tensor.h"
 #include "base/error.h"
+#include "ops/tensor/tensor.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

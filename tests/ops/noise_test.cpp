@@ -2,10 +2,10 @@
 // reproducibility per key, large grids, bad options.
 #include "ops/noise.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/philox.h"
 #include "ops/tensor/tensor.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

@@ -2,15 +2,15 @@
 // cache, the profiler and the reflection check of launcher/shader interfaces.
 #include "runtime/context.h"
 
+#include "base/error.h"
 #include "ops/elementwise.h"
 #include "ops/gemm.h"
 #include "ops/tensor/tensor.h"
 #include "runtime/device_info.h"
-#include "base/error.h"
-#include "runtime/pipeline.h"
-#include "runtime/stream.h"
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
+#include "runtime/pipeline.h"
+#include "runtime/stream.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/host_device.h"
 #include "tests/support/test_paths.h"

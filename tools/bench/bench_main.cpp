@@ -3,9 +3,9 @@
 #include "base/error.h"
 #include "tools/bench/exchange_bench.h"
 #include "tools/bench/gemm_bench.h"
-#include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/heads_bench.h"
 #include "tools/bench/inference_bench.h"
+#include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/training_bench.h"
 
 #include <CLI/CLI.hpp>
@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
 
   lightloc::bench::ExchangeBenchOptions exchange;
   auto* exchange_cmd = app.add_subcommand(
-      "exchange", "data-parallel gradient exchange per step (run under mpirun -np N): staging, allreduce, ordered chain");
+      "exchange",
+      "data-parallel gradient exchange per step (run under mpirun -np N): staging, allreduce, ordered chain");
   exchange_cmd->add_flag("--half-width", exchange.half_width, "the demo encoder's widths");
   exchange_cmd->add_option("--heads", exchange.heads, "pre-training scenes (one head each)")->capture_default_str();
   exchange_cmd->add_option("--rounds", exchange.rounds, "timed rounds after a warm-up")->capture_default_str();

@@ -88,10 +88,10 @@ int runExchangeBench(const ExchangeBenchOptions& options) {
   std::printf("gradient exchange per step: %zu parameters (%s encoder + %u head(s)), %.1f MB, %d rank(s), %s on %s\n",
               n, options.half_width ? "demo-width" : "full-width", options.heads, mb, N, comm.transport().c_str(),
               context->description().name.c_str());
-  std::printf("  staging   download %8.2f ms (%6.2f GB/s)   upload %8.2f ms (%6.2f GB/s)\n", download,
-              mb / download, upload, mb / upload);
-  std::printf("  allreduce %8.2f ms (bus %6.2f GB/s)   ordered chain %8.2f ms (%.2fx the allreduce)\n", allreduce,
-              bus, chain, chain / std::max(allreduce, 1e-9));
+  std::printf("  staging   download %8.2f ms (%6.2f GB/s)   upload %8.2f ms (%6.2f GB/s)\n", download, mb / download,
+              upload, mb / upload);
+  std::printf("  allreduce %8.2f ms (bus %6.2f GB/s)   ordered chain %8.2f ms (%.2fx the allreduce)\n", allreduce, bus,
+              chain, chain / std::max(allreduce, 1e-9));
   std::printf("  peer: memcpy of the same bytes %8.2f ms (%6.2f GB/s); allreduce / memcpy = %.1fx\n", memcpy_ms,
               mb / memcpy_ms, allreduce / std::max(memcpy_ms, 1e-9));
   return 0;

@@ -19,9 +19,9 @@ RankJob openRankJob(const char* command) {
   }
   job.context = rt::Context::create(options);
   if (job.comm->size() > 1) {
-    std::fprintf(stderr, "%s: rank %d of %d (local %d of %d) on %s; %s\n", command, job.comm->rank(),
-                 job.comm->size(), job.comm->localRank(), job.comm->localSize(),
-                 job.context->description().name.c_str(), job.comm->transport().c_str());
+    std::fprintf(stderr, "%s: rank %d of %d (local %d of %d) on %s; %s\n", command, job.comm->rank(), job.comm->size(),
+                 job.comm->localRank(), job.comm->localSize(), job.context->description().name.c_str(),
+                 job.comm->transport().c_str());
   }
   return job;
 }

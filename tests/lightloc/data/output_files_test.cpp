@@ -4,8 +4,8 @@
 #include "lightloc/data/output_files.h"
 
 #include "base/atomic_file.h"
-#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
 

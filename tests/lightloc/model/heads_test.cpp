@@ -4,10 +4,10 @@
 #include "lightloc/model/classifier_head.h"
 #include "lightloc/model/regressor_head.h"
 
+#include "base/error.h"
 #include "ops/batchnorm.h"
 #include "ops/nn/linear.h"
 #include "ops/philox.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

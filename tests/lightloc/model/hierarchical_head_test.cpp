@@ -4,8 +4,8 @@
 #include "lightloc/model/hierarchical_head.h"
 #include "lightloc/model/lightloc_model.h"
 
-#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

@@ -2,8 +2,8 @@
 // and refused files (truncated, corrupt, another kind, bad metadata).
 #include "lightloc/model/lightloc_model.h"
 
-#include "ops/tensor/tensor_file.h"
 #include "base/error.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

@@ -1,7 +1,7 @@
 // Scene JSON and route files: bad input is an InputError naming the file and the field.
 #include "lightloc/sim/scene_config.h"
-#include "lightloc/sim/simulation.h"
 #include "base/error.h"
+#include "lightloc/sim/simulation.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 

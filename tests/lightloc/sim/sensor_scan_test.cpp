@@ -1,7 +1,7 @@
 // Sensor models and single scans: beam tables, determinism, and physically plausible returns.
+#include "base/error.h"
 #include "lightloc/sim/sensor_model.h"
 #include "lightloc/sim/simulation.h"
-#include "base/error.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 

@@ -1,7 +1,7 @@
 // What a survey says about its drives: an implausible up axis is named with its fix, a drive
 // covering little of the stretch is warned about, a test drive of a few frames is refused.
-#include "lightloc/sim/simulation.h"
 #include "base/error.h"
+#include "lightloc/sim/simulation.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/test_paths.h"
 

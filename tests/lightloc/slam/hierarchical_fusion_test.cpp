@@ -2,13 +2,14 @@
 // level-2 head is trained on the first half of the training drive; its confidence c = p1 * p2 is
 // high on the trained half and low on the untrained half, and fusing its fine centres with
 // artificially drifting odometry (Kalman filter, Eq. 3-5, through localize::fuseSequence) removes
-// most drift. The scans are the training drive's (the tiny random-encoder model does not yet generalise to the test drive 0.8 m
-// beside it: measured fused error there is worse than the odometry's).
-#include "lightloc/sim/dataset_writer.h"
-#include "lightloc/sim/simulation.h"
+// most drift. The scans are the training drive's (the tiny random-encoder model does not yet
+// generalise to the test drive 0.8 m beside it: measured fused error there is worse than the
+// odometry's).
 #include "lightloc/localize/localizer.h"
 #include "lightloc/localize/sequence_fusion.h"
 #include "lightloc/model/lightloc_model.h"
+#include "lightloc/sim/dataset_writer.h"
+#include "lightloc/sim/simulation.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
 #include "lightloc/train/scene_training.h"

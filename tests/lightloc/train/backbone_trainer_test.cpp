@@ -3,11 +3,11 @@
 // gradients, a resumed run is bit-identical to an uninterrupted one, and bad checkpoints are refused.
 #include "lightloc/train/backbone_trainer.h"
 
-#include "lightloc/model/lightloc_model.h"
 #include "base/error.h"
+#include "lightloc/model/lightloc_model.h"
+#include "tests/lightloc/train/synthetic_backbone_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
-#include "tests/lightloc/train/synthetic_backbone_scene.h"
 
 #include <Eigen/Geometry>
 

@@ -11,10 +11,10 @@
 
 #include "lightloc/sim/dataset_writer.h"
 #include "lightloc/sim/simulation.h"
+#include "ops/tensor/tensor_file.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
-#include "ops/tensor/tensor_file.h"
 
 #include <gtest/gtest.h>
 

@@ -3,9 +3,9 @@
 // memory built from it, on a tiny simulated street and on hand-made positions.
 #include "lightloc/train/scene_training_phases.h"
 
+#include "base/error.h"
 #include "lightloc/sim/dataset_writer.h"
 #include "lightloc/sim/simulation.h"
-#include "base/error.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

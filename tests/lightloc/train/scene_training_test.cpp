@@ -3,11 +3,11 @@
 // from its checkpoint to bit-identical weights, and a corrupt checkpoint is refused.
 #include "lightloc/train/scene_training.h"
 
-#include "lightloc/sim/dataset_writer.h"
+#include "base/error.h"
 #include "lightloc/data/warnings.h"
+#include "lightloc/sim/dataset_writer.h"
 #include "lightloc/sim/simulation.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 #include "tests/lightloc/sim/sim_test_scene.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

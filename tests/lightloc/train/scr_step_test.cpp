@@ -4,9 +4,9 @@
 // task lowers its L1 loss below 30 % of the initial value (fails when any part of the step is wrong).
 #include "lightloc/train/scr_step.h"
 
+#include "base/error.h"
 #include "ops/l1_loss.h"
 #include "ops/nn/module.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 
 #include <cmath>

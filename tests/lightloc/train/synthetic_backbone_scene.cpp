@@ -40,9 +40,9 @@ BackboneScene syntheticScene(const std::string& name, uint64_t seed, size_t fram
   for (size_t i = 0; i < frames; ++i) {
     data::FrameInfo f;
     f.timestamp = double(i);
-    f.sensor_to_world = Eigen::Translation3d(-8.0 + 16.0 * double(i) / double(frames - 1), 0.3 * std::sin(double(i)),
-                                             1.8) *
-                        Eigen::AngleAxisd(0.05 * double(i), Eigen::Vector3d::UnitZ());
+    f.sensor_to_world =
+        Eigen::Translation3d(-8.0 + 16.0 * double(i) / double(frames - 1), 0.3 * std::sin(double(i)), 1.8) *
+        Eigen::AngleAxisd(0.05 * double(i), Eigen::Vector3d::UnitZ());
     f.file = name + "/" + std::to_string(i) + ".bin";
     infos.push_back(f);
   }

@@ -13,7 +13,6 @@
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
-
 #include <cmath>
 #include <cstring>
 
@@ -104,7 +103,8 @@ TEST_F(TrainingMpiTest, PlainAllreduceMatchesOneProcessWithinTheFp32Bound) {
     double lr_sum = 0.0;
     for (size_t i = 0; i < alone_steps.size(); ++i) {
       lr_sum += alone_steps[i].lr;
-      EXPECT_NEAR(shared_steps[i].grad_norm, alone_steps[i].grad_norm, (i == 0 ? 1e-5 : 1e-2) * alone_steps[i].grad_norm)
+      EXPECT_NEAR(shared_steps[i].grad_norm, alone_steps[i].grad_norm,
+                  (i == 0 ? 1e-5 : 1e-2) * alone_steps[i].grad_norm)
           << "step " << i;
       for (size_t s = 0; s < 3; ++s) {
         const double a = alone_steps[i].scene_losses[s], b = shared_steps[i].scene_losses[s];

@@ -2,10 +2,10 @@
 // backward against finite differences (away from ReLU kinks), accumulation options, determinism.
 #include "ops/nn/linear.h"
 
+#include "base/error.h"
 #include "ops/activation.h"
 #include "ops/gemm.h"
 #include "ops/tensor/tensor.h"
-#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 

@@ -3,11 +3,11 @@
 // gradient accumulation and zeroGrad; PyTorch's default Linear init bounds.
 #include "ops/nn/module.h"
 
+#include "base/error.h"
 #include "ops/nn/layers.h"
 #include "ops/nn/linear.h"
 #include "ops/philox.h"
 #include "ops/tensor/tensor_file.h"
-#include "base/error.h"
 #include "tests/support/finite_difference.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"

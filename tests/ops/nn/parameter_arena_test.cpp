@@ -4,11 +4,11 @@
 // save/load still round-trips, and what cannot be packed safely is refused.
 #include "ops/nn/parameter_arena.h"
 
+#include "base/error.h"
 #include "ops/adamw.h"
 #include "ops/grad_clip.h"
 #include "ops/nn/layers.h"
 #include "ops/nn/module.h"
-#include "base/error.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 

@@ -3,11 +3,11 @@
 // the encoder file that scene training starts from. Checkpoints every epoch next to the output
 // (<out>.checkpoint) and resumes from it with --resume; the per-epoch losses go to <out stem>.log.json.
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/backbone_trainer.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 #include "tools/lightloc/rank_job.h"
@@ -139,12 +139,14 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
                  trainer.scene(s).name.c_str(), trainer.scene(s).skipped.size(), trainer.scene(s).frames());
   }
   if (job.root) {
-    std::fprintf(stderr, "train-backbone: encoder %llu parameters, %zu heads, %llu steps/epoch x %u epochs, %u frames "
+    std::fprintf(stderr,
+                 "train-backbone: encoder %llu parameters, %zu heads, %llu steps/epoch x %u epochs, %u frames "
                  "per scene and step%s\n",
                  static_cast<unsigned long long>(trainer.encoder().parameterCount()), trainer.scenes(),
                  static_cast<unsigned long long>(trainer.stepsPerEpoch()), config.epochs, config.frames_per_step,
                  job.comm->size() > 1 ? (", split over " + std::to_string(job.comm->size()) + " ranks" +
-                                         (args.deterministic_reduce ? " (deterministic reduction)" : "")).c_str()
+                                         (args.deterministic_reduce ? " (deterministic reduction)" : ""))
+                                            .c_str()
                                       : "");
   }
   double previous_seconds = 0.0;
@@ -152,7 +154,8 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
     trainer.loadCheckpoint(checkpoint);
     for (const train::BackboneEpochLog& e : trainer.history()) previous_seconds += e.seconds;
     if (job.root) {
-      std::fprintf(stderr, "train-backbone: resumed from %s after epoch %u\n", checkpoint.c_str(), trainer.epochsDone());
+      std::fprintf(stderr, "train-backbone: resumed from %s after epoch %u\n", checkpoint.c_str(),
+                   trainer.epochsDone());
     }
   }
 
@@ -231,7 +234,8 @@ std::function<int()> setupTrainBackbone(CLI::App& app) {
                "bit-identical weights (slower; docs/scale-out.md)");
   app.add_option("--prefetch-frames", args->prefetch_frames,
                  "Frames read ahead from disk (memory: this many frames plus one batch)")
-      ->capture_default_str()->check(CLI::Range(1, 4096));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
   return [args] { return runTrainBackbone(*args); };
 }
 

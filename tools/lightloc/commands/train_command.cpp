@@ -1,10 +1,10 @@
 // `lightloc train`: trains LightLoc's heads for one scene (SCG then SCR with RSD) on a frozen,
 // scene-agnostic encoder and writes the model file (see docs/training.md).
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/train/scene_training.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 #include "tools/lightloc/rank_job.h"
