@@ -3,6 +3,7 @@
 // The subgroup family (shaders/gemm.comp) is here; the tiled family is ops/gemm_tiled.cpp.
 #include "ops/gemm.h"
 
+#include "ops/gemm_bindings.h"
 #include "ops/gemm_tiled.h"
 #include "ops/shape_check.h"
 #include "ops/transpose.h"
@@ -165,19 +166,13 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
     return;
   }
 
-  uint64_t limit_storage = ctx.limits().max_storage_buffer_range;
-  uint64_t limit_texel = ctx.limits().max_texel_buffer_elements * 16;
-  if (options.max_binding_bytes) {
-    limit_storage = std::min(limit_storage, options.max_binding_bytes);
-    limit_texel = std::min(limit_texel, options.max_binding_bytes);
-  }
+  const GemmBindingLimits limits = gemmBindingLimits(ctx, options.max_binding_bytes);
+  const uint64_t limit_storage = limits.storage;
   if (t == Transpose::TN && useTransposedTn(ctx, options, d, limit_storage)) {
     gemmTnByTranspose(stream, a, b, c, e, options, d, limit_storage);
     return;
   }
-  if (e.a_sums && e.a_sums->bytes() > limit_storage) {
-    throw DeviceError("gemm: a_sums '" + e.a_sums->name() + "' exceeds the device's storage-binding limit");
-  }
+  checkGemmASums(e, limits);
 
   using K = rt::BindingKind;
   // Specialised per epilogue (shaders/gemm.comp): parts C spans, mask, a_sums.
@@ -214,17 +209,8 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
       throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
                   " is longer than one dispatch can loop over (" + std::to_string(4 * kMaxLoopIterations) + ")");
     }
-    if (b.bytes() > limit_texel) {
-      throw DeviceError("gemm: operand B '" + b.name() + "' exceeds the device's texel-binding limit");
-    }
-    const auto rowsWithin = [](uint64_t limit, const Tensor& t) {
-      return std::max<uint64_t>(limit / std::max<uint64_t>(t.stride() * 4, 16), 1);
-    };
-    uint64_t rows_per_c = rowsWithin(limit_storage, c);
-    if (rows_per_c >= tiles.rows) rows_per_c = rows_per_c / tiles.rows * tiles.rows;
-    uint64_t step = std::min(rowsWithin(limit_texel, a), kOutputBindings * rows_per_c);
-    if (e.mask) step = std::min(step, rowsWithin(limit_texel, *e.mask));
-    if (step >= tiles.rows) step = step / tiles.rows * tiles.rows;
+    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kOutputBindings, tiles.rows);
+    const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
     for (uint64_t r0 = 0; r0 < d.m; r0 += step) {
       const uint64_t rows = std::min(step, d.m - r0);
       std::vector<rt::BufferView> outputs;
@@ -243,18 +229,12 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   }
 
   // TN: the reduction runs over rows of A and B; chunk K and accumulate the chunks in order.
-  if (c.bytes() > limit_storage) {
-    throw DeviceError("gemm TN: output C '" + c.name() + "' exceeds the device's storage-binding limit");
-  }
-  if (e.mask && e.mask->bytes() > limit_texel) {
-    throw DeviceError("gemm TN: mask '" + e.mask->name() + "' exceeds the device's texel-binding limit");
-  }
-  const uint64_t row_bytes = std::max(a.stride(), b.stride()) * 4;
+  const uint64_t texel_rows = checkGemmTnBindings(a, b, c, e, limits);
   // lavapipe stops any shader loop silently after 65,535 iterations (LP_MAX_TGSI_LOOP_ITERATIONS);
   // the TN kernel runs K / (rows of A per fetch round) iterations, so cap K per dispatch well below.
   const uint64_t rows_per_round = tiles.subgroup / (tiles.rows / 4);
   const uint64_t loop_cap = kMaxLoopIterations * rows_per_round;
-  uint64_t step = std::min(loop_cap, std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1));
+  uint64_t step = std::min(loop_cap, texel_rows);
   const uint64_t tuned_chunk = options.tn_k_chunk ? options.tn_k_chunk : gemmTnChunk(ctx);
   if (tuned_chunk) step = std::min(step, tuned_chunk);
   const uint64_t groups_y = (d.m + tiles.rows - 1) / tiles.rows;

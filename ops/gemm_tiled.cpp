@@ -5,6 +5,7 @@
 #include "ops/gemm_tiled.h"
 
 #include "base/error.h"
+#include "ops/gemm_bindings.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
 
@@ -114,15 +115,9 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   const rt::KernelProfile profile = rt::kernelProfile(ctx);
   const rt::GemmTile tile = options.tile.bm ? options.tile : profile.gemm;
   checkTile(ctx, tile, c);
-  uint64_t limit_storage = ctx.limits().max_storage_buffer_range;
-  uint64_t limit_texel = ctx.limits().max_texel_buffer_elements * 16;
-  if (options.max_binding_bytes) {
-    limit_storage = std::min(limit_storage, options.max_binding_bytes);
-    limit_texel = std::min(limit_texel, options.max_binding_bytes);
-  }
-  if (e.a_sums && e.a_sums->bytes() > limit_storage) {
-    throw DeviceError("gemm: a_sums '" + e.a_sums->name() + "' exceeds the device's storage-binding limit");
-  }
+  const GemmBindingLimits limits = gemmBindingLimits(ctx, options.max_binding_bytes);
+  const uint64_t limit_storage = limits.storage, limit_texel = limits.texel;
+  checkGemmASums(e, limits);
   const uint64_t tiles_n = ceilDiv(n, tile.bn);
 
   using K = rt::BindingKind;
@@ -216,19 +211,10 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   if (t != Transpose::TN) {
     // As ops/gemm.cpp: rows of A and C are independent; C spans up to four bindings, and only
     // operands beyond that (or beyond a texel binding) split M. B is bound whole.
-    if (b.bytes() > limit_texel) {
-      throw DeviceError("gemm: operand B '" + b.name() + "' exceeds the device's texel-binding limit");
-    }
-    const auto rowsWithin = [](uint64_t limit, const Tensor& x) {
-      return std::max<uint64_t>(limit / std::max<uint64_t>(x.stride() * 4, 16), 1);
-    };
     // Chunks start at multiples of kRowAlignment rows, so that every row view is 256-byte aligned;
     // a tile may span two bindings of C (the kernel picks the binding per row).
-    uint64_t rows_per_c = rowsWithin(limit_storage, c);
-    if (rows_per_c >= kRowAlignment) rows_per_c = rows_per_c / kRowAlignment * kRowAlignment;
-    uint64_t step = std::min(rowsWithin(limit_texel, a), kOutputBindings * rows_per_c);
-    if (e.mask) step = std::min(step, rowsWithin(limit_texel, *e.mask));
-    if (step >= kRowAlignment) step = step / kRowAlignment * kRowAlignment;
+    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kOutputBindings, kRowAlignment);
+    const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
     for (uint64_t r0 = 0; r0 < m; r0 += step) {
       const uint64_t rows = std::min(step, m - r0);
       std::vector<rt::BufferView> outputs;
@@ -241,14 +227,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   }
 
   // TN: the reduction runs over rows of A and B; chunks beyond a texel binding accumulate in order.
-  if (c.bytes() > limit_storage) {
-    throw DeviceError("gemm TN: output C '" + c.name() + "' exceeds the device's storage-binding limit");
-  }
-  if (e.mask && e.mask->bytes() > limit_texel) {
-    throw DeviceError("gemm TN: mask '" + e.mask->name() + "' exceeds the device's texel-binding limit");
-  }
-  const uint64_t row_bytes = std::max(a.stride(), b.stride()) * 4;
-  const uint64_t step = std::max<uint64_t>(limit_texel / std::max<uint64_t>(row_bytes, 16), 1);
+  const uint64_t step = checkGemmTnBindings(a, b, c, e, limits);
   if (k > step && e.relu) throw Error("gemm TN: a chunked reduction cannot fuse ReLU; apply it separately");
   if (k == 0) {
     pass(a.view(), b.view(), 0, m, 0, base_flags, {c.view()}, m);

@@ -10,6 +10,7 @@ add_library(lightloc_runtime STATIC
   device_requirements.cpp
   env.cpp
   kernel_profile.cpp
+  lavapipe_width.cpp
   pipeline.cpp
   shader_registry.cpp
   spirv_reflect.cpp

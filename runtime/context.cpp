@@ -5,6 +5,7 @@
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
 #include "runtime/kernel_profile.h"
+#include "runtime/lavapipe_width.h"
 #include "runtime/pipeline.h"
 #include "runtime/vk_check.h"
 
@@ -35,13 +36,6 @@ bool hasLayer(const char* name) {
     if (std::strcmp(l.layerName, name) == 0) return true;
   }
   return false;
-}
-
-// Mesa's lavapipe reads LP_NATIVE_VECTOR_WIDTH when the instance is created; set it only where
-// the user has not (docs/environment.md).
-void applyLavapipeWidth() {
-  const std::string& width = environment().lavapipe_width;
-  if (!width.empty()) setenv("LP_NATIVE_VECTOR_WIDTH", width.c_str(), 0);
 }
 
 }  // namespace

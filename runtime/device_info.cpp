@@ -1,8 +1,9 @@
 // Device description, listing and selection.
 #include "runtime/device_info.h"
 
-#include "runtime/device_requirements.h"
 #include "base/error.h"
+#include "runtime/device_requirements.h"
+#include "runtime/lavapipe_width.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>
@@ -150,6 +151,7 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
 }
 
 std::vector<DeviceDescription> listDevices() {
+  applyLavapipeWidth();  // before the first instance: lavapipe reads it once per process
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "lightloc-devices";
   app.apiVersion = instanceApiVersion();

@@ -1,7 +1,9 @@
 // Exclusive prefix sum of 32-bit counts in three passes (ops/sparse/prefix_sum.cpp); integer
 // sums are exact, so the result is deterministic whatever the schedule:
 //   PASS 1: block_sums[b] = sum of counts in block b (one invocation per block)
-//   PASS 2: one invocation scans block_sums in place and writes the total
+//   PASS 2: one invocation scans block_sums in place and writes the total (at most 32,768 blocks:
+//           lavapipe ends a shader's loops silently after 65,535 iterations in all, so the
+//           launcher scans more blocks than that by scanning the block sums themselves)
 //   PASS 3: out[i] = block_sums[b] + sum of the counts before i within its block
 #version 450
 #extension GL_GOOGLE_include_directive : require

@@ -89,4 +89,18 @@ const Tensor& CoordinateManager::transposed(rt::Stream& stream, const KernelMap&
   return map.nbr_transposed;
 }
 
+const PairList& CoordinateManager::pairList(rt::Stream& stream, const KernelMap& map) {
+  const auto key = std::make_tuple(map.in->id(), map.kernel_size, map.stride);
+  auto it = kernel_maps_.find(key);
+  if (it == kernel_maps_.end() || it->second.get() != &map) {
+    throw Error("CoordinateManager::pairList: the kernel map was not built by this manager");
+  }
+  KernelMap& owned = *it->second;
+  if (!owned.pairs_tried) {
+    owned.pairs = recordPairList(stream, owned.nbr, "kernel map k" + std::to_string(map.kernel_size));
+    owned.pairs_tried = true;
+  }
+  return owned.pairs;
+}
+
 }  // namespace lightloc::ops::sparse

@@ -81,6 +81,9 @@ class CoordinateManager {
   // submits on first use); stride-1 maps need none.
   const Tensor& transposed(rt::Stream& stream, const KernelMap& map);
 
+  // The pair list of a kernel map (ops/sparse/pair_list.h), recorded on `stream` on first use and
+  // cached in `map`; undefined where the map is too large for one (its users keep map order).
+  const PairList& pairList(rt::Stream& stream, const KernelMap& map);
   rt::Context& context() const { return context_; }
   // Number of kernel maps built so far (tests check the cache).
   uint64_t kernelMapsBuilt() const { return kernel_maps_built_; }

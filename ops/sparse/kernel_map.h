@@ -3,6 +3,7 @@
 #pragma once
 
 #include "ops/sparse/coordinate_map.h"
+#include "ops/sparse/pair_list.h"
 #include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
 
@@ -39,6 +40,8 @@ struct KernelMap {
   // in[i] - offset_k * in->tensorStride() in `out`, or -1. Stride 1 uses nbr with k -> K-1-k.
   Tensor nbr_transposed;
   TiledTable tiled, tiled_transposed;  // the same tables in mask order
+  PairList pairs;                      // nbr's pairs by offset (CoordinateManager::pairList)
+  bool pairs_tried = false;            // pairList ran (the list stays undefined when too large)
   int32_t volume() const { return kernel_size * kernel_size * kernel_size; }
 };
 

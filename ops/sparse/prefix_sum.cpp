@@ -19,6 +19,8 @@ static_assert(sizeof(ScanParams) == 8, "must match shaders/sparse_scan.comp");
 
 constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kBlock = 64;
+// Block sums one invocation scans (sparse_scan.comp, PASS 2), well inside lavapipe's loop limit.
+constexpr uint64_t kMaxSerialBlocks = 32768;
 
 }  // namespace
 
@@ -38,8 +40,17 @@ void exclusivePrefixSum(rt::Stream& stream, const rt::BufferView& counts, uint64
   ScanParams params{static_cast<uint32_t>(n), static_cast<uint32_t>(blocks)};
   const uint64_t groups = (blocks + kWorkgroup - 1) / kWorkgroup;
   stream.dispatchLinear(p1, {counts, sums, out, total}, &params, groups, "sparse_scan_blocks");
-  stream.dispatchLinear(p2, {counts, sums, out, total}, &params, 1, "sparse_scan_totals");
-  stream.dispatchLinear(p3, {counts, sums, out, total}, &params, groups, "sparse_scan_apply");
+  if (blocks <= kMaxSerialBlocks) {
+    stream.dispatchLinear(p2, {counts, sums, out, total}, &params, 1, "sparse_scan_totals");
+    stream.dispatchLinear(p3, {counts, sums, out, total}, &params, groups, "sparse_scan_apply");
+    return;
+  }
+  // Too many blocks for one invocation's loop (lavapipe stops a shader's loops after 65,535
+  // iterations in all, silently): the block sums are scanned the same way, one level up.
+  auto offsets_buffer = std::make_shared<rt::Buffer>(ctx, blocks * 4, "prefix_sum.block_offsets");
+  const rt::BufferView offsets{offsets_buffer, 0, offsets_buffer->size()};
+  exclusivePrefixSum(stream, sums, blocks, offsets, total);
+  stream.dispatchLinear(p3, {counts, offsets, out, total}, &params, groups, "sparse_scan_apply");
 }
 
 }  // namespace lightloc::ops::sparse

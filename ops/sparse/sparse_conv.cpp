@@ -26,9 +26,10 @@ static_assert(sizeof(SparseConvParams) == 44, "must match shaders/sparse_conv.co
 
 // Mirrors `SparseWgradParams` in shaders/sparse_conv_wgrad.comp.
 struct SparseWgradParams {
-  uint32_t rows, cin, cout, lda, ldb, ldc, ldn, kvol, in_first, in_count, splits, slab_rows, accumulate, ordered;
+  uint32_t rows, cin, cout, lda, ldb, ldc, ldn, kvol, in_first, in_count, out_first, out_count, splits, slab_rows,
+      accumulate, mode;
 };
-static_assert(sizeof(SparseWgradParams) == 56, "must match shaders/sparse_conv_wgrad.comp");
+static_assert(sizeof(SparseWgradParams) == 64, "must match shaders/sparse_conv_wgrad.comp");
 
 // Mirrors `SumSlabsParams` in shaders/sparse_sum_slabs.comp.
 struct SumSlabsParams {
@@ -43,6 +44,7 @@ static_assert(sizeof(TransposeParams) == 20, "must match shaders/sparse_transpos
 
 constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8, kFlagOrdered = 16;
 constexpr uint32_t kWorkgroup = 64;
+constexpr uint64_t kMaxWgradRounds = 32768;
 
 using K = rt::BindingKind;
 
@@ -195,19 +197,19 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   }
 }
 
-void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
-                                Tensor& grad_weights, const SparseConvOptions& options, const Tensor* order) {
+namespace {
+
+// Where the weight gradient's pairs come from: the map's rows (in map or mask order) or a pair list.
+struct WgradSource {
+  const Tensor* nbr = nullptr;    // the map (rows x K)
+  const Tensor* order = nullptr;  // with the map: its rows' output rows
+  const PairList* list = nullptr;
+};
+
+void recordWeightGradient(rt::Stream& stream, const WgradSource& source, uint32_t volume, const Tensor& in,
+                          const Tensor& grad_out, Tensor& grad_weights, const SparseConvOptions& options) {
   const char* op = "sparse conv weight gradient";
-  requireDefined(op, in, "input");
-  requireDefined(op, grad_out, "output gradient");
-  requireDefined(op, grad_weights, "weight gradient");
   const uint64_t cin = in.cols(), cout = grad_out.cols();
-  if (cin == 0 || grad_weights.rows() % cin != 0 || grad_weights.cols() != cout) {
-    throw Error(std::string(op) + ": " + describe(grad_weights) + " must be (K x " + std::to_string(cin) + ") x " +
-                std::to_string(cout));
-  }
-  const uint32_t volume = static_cast<uint32_t>(grad_weights.rows() / cin);
-  checkMap(op, nbr, grad_out.rows(), volume);
   rt::Context& ctx = grad_weights.context();
   if (grad_out.rows() == 0 || in.rows() == 0) {
     stream.fill(grad_weights.view(), 0u);
@@ -223,17 +225,28 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
   }
   const uint64_t tiles_c = (cin + tc - 1) / tc;
   const uint64_t groups_per_split = uint64_t(volume) * tiles_c;
+  // An offset has at most grad_out.rows() pairs (and a LiDAR map about 40 % of that).
+  const uint64_t work_rows = grad_out.rows();
   uint64_t splits = options.wgrad_splits;
   if (splits == 0) {
     // Enough workgroups to fill the device; on lavapipe a few dozen keep both cores busy.
     const uint64_t wanted = ctx.isLavapipe() ? 32 : 4096;
     splits = std::clamp<uint64_t>((wanted + groups_x * groups_per_split - 1) / (groups_x * groups_per_split), 1,
-                                  std::max<uint64_t>(grad_out.rows() / 512, 1));
+                                  std::max<uint64_t>(work_rows / 512, 1));
   }
+  // A workgroup reads SG pairs a round; lavapipe ends a shader's loops silently after 65,535
+  // iterations in all, so a split takes at most kMaxWgradRounds rounds.
+  const uint64_t min_splits = std::max<uint64_t>((work_rows + sg * kMaxWgradRounds - 1) / (sg * kMaxWgradRounds), 1);
+  splits = std::max(splits, min_splits);
   const uint64_t slab_bytes = grad_weights.bytes();
-  splits = std::min<uint64_t>(splits, std::max<uint64_t>(lim.storage / std::max<uint64_t>(slab_bytes, 16), 1));
   if (slab_bytes > lim.storage) {
     throw DeviceError(std::string(op) + ": '" + grad_weights.name() + "' exceeds one storage binding");
+  }
+  splits = std::min<uint64_t>(splits, std::max<uint64_t>(lim.storage / std::max<uint64_t>(slab_bytes, 16), 1));
+  if (splits < min_splits) {
+    throw DeviceError(std::string(op) + ": " + std::to_string(work_rows) + " rows of '" + grad_out.name() + "' need " +
+                      std::to_string(min_splits) + " slabs of '" + grad_weights.name() +
+                      "', more than one storage binding holds");
   }
   Tensor target = grad_weights;
   if (splits > 1) {
@@ -242,27 +255,49 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
   const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad", {K::TexelVec4, K::TexelVec4, K::TexelInt,
                                                K::Storage, K::TexelInt}, sizeof(SparseWgradParams),
                                                {sg, tc}});
-  if (order) checkMap(op, *order, grad_out.rows(), 1);
-  const uint64_t out_step =
-      order ? grad_out.rows()
-            : std::min(rowsPerChunk(lim.texel, grad_out.stride() * 4, 1), rowsPerChunk(lim.texel32, nbr.stride() * 4, 1));
+  // A map is chunked by output rows together with dY; a pair list binds whole and windows dY.
+  const bool listed = source.list != nullptr;
+  const bool whole_out = listed || source.order;
+  const uint64_t out_step = whole_out ? rowsPerChunk(lim.texel, grad_out.stride() * 4, 1)
+                                      : std::min(rowsPerChunk(lim.texel, grad_out.stride() * 4, 1),
+                                                 rowsPerChunk(lim.texel32, source.nbr->stride() * 4, 1));
+  if (source.order && out_step < grad_out.rows()) {
+    throw DeviceError(std::string(op) + ": '" + grad_out.name() + "' exceeds one texel binding in mask order");
+  }
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
+  const uint32_t mode = listed ? 2u : source.order ? 1u : 0u;
   bool first = true;
   for (uint64_t o0 = 0; o0 < grad_out.rows(); o0 += out_step) {
     const uint64_t rows = std::min(out_step, grad_out.rows() - o0);
     for (uint64_t i0 = 0; i0 < in.rows(); i0 += in_step) {
       const uint64_t window = std::min(in_step, in.rows() - i0);
-      SparseWgradParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(cin), static_cast<uint32_t>(cout),
-                               static_cast<uint32_t>(in.stride()), static_cast<uint32_t>(grad_out.stride()),
-                               static_cast<uint32_t>(target.stride()), static_cast<uint32_t>(nbr.stride()), volume,
-                               static_cast<uint32_t>(i0), static_cast<uint32_t>(window),
-                               static_cast<uint32_t>(splits), static_cast<uint32_t>(grad_weights.rows()),
-                               first ? 0u : 1u, order ? 1u : 0u};
-      const rt::BufferView order_view = order ? order->view() : nbr.rowView(o0, rows);
-      stream.dispatch(p,
-                      {in.rowView(i0, window), grad_out.rowView(o0, rows), nbr.rowView(o0, rows), target.view(),
-                       order_view},
-                      &params, groups_x, splits * groups_per_split, "sparse_conv_wgrad");
+      const uint64_t out_first = listed ? o0 : 0;
+      SparseWgradParams params{static_cast<uint32_t>(rows),
+                               static_cast<uint32_t>(cin),
+                               static_cast<uint32_t>(cout),
+                               static_cast<uint32_t>(in.stride()),
+                               static_cast<uint32_t>(grad_out.stride()),
+                               static_cast<uint32_t>(target.stride()),
+                               static_cast<uint32_t>(listed ? 0 : source.nbr->stride()),
+                               volume,
+                               static_cast<uint32_t>(i0),
+                               static_cast<uint32_t>(window),
+                               static_cast<uint32_t>(out_first),
+                               static_cast<uint32_t>(rows),
+                               static_cast<uint32_t>(splits),
+                               static_cast<uint32_t>(grad_weights.rows()),
+                               first ? 0u : 1u,
+                               mode};
+      rt::BufferView table, aux;
+      if (listed) {
+        table = source.list->pairs.view();
+        aux = source.list->offsets.view();
+      } else {
+        table = source.order ? source.nbr->view() : source.nbr->rowView(o0, rows);
+        aux = source.order ? source.order->view() : table;
+      }
+      stream.dispatch(p, {in.rowView(i0, window), grad_out.rowView(o0, rows), table, target.view(), aux}, &params,
+                      groups_x, splits * groups_per_split, "sparse_conv_wgrad");
       first = false;
     }
   }
@@ -273,6 +308,45 @@ void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Ten
     stream.dispatchLinear(sum, {target.view(), grad_weights.view()}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, "sparse_sum_slabs");
   }
+}
+
+void checkWeightGradient(const char* op, const Tensor& in, const Tensor& grad_out, const Tensor& grad_weights) {
+  requireDefined(op, in, "input");
+  requireDefined(op, grad_out, "output gradient");
+  requireDefined(op, grad_weights, "weight gradient");
+  const uint64_t cin = in.cols(), cout = grad_out.cols();
+  if (cin == 0 || grad_weights.rows() % cin != 0 || grad_weights.cols() != cout) {
+    throw Error(std::string(op) + ": " + describe(grad_weights) + " must be (K x " + std::to_string(cin) + ") x " +
+                std::to_string(cout));
+  }
+}
+
+}  // namespace
+
+void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
+                                Tensor& grad_weights, const SparseConvOptions& options, const Tensor* order) {
+  const char* op = "sparse conv weight gradient";
+  checkWeightGradient(op, in, grad_out, grad_weights);
+  const uint32_t volume = static_cast<uint32_t>(grad_weights.rows() / in.cols());
+  checkMap(op, nbr, grad_out.rows(), volume);
+  if (order) checkMap(op, *order, grad_out.rows(), 1);
+  recordWeightGradient(stream, {&nbr, order, nullptr}, volume, in, grad_out, grad_weights, options);
+}
+
+void implicitGemmWeightGradient(rt::Stream& stream, const PairList& pairs, const Tensor& in, const Tensor& grad_out,
+                                Tensor& grad_weights, const SparseConvOptions& options) {
+  const char* op = "sparse conv weight gradient (pair list)";
+  checkWeightGradient(op, in, grad_out, grad_weights);
+  const uint32_t volume = static_cast<uint32_t>(grad_weights.rows() / in.cols());
+  if (!pairs.defined() || pairs.volume != volume) {
+    throw Error(std::string(op) + ": the pair list has " + std::to_string(pairs.volume) + " offsets, the weights " +
+                std::to_string(volume));
+  }
+  // The list binds whole (it is not chunked), so only the device's own limit applies to it.
+  if (pairs.pairs.bytes() > bindingLimits(grad_weights.context(), 0).texel32) {
+    throw DeviceError(std::string(op) + ": '" + pairs.pairs.name() + "' exceeds one texel binding");
+  }
+  recordWeightGradient(stream, {nullptr, nullptr, &pairs}, volume, in, grad_out, grad_weights, options);
 }
 
 void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t volume, Tensor& transposed) {
@@ -390,8 +464,14 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   } else {
     convolveWith(stream, km->nbr, km->tiled, true, grad_out, wt, g.input, {}, options);
   }
-  // Map order: the weight gradient reads grad_out by row, and sequential rows read fastest.
-  implicitGemmWeightGradient(stream, km->nbr, in.features, grad_out, g.weights, options);
+  // Over the pair list where the map has one that fits a binding (only the pairs that exist),
+  // else in map order.
+  const PairList& pairs = options.natural_order ? PairList{} : manager.pairList(stream, *km);
+  if (pairs.defined() && pairs.pairs.bytes() <= bindingLimits(ctx, 0).texel32) {
+    implicitGemmWeightGradient(stream, pairs, in.features, grad_out, g.weights, options);
+  } else {
+    implicitGemmWeightGradient(stream, km->nbr, in.features, grad_out, g.weights, options);
+  }
   return g;
 }
 

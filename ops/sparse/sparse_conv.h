@@ -8,6 +8,7 @@
 
 #include "ops/gemm.h"
 #include "ops/sparse/coordinate_manager.h"
+#include "ops/sparse/pair_list.h"
 #include "ops/sparse/sparse_tensor.h"
 #include "ops/tensor/tensor.h"
 #include "runtime/stream.h"
@@ -49,6 +50,10 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
 void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
                                 Tensor& grad_weights, const SparseConvOptions& options = {},
                                 const Tensor* order = nullptr);
+
+// The same over a pair list of the map (ops/sparse/pair_list.h): only pairs that exist are read.
+void implicitGemmWeightGradient(rt::Stream& stream, const PairList& pairs, const Tensor& in, const Tensor& grad_out,
+                                Tensor& grad_weights, const SparseConvOptions& options = {});
 
 // Records Wt = the per-offset transpose of W: (K Cout) x Cin, Wt[k] = W[k]^T.
 void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t volume, Tensor& transposed);

@@ -10,6 +10,10 @@
 
 int main(int argc, char** argv) {
   ::testing::InitGoogleTest(&argc, argv);
+  // lavapipe at its own 256-bit width on every host, so that the suite does not depend on the CPU
+  // (runtime/lavapipe_width.h would take 512 where it has AVX-512); a test's own
+  // LP_NATIVE_VECTOR_WIDTH=512 still wins (the 16-lane reruns), and the CLI tests run the default.
+  setenv("LIGHTLOC_LAVAPIPE_WIDTH", "256", 0);
   lightloc::parallel::Communicator& comm = lightloc::parallel::processCommunicator();
   if (!comm.isRoot()) {
     ::testing::TestEventListeners& listeners = ::testing::UnitTest::GetInstance()->listeners();

@@ -16,6 +16,10 @@ add_test(NAME cli.devices_say_whether_they_can_run COMMAND ${cli} devices)
 set_tests_properties(cli.devices_say_whether_they_can_run PROPERTIES
   PASS_REGULAR_EXPRESSION "\\* \\[[0-9]+\\][^\n]*\n(      [^\n]*\n)*      can run LightLoc-VK: yes")
 
+# lavapipe's vector width: the default follows the CPU (AVX-512: 512 bits), overrides are obeyed.
+add_test(NAME cli.devices_report_lavapipe_width
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lavapipe_width.sh ${cli})
+
 add_test(NAME cli.help_lists_commands COMMAND ${cli} --help)
 set_tests_properties(cli.help_lists_commands PROPERTIES PASS_REGULAR_EXPRESSION "devices.*simulate|simulate.*devices")
 
@@ -120,6 +124,8 @@ lightloc_label_tests(gpu E2E TESTS
   cli.reliability_stale_temporaries cli.devices_say_whether_they_can_run)
 # After the labels above, which replace a test's LABELS: the one test that expects lavapipe itself.
 set_property(TEST cli.devices_lists_lavapipe APPEND PROPERTY LABELS lavapipe-only)
+lightloc_label_tests(gpu E2E TESTS cli.devices_report_lavapipe_width)
+set_property(TEST cli.devices_report_lavapipe_width APPEND PROPERTY LABELS lavapipe-only)
 lightloc_label_tests(cpu E2E TESTS
   cli.help_lists_commands cli.bad_manifest_exits_2 cli.missing_manifest_exits_2 cli.missing_scene_exits_2
   cli.balm_manifest_summary cli.help_lists_localize_and_eval cli.eval_trajectory_prints_table

@@ -14,5 +14,5 @@ target_link_libraries(lightloc_bench PRIVATE lightloc_model lightloc_train light
 # the library boundary: they must see the same Eigen alignment as the libraries, i.e. their
 # (generic) target, not the host's AVX-512, or the two disagree on struct layouts.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/training_bench.cpp ${CMAKE_CURRENT_SOURCE_DIR}/inference_bench.cpp
-                            ${CMAKE_CURRENT_SOURCE_DIR}/exchange_bench.cpp
+                            ${CMAKE_CURRENT_SOURCE_DIR}/exchange_bench.cpp ${CMAKE_CURRENT_SOURCE_DIR}/pretrain_bench.cpp
                             PROPERTIES COMPILE_OPTIONS "-march=x86-64")

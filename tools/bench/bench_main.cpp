@@ -5,6 +5,7 @@
 #include "tools/bench/gemm_bench.h"
 #include "tools/bench/heads_bench.h"
 #include "tools/bench/inference_bench.h"
+#include "tools/bench/pretrain_bench.h"
 #include "tools/bench/sparse_conv_bench.h"
 #include "tools/bench/training_bench.h"
 
@@ -74,6 +75,21 @@ int main(int argc, char** argv) {
   exchange_cmd->add_option("--heads", exchange.heads, "pre-training scenes (one head each)")->capture_default_str();
   exchange_cmd->add_option("--rounds", exchange.rounds, "timed rounds after a warm-up")->capture_default_str();
 
+  lightloc::bench::PretrainBenchOptions pretrain;
+  auto* pretrain_cmd =
+      app.add_subcommand("pretrain", "backbone pre-training frames/s (encoder and head forward/backward, update)");
+  pretrain_cmd
+      ->add_option("--scene-manifest", pretrain.manifests,
+                   "a pre-training scene's manifest (repeatable; "
+                   "default: the demo's scene)")
+      ->capture_default_str();
+  pretrain_cmd->add_option("--steps", pretrain.steps, "timed steps after a warm-up")->capture_default_str();
+  pretrain_cmd->add_option("--frames-per-step", pretrain.frames_per_step, "frames per scene and step")
+      ->capture_default_str();
+  pretrain_cmd->add_option("--voxels-per-frame", pretrain.voxels_per_frame, "sampled stride-8 voxels per frame")
+      ->capture_default_str();
+  pretrain_cmd->add_flag("--full-width", pretrain.full_width, "the released widths (default: the demo encoder's)");
+
   CLI11_PARSE(app, argc, argv);
   Eigen::setNbThreads(threads);
   try {
@@ -83,6 +99,7 @@ int main(int argc, char** argv) {
     if (training_cmd->parsed()) return lightloc::bench::runTrainingBench(training);
     if (inference_cmd->parsed()) return lightloc::bench::runInferenceBench(inference);
     if (exchange_cmd->parsed()) return lightloc::bench::runExchangeBench(exchange);
+    if (pretrain_cmd->parsed()) return lightloc::bench::runPretrainBench(pretrain);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lightloc-bench: error: %s\n", e.what());
     return 1;

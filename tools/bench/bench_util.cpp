@@ -2,6 +2,7 @@
 #include "tools/bench/bench_util.h"
 
 #include "base/error.h"
+#include "runtime/lavapipe_width.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -28,6 +29,12 @@ std::vector<rt::KernelFamily> benchFamilies(const std::string& which) {
   if (which == "subgroup" || which == "cpu") return {rt::KernelFamily::Subgroup};
   if (which == "tiled" || which == "gpu") return {rt::KernelFamily::Tiled};
   throw InputError("--kernels '" + which + "': expected both, subgroup (cpu) or tiled (gpu)");
+}
+
+std::string deviceSummary(const rt::Context& ctx) {
+  std::string s = ctx.description().name + " (subgroup " + std::to_string(ctx.limits().subgroup_size);
+  if (ctx.isLavapipe()) s += ", lavapipe vector width " + rt::describeLavapipeWidth();
+  return s + ")";
 }
 
 std::string cell(double value, const char* format) {

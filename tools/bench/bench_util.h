@@ -1,6 +1,7 @@
 // Small helpers shared by the benchmarks: timing, table printing.
 #pragma once
 
+#include "runtime/context.h"
 #include "runtime/kernel_profile.h"
 
 #include <chrono>
@@ -22,6 +23,10 @@ inline double now() {
 // The kernel families a benchmark runs for --kernels: "both" (subgroup, then tiled), "subgroup"
 // (or "cpu"), "tiled" (or "gpu"); throws InputError otherwise.
 std::vector<rt::KernelFamily> benchFamilies(const std::string& which);
+
+// The device line of every benchmark header: the device's name, its subgroup size and, on
+// lavapipe, the vector width in force and why (runtime/lavapipe_width.h).
+std::string deviceSummary(const rt::Context& ctx);
 
 // `value` printed with `format`, or "-" when it is not positive (a family that did not run).
 std::string cell(double value, const char* format);

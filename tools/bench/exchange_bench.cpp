@@ -10,6 +10,7 @@
 #include "ops/nn/module.h"
 #include "runtime/context.h"
 #include "runtime/device_info.h"
+#include "tools/bench/bench_util.h"
 
 #include <algorithm>
 #include <chrono>
@@ -87,7 +88,7 @@ int runExchangeBench(const ExchangeBenchOptions& options) {
   const double bus = N > 1 ? 2.0 * (N - 1) / N * mb / (allreduce / 1e3) / 1e3 : 0.0;
   std::printf("gradient exchange per step: %zu parameters (%s encoder + %u head(s)), %.1f MB, %d rank(s), %s on %s\n",
               n, options.half_width ? "demo-width" : "full-width", options.heads, mb, N, comm.transport().c_str(),
-              context->description().name.c_str());
+              deviceSummary(*context).c_str());
   std::printf("  staging   download %8.2f ms (%6.2f GB/s)   upload %8.2f ms (%6.2f GB/s)\n", download, mb / download,
               upload, mb / upload);
   std::printf("  allreduce %8.2f ms (bus %6.2f GB/s)   ordered chain %8.2f ms (%.2fx the allreduce)\n", allreduce, bus,

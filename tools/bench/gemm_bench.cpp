@@ -188,7 +188,7 @@ int runGemmBench(const GemmBenchOptions& options) {
     }
     return rc;
   }
-  std::printf("device: %s (subgroup %u)\n", ctx->description().name.c_str(), ctx->limits().subgroup_size);
+  std::printf("device: %s\n", deviceSummary(*ctx).c_str());
   std::printf("peer:   Eigen %d.%d.%d GEMM on the host CPU, %d threads\n", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
               EIGEN_MINOR_VERSION, Eigen::nbThreads());
   std::vector<Shape> shapes = {

@@ -33,6 +33,7 @@ struct DeviceFigures {
   double train_seconds = 0.0, infer_seconds = 0.0, loss = 0.0;
   size_t dispatches = 0;
   uint64_t submits_per_step = 0;
+  std::string device;
 };
 
 DeviceFigures runDevice(const HeadsBenchOptions& o, double* train_flops, double* infer_flops) {
@@ -55,6 +56,7 @@ DeviceFigures runDevice(const HeadsBenchOptions& o, double* train_flops, double*
   train::ScrTrainStep step(*ctx, head, config);
   rt::Stream stream(*ctx);
   DeviceFigures f;
+  f.device = deviceSummary(*ctx);
   std::vector<double> samples;
   for (int i = 0; i <= o.steps; ++i) {  // step 0 is the warm-up (pipelines, first-touch allocation)
     const uint64_t submits = stream.totalSubmits();
@@ -99,6 +101,7 @@ int runHeadsBench(const HeadsBenchOptions& o) {
   }
   double train_flops = 0.0, infer_flops = 0.0;
   const DeviceFigures d = runDevice(o, &train_flops, &infer_flops);
+  std::printf("device: %s\n", d.device.c_str());
   std::printf("regression head, %llu rows, k = %llu (C = %llu, H = %llu), median of %d steps after a warm-up\n",
               static_cast<unsigned long long>(o.rows), static_cast<unsigned long long>(o.classes),
               static_cast<unsigned long long>(512 + o.classes), static_cast<unsigned long long>(2 * (512 + o.classes)),

@@ -1,10 +1,11 @@
 // lightloc-bench inference: Localizer stage times on a seeded random model.
 #include "tools/bench/inference_bench.h"
 
+#include "base/error.h"
 #include "lightloc/localize/localizer.h"
 #include "lightloc/model/lightloc_model.h"
 #include "runtime/context.h"
-#include "base/error.h"
+#include "tools/bench/bench_util.h"
 #include "tools/bench/synthetic_scan.h"
 
 #include <Eigen/Core>
@@ -41,7 +42,7 @@ int runInferenceBench(const InferenceBenchOptions& options) {
 
   const std::vector<float> xyz = options.scan.empty() ? syntheticFrame() : readKittiXyz(options.scan);
   std::printf("inference on %s, encoder %s (%llu parameters), k = %u, %s, %zu points; %u timed frames\n",
-              context->description().name.c_str(), options.half_width ? "half width" : "full width",
+              deviceSummary(*context).c_str(), options.half_width ? "half width" : "full width",
               static_cast<unsigned long long>(model.encoder().parameterCount()), options.classes,
               options.scan.empty() ? "synthetic street frame" : options.scan.c_str(), xyz.size() / 3, options.frames);
   localize::StageTimes sum;

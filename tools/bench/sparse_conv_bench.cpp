@@ -55,7 +55,7 @@ const Layer kLayers[] = {
 struct Measured {
   std::vector<int32_t> nbr;  // n_out x volume (identity for 1x1 stride-1 layers)
   uint64_t n_in = 0, n_out = 0, pairs = 0;
-  double fwd_ms = 0, bwd_ms = 0, check = 0;
+  double fwd_ms = 0, bwd_ms = 0, wgrad_ms = 0, check = 0;
 };
 
 // Largest relative error of 32 sampled output rows against a double-precision map sum.
@@ -121,7 +121,7 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
   }, options.min_seconds);
   std::printf("device: %s\nframe: %s, %llu points, %llu voxels at %.2f m (voxelization %.2f ms)\n",
-              ctx->description().name.c_str(), options.scan.empty() ? "synthetic street" : options.scan.c_str(),
+              deviceSummary(*ctx).c_str(), options.scan.empty() ? "synthetic street" : options.scan.c_str(),
               (unsigned long long)n_points, (unsigned long long)vox.map->rows(), options.voxel_size, vox_ms);
 
   // Every map the encoder's layers need: built on demand (one submit or more per map, as the layers
@@ -168,6 +168,11 @@ int runSparseConvBench(const SparseBenchOptions& options) {
   std::printf("%-11s %9s %3s %7s %7s %9s | %9s %8s %9s | %9s %8s %9s | %8s %8s\n", "layer", "channels", "s", "rows_in",
               "rows_out", "pairs", "sg fwd_ms", "GFLOP/s", "bwd_ms", "tl fwd_ms", "GFLOP/s", "bwd_ms", "fwd t/sg",
               "bwd t/sg");
+  if (options.backward) {
+    std::printf(
+        "under each layer: its weight gradient alone (wgrad_ms) and its backward over the default family's "
+        "forward (bwd/fwd)\n");
+  }
   std::vector<Measured> measured;
   bool ok = true;
   std::mt19937_64 rng(1);
@@ -225,6 +230,26 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     const int def = profile.family == rt::KernelFamily::Tiled && fwd[1] > 0 ? 1 : fwd[0] > 0 ? 0 : 1;
     m.fwd_ms = fwd[def];
     m.bwd_ms = bwd[def];
+    if (options.backward) {
+      // The weight gradient alone (one kernel for both families); 1x1 layers run the GEMM's TN form.
+      Tensor gw(*ctx, "dW", weights.rows(), l.cout);
+      m.wgrad_ms = 1e3 * timeMedian(
+                             [&] {
+                               if (l.kernel == 1 && l.stride == 1) {
+                                 ops::gemm(stream, ops::Transpose::TN, in.features, grad_out, gw);
+                               } else {
+                                 const KernelMap& km = manager.kernelMap(stream, in.map, l.kernel, l.stride);
+                                 const PairList& pairs = manager.pairList(stream, km);
+                                 if (pairs.defined()) {
+                                   implicitGemmWeightGradient(stream, pairs, in.features, grad_out, gw);
+                                 } else {
+                                   implicitGemmWeightGradient(stream, km.nbr, in.features, grad_out, gw);
+                                 }
+                               }
+                               stream.submitAndWait();
+                             },
+                             options.min_seconds);
+    }
     const bool good = m.check < 1e-4;
     ok = ok && good;
     auto rate = [&](double ms, double f) { return ms > 0 ? f / (ms * 1e6) : 0.0; };
@@ -235,6 +260,10 @@ int runSparseConvBench(const SparseBenchOptions& options) {
                 cell(fwd[1], "%.2f").c_str(), cell(rate(fwd[1], flops), "%.1f").c_str(), cell(bwd[1], "%.2f").c_str(),
                 cell(ratio(fwd[1], fwd[0]), "%.2f").c_str(), cell(ratio(bwd[1], bwd[0]), "%.2f").c_str(),
                 good ? "" : "  CHECK FAILED");
+    if (options.backward) {
+      std::printf("%-11s wgrad_ms %.2f (%.1f GFLOP/s), bwd/fwd %.2f\n", "", m.wgrad_ms, rate(m.wgrad_ms, flops),
+                  m.fwd_ms > 0 ? m.bwd_ms / m.fwd_ms : 0.0);
+    }
     std::fflush(stdout);
     measured.push_back(std::move(m));
   }

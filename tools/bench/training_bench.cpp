@@ -1,13 +1,14 @@
 // Throughput of the training pipeline's stages at the released widths.
 #include "tools/bench/training_bench.h"
 
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/train/kmeans.h"
 #include "lightloc/train/scg_trainer.h"
 #include "lightloc/train/scr_trainer.h"
 #include "lightloc/train/training_features.h"
 #include "runtime/context.h"
-#include "base/error.h"
+#include "tools/bench/bench_util.h"
 
 #include <chrono>
 #include <cmath>
@@ -28,10 +29,11 @@ int runTrainingBench(const TrainingBenchOptions& options) {
   mc.voxels.voxel_size = static_cast<float>(manifest.voxel_size);
   model::LightLocModel model(*context, mc);
   std::printf("training pipeline on %s, %zu frames of %s, encoder %s (%llu parameters), k = %u, C = %llu, H = %llu\n",
-              context->description().name.c_str(), set.frames.size(), manifest.name.c_str(),
+              deviceSummary(*context).c_str(), set.frames.size(), manifest.name.c_str(),
               options.half_width ? "half width" : "full width",
               static_cast<unsigned long long>(model.encoder().parameterCount()), classes,
-              static_cast<unsigned long long>(mc.regressor.channels), static_cast<unsigned long long>(mc.regressor.hidden));
+              static_cast<unsigned long long>(mc.regressor.channels),
+              static_cast<unsigned long long>(mc.regressor.hidden));
 
   train::FeatureConfig fc;
   fc.passes = 1;

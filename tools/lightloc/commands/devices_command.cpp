@@ -4,6 +4,7 @@
 #include "runtime/device_info.h"
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
+#include "runtime/lavapipe_width.h"
 #include "tools/lightloc/command.h"
 
 #include <cstdio>
@@ -37,6 +38,9 @@ std::function<int()> setupDevices(CLI::App& app) {
       std::printf("      subgroup size control %s, full subgroups %s, sizes %u..%u\n",
                   f.subgroup_size_control && rt::hasSubgroupSizeControlApi(d) ? "yes" : "no",
                   f.compute_full_subgroups ? "yes" : "no", f.min_subgroup_size, f.max_subgroup_size);
+      if (d.vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU) {
+        std::printf("      lavapipe vector width %s\n", rt::describeLavapipeWidth().c_str());
+      }
       const auto missing = rt::missingRequirements(d);
       if (missing.empty()) std::printf("      can run LightLoc-VK: yes\n");
       else std::printf("      can run LightLoc-VK: no, it lacks %s\n", rt::joinReasons(missing).c_str());
