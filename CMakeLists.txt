@@ -48,6 +48,16 @@ if(LIGHTLOC_SANITIZE)
   add_link_options(-fsanitize=${LIGHTLOC_SANITIZE})
 endif()
 
+# Build time (docs/building.md): a unity build compiles each target's sources in batches, so the
+# heavy headers (Eigen, nlohmann/json, GoogleTest, CLI11) are parsed once per batch, not per file.
+# OFF gives quicker rebuilds after editing one file; the code compiles either way (CI builds ON).
+option(LIGHTLOC_UNITY_BUILD "Compile each target's sources in batches (unity build)" ON)
+set(LIGHTLOC_UNITY_BATCH 8 CACHE STRING "Sources per unity batch")
+if(LIGHTLOC_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${LIGHTLOC_UNITY_BATCH})
+endif()
+
 option(LIGHTLOC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LIGHTLOC_BUILD_TOOLS "Build the lightloc CLI and benchmarks" ON)
 # The libFuzzer targets of tests/fuzz (`make fuzz`, docs/testing.md); a separate clang build.

@@ -1,10 +1,11 @@
-# Build-time GLSL -> SPIR-V. Every shader variant is compiled by glslangValidator, validated by
-# spirv-val, and embedded in the library as a uint32_t array; runtime/shader_registry.h finds it
-# by name. Variants are declared in shaders/CMakeLists.txt with lightloc_shader().
+# Build-time GLSL -> SPIR-V. Every shader variant is compiled once by glslangValidator, validated
+# by spirv-val, and embedded in the library as a uint32_t array (cmake/EmbedSpirv.cmake);
+# runtime/shader_registry.h finds it by name. Variants are declared in shaders/CMakeLists.txt with lightloc_shader().
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 find_program(SPIRV_VAL spirv-val REQUIRED)
 
 set(LIGHTLOC_SHADER_TARGET_ENV vulkan1.1)
+set(LIGHTLOC_EMBED_SPIRV ${CMAKE_CURRENT_LIST_DIR}/EmbedSpirv.cmake)
 set(LIGHTLOC_SHADER_NAMES "" CACHE INTERNAL "")
 set(LIGHTLOC_SHADER_HEADERS "" CACHE INTERNAL "")
 
@@ -19,17 +20,25 @@ function(lightloc_shader name)
   foreach(d ${S_DEFINES})
     list(APPEND defs "-D${d}")
   endforeach()
-  file(GLOB includes ${CMAKE_CURRENT_SOURCE_DIR}/*.glsl)
+  set(depfile ${out_dir}/${name}.spv.d)
+  # One compile per variant; glslangValidator's depfile names the .glsl files this variant really
+  # includes, so editing one include recompiles only the variants that use it. spirv-val runs in
+  # the second step: a rejected binary leaves no header, so the next build checks it again.
   add_custom_command(
-    OUTPUT ${header}
+    OUTPUT ${spv}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${out_dir}
     COMMAND ${GLSLANG_VALIDATOR} -V --target-env ${LIGHTLOC_SHADER_TARGET_ENV} -S comp
-            -I${CMAKE_CURRENT_SOURCE_DIR} ${defs} -o ${spv} ${src}
-    COMMAND ${SPIRV_VAL} --target-env ${LIGHTLOC_SHADER_TARGET_ENV} ${spv}
-    COMMAND ${GLSLANG_VALIDATOR} -V --target-env ${LIGHTLOC_SHADER_TARGET_ENV} -S comp
-            -I${CMAKE_CURRENT_SOURCE_DIR} ${defs} --vn lightloc_spv_${name} -o ${header} ${src}
-    DEPENDS ${src} ${includes}
+            -I${CMAKE_CURRENT_SOURCE_DIR} ${defs} --depfile ${depfile} -o ${spv} ${src}
+    DEPENDS ${src}
+    DEPFILE ${depfile}
     COMMENT "Compiling shader ${name} (${S_SOURCE})"
+    VERBATIM)
+  add_custom_command(
+    OUTPUT ${header}
+    COMMAND ${SPIRV_VAL} --target-env ${LIGHTLOC_SHADER_TARGET_ENV} ${spv}
+    COMMAND ${CMAKE_COMMAND} -DSPV=${spv} -DHEADER=${header} -DNAME=lightloc_spv_${name}
+            -P ${LIGHTLOC_EMBED_SPIRV}
+    DEPENDS ${spv} ${LIGHTLOC_EMBED_SPIRV}
     VERBATIM)
   set(LIGHTLOC_SHADER_NAMES ${LIGHTLOC_SHADER_NAMES} ${name} CACHE INTERNAL "")
   set(LIGHTLOC_SHADER_HEADERS ${LIGHTLOC_SHADER_HEADERS} ${header} CACHE INTERNAL "")

@@ -6,6 +6,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -19,7 +20,6 @@ struct ActivationParams {
 };
 static_assert(sizeof(ActivationParams) == 16, "must match shaders/activation.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 enum Op : uint32_t { kReluForward = 0, kReluBackward = 1 };
 
 void run(rt::Stream& stream, Op op, const Tensor& x, const Tensor& y, Tensor& out, const char* label) {

@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -28,7 +29,6 @@ struct AdamWHyper {
 };
 static_assert(sizeof(AdamWHyper) == 32, "must match shaders/adamw.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kStoragePerTensor = 3;  // parameter, m, v
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -47,7 +48,6 @@ struct FoldParams {
 };
 static_assert(sizeof(FoldParams) == 20, "must match shaders/batchnorm_fold.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kRowsPerChunk = 256;  // as ops/reduce.cpp
 using K = rt::BindingKind;
 

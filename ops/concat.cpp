@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <string>
@@ -19,7 +20,6 @@ struct ConcatParams {
 };
 static_assert(sizeof(ConcatParams) == 24, "must match shaders/concat.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <cmath>
 #include <limits>
@@ -21,7 +22,6 @@ struct CrossEntropyParams {
 };
 static_assert(sizeof(CrossEntropyParams) == 28, "must match shaders/cross_entropy.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint64_t kPartialBytes = 8;  // struct Partial { float loss; uint correct; }
 
 void requireScalar(const Tensor& t, DType dtype, const char* role) {

@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -22,7 +23,6 @@ struct DropoutParams {
 };
 static_assert(sizeof(DropoutParams) == 32, "must match shaders/dropout.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 void checkProbability(float p) {
   if (!(p >= 0.0f && p < 1.0f)) {

@@ -6,6 +6,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -20,8 +21,7 @@ struct ElementwiseParams {
 };
 static_assert(sizeof(ElementwiseParams) == 20, "must match shaders/elementwise.comp");
 
-constexpr uint32_t kWorkgroup = 64;
-enum Op : uint32_t { kFill = 0, kAdd = 1, kScale = 2, kAxpy = 3 };
+enum ElementwiseOp : uint32_t { kFill = 0, kAdd = 1, kScale = 2, kAxpy = 3 };
 
 const rt::Pipeline& pipeline(rt::Context& ctx) {
   using K = rt::BindingKind;
@@ -30,7 +30,7 @@ const rt::Pipeline& pipeline(rt::Context& ctx) {
 }
 
 
-void run(rt::Stream& stream, Op op, const Tensor* a, const Tensor* b, Tensor& out, float s, const char* label) {
+void run(rt::Stream& stream, ElementwiseOp op, const Tensor* a, const Tensor* b, Tensor& out, float s, const char* label) {
   rt::Context& ctx = out.context();
   const rt::Pipeline& p = pipeline(ctx);
   const uint64_t step = rowsPerDispatch(ctx, out.stride());

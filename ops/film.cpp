@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <string>
@@ -19,11 +20,10 @@ struct FilmParams {
 };
 static_assert(sizeof(FilmParams) == 24, "must match shaders/film.comp");
 
-constexpr uint32_t kWorkgroup = 64;
-enum Op : uint32_t { kForward = 0, kInputGrad = 1, kModulationGrad = 2 };
+enum FilmOp : uint32_t { kForward = 0, kInputGrad = 1, kModulationGrad = 2 };
 
 // Records out = op(a, b) in row chunks that keep every binding (the widest is 2C) within limits.
-void run(rt::Stream& stream, Op op, const Tensor& a, const Tensor& b, uint64_t cols, Tensor& out, const char* label) {
+void run(rt::Stream& stream, FilmOp op, const Tensor& a, const Tensor& b, uint64_t cols, Tensor& out, const char* label) {
   if (out.rows() == 0) return;
   rt::Context& ctx = out.context();
   using K = rt::BindingKind;

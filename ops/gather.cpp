@@ -6,6 +6,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -19,7 +20,6 @@ struct GatherParams {
 };
 static_assert(sizeof(GatherParams) == 16, "must match shaders/gather.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 // A 1 x values.size() I32 tensor holding `values`.
 Tensor intTensor(rt::Context& context, std::string name, const std::vector<int32_t>& values) {

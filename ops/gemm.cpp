@@ -27,12 +27,6 @@ struct GemmParams {
 };
 static_assert(sizeof(GemmParams) == 40, "must match shaders/gemm.comp");
 
-constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4;
-// Storage bindings C may span in one dispatch (shaders/gemm.comp C0..C3).
-constexpr uint64_t kOutputBindings = 4;
-// Iterations of the kernel's main loop per dispatch: lavapipe ends loops after 65,535.
-constexpr uint64_t kMaxLoopIterations = 32768;
-
 const char* shaderName(Transpose t) {
   switch (t) {
     case Transpose::NN: return "gemm_nn";
@@ -95,7 +89,7 @@ constexpr uint64_t kTnScratchBytes = 32ull << 20;
 uint64_t transposedChunkRows(const Dims& d, uint64_t limit_storage) {
   const uint64_t budget = std::min(kTnScratchBytes, limit_storage);
   const uint64_t kc = std::max<uint64_t>(budget / (4 * std::max<uint64_t>(d.m, 1)) / 4 * 4, 4);
-  return std::min({kc, 4 * kMaxLoopIterations, paddedStride(d.k)});
+  return std::min({kc, 4 * kGemmMaxLoopIterations, paddedStride(d.k)});
 }
 
 // A reduction longer than one scratch chunk costs two dispatches per chunk on the transposed
@@ -190,7 +184,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
   const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
   auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
-  const uint32_t base_flags = (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
+  const uint32_t base_flags = (e.bias ? kGemmFlagBias : 0) | (e.relu ? kGemmFlagRelu : 0) | (e.accumulate ? kGemmFlagAccumulate : 0);
   const uint64_t groups_x = std::max<uint64_t>(((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup, 1);
   const std::string label = std::string("gemm_") + transposeName(t) + " " + std::to_string(d.m) + "x" +
                             std::to_string(d.n) + "x" + std::to_string(d.k);
@@ -205,11 +199,11 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   if (t != Transpose::TN) {
     // Rows of A and C are independent: C spans up to four bindings, and only operands beyond
     // that (or beyond a texel binding) split M into several dispatches. B is bound whole.
-    if ((d.k + 3) / 4 > kMaxLoopIterations) {
+    if ((d.k + 3) / 4 > kGemmMaxLoopIterations) {
       throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
-                  " is longer than one dispatch can loop over (" + std::to_string(4 * kMaxLoopIterations) + ")");
+                  " is longer than one dispatch can loop over (" + std::to_string(4 * kGemmMaxLoopIterations) + ")");
     }
-    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kOutputBindings, tiles.rows);
+    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kGemmOutputBindings, tiles.rows);
     const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
     for (uint64_t r0 = 0; r0 < d.m; r0 += step) {
       const uint64_t rows = std::min(step, d.m - r0);
@@ -218,7 +212,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
         outputs.push_back(c.rowView(r0 + first, std::min(rows_per_c, rows - first)));
       }
       const uint64_t parts = outputs.size();
-      while (outputs.size() < kOutputBindings) outputs.push_back(outputs.front());  // never indexed
+      while (outputs.size() < kGemmOutputBindings) outputs.push_back(outputs.front());  // never indexed
       const GemmParams pc = params(rows, d.k, base_flags, rows_per_c, r0);
       stream.dispatch(pipeline(parts),
                       {a.rowView(r0, rows), b.view(), bias, outputs[0], outputs[1], outputs[2], outputs[3],
@@ -233,7 +227,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   // lavapipe stops any shader loop silently after 65,535 iterations (LP_MAX_TGSI_LOOP_ITERATIONS);
   // the TN kernel runs K / (rows of A per fetch round) iterations, so cap K per dispatch well below.
   const uint64_t rows_per_round = tiles.subgroup / (tiles.rows / 4);
-  const uint64_t loop_cap = kMaxLoopIterations * rows_per_round;
+  const uint64_t loop_cap = kGemmMaxLoopIterations * rows_per_round;
   uint64_t step = std::min(loop_cap, texel_rows);
   const uint64_t tuned_chunk = options.tn_k_chunk ? options.tn_k_chunk : gemmTnChunk(ctx);
   if (tuned_chunk) step = std::min(step, tuned_chunk);
@@ -251,7 +245,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   for (uint64_t k0 = 0; k0 < d.k; k0 += step) {
     const uint64_t rows = std::min(step, d.k - k0);
     uint32_t flags = base_flags;
-    if (k0 > 0) flags = kFlagAccumulate;  // bias and the caller's accumulate apply once
+    if (k0 > 0) flags = kGemmFlagAccumulate;  // bias and the caller's accumulate apply once
     const GemmParams pc = params(d.m, rows, flags, d.m, 0);
     stream.dispatch(pipeline(1),
                     {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m),

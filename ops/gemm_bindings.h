@@ -11,6 +11,13 @@
 
 namespace lightloc::ops {
 
+// Epilogue flags of both GEMM kernels (shaders/gemm.comp and gemm_tiled*.comp read the same bits).
+inline constexpr uint32_t kGemmFlagBias = 1, kGemmFlagRelu = 2, kGemmFlagAccumulate = 4;
+// Storage bindings C may span in one dispatch (C0..C3 in both kernels).
+inline constexpr uint64_t kGemmOutputBindings = 4;
+// Iterations of a kernel's main loop per dispatch: lavapipe ends loops after 65,535.
+inline constexpr uint64_t kGemmMaxLoopIterations = 32768;
+
 struct GemmBindingLimits {
   uint64_t storage = 0;  // bytes of one storage binding (outputs)
   uint64_t texel = 0;    // bytes of one vec4-texel binding (operands)

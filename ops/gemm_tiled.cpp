@@ -35,10 +35,6 @@ struct GemmReduceParams {
 };
 static_assert(sizeof(GemmReduceParams) == 28, "must match shaders/gemm_tiled_reduce.comp");
 
-constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4;
-constexpr uint64_t kOutputBindings = 4;
-// Shared-memory steps per slice and dispatch: lavapipe ends loops after 65,535 iterations.
-constexpr uint64_t kMaxLoopIterations = 32768;
 // A slice shorter than this gains less from parallelism than its slab costs to write and reduce.
 constexpr uint64_t kMinSliceK = 256;
 // Scratch for the slices' partial sums (also bounded by the binding limits).
@@ -48,7 +44,7 @@ constexpr uint32_t kReduceWorkgroup = 64;
 // offset alignment Vulkan allows (ops/tensor/tensor.h, kSubTensorAlignmentBytes).
 constexpr uint64_t kRowAlignment = 16;
 
-const char* shaderName(Transpose t) {
+const char* tiledShaderName(Transpose t) {
   switch (t) {
     case Transpose::NN: return "gemm_tiled_nn";
     case Transpose::NT: return "gemm_tiled_nt";
@@ -95,7 +91,7 @@ uint32_t gemmSplitK(const rt::KernelProfile& profile, const rt::GemmTile& tile, 
                     uint32_t requested) {
   if (k == 0 || tile.bk == 0) return 1;
   const uint64_t steps = ceilDiv(k, tile.bk);
-  const uint64_t needed = ceilDiv(steps, kMaxLoopIterations);
+  const uint64_t needed = ceilDiv(steps, kGemmMaxLoopIterations);
   uint64_t slices = requested;
   if (slices == 0) {
     const uint64_t groups = ceilDiv(m, tile.bm) * ceilDiv(n, tile.bn);
@@ -125,7 +121,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
                                      K::Storage,   K::Storage,   K::TexelVec4, K::Storage};
   auto pipeline = [&](uint64_t parts, bool partial) -> const rt::Pipeline& {
     return ctx.pipelines().get(
-        {shaderName(t),
+        {tiledShaderName(t),
          gemm_bindings,
          sizeof(GemmTiledParams),
          {tile.threads(), tile.bm, tile.bn, tile.bk, tile.tm, tile.tn, static_cast<uint32_t>(parts),
@@ -139,7 +135,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   const std::string label = std::string("gemm_tiled_") + formName(t) + " " + std::to_string(m) + "x" +
                             std::to_string(n) + "x" + std::to_string(k);
   const uint32_t base_flags =
-      (e.bias ? kFlagBias : 0) | (e.relu ? kFlagRelu : 0) | (e.accumulate ? kFlagAccumulate : 0);
+      (e.bias ? kGemmFlagBias : 0) | (e.relu ? kGemmFlagRelu : 0) | (e.accumulate ? kGemmFlagAccumulate : 0);
 
   // One pass: rows x K of the product into `outputs` (C's rows r0.., over `parts` bindings).
   auto pass = [&](const rt::BufferView& av, const rt::BufferView& bv, uint64_t r0, uint64_t rows, uint64_t kk,
@@ -155,9 +151,9 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
       slices = ceilDiv(steps, ceilDiv(steps, slices));
     }
     const uint64_t k_split = ceilDiv(steps, slices) * tile.bk;
-    if (ceilDiv(k_split, tile.bk) > kMaxLoopIterations) {
+    if (ceilDiv(k_split, tile.bk) > kGemmMaxLoopIterations) {
       throw Error(label + ": K = " + std::to_string(kk) + " is longer than one dispatch can loop over here (" +
-                  std::to_string(kMaxLoopIterations * tile.bk) + " per slice; C '" + c.name() +
+                  std::to_string(kGemmMaxLoopIterations * tile.bk) + " per slice; C '" + c.name() +
                   "' is too large to split the reduction)");
     }
     const uint64_t groups_x = tiles_n * slices;
@@ -180,7 +176,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
                              static_cast<uint32_t>(k_split)};
     };
     if (slices == 1) {
-      while (outputs.size() < kOutputBindings) outputs.push_back(outputs.front());  // never indexed
+      while (outputs.size() < kGemmOutputBindings) outputs.push_back(outputs.front());  // never indexed
       const GemmTiledParams pc = params(c.stride(), flags);
       stream.dispatch(pipeline(parts, false),
                       {av, bv, bias, outputs[0], outputs[1], outputs[2], outputs[3], maskRows(r0, rows), a_sums}, &pc,
@@ -213,7 +209,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
     // operands beyond that (or beyond a texel binding) split M. B is bound whole.
     // Chunks start at multiples of kRowAlignment rows, so that every row view is 256-byte aligned;
     // a tile may span two bindings of C (the kernel picks the binding per row).
-    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kOutputBindings, kRowAlignment);
+    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kGemmOutputBindings, kRowAlignment);
     const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
     for (uint64_t r0 = 0; r0 < m; r0 += step) {
       const uint64_t rows = std::min(step, m - r0);
@@ -236,7 +232,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   for (uint64_t k0 = 0; k0 < k; k0 += step) {
     const uint64_t rows = std::min(step, k - k0);
     // Bias and the caller's accumulate apply once; the mask multiplies every chunk alike.
-    pass(a.rowView(k0, rows), b.rowView(k0, rows), 0, m, rows, k0 > 0 ? kFlagAccumulate : base_flags, {c.view()}, m);
+    pass(a.rowView(k0, rows), b.rowView(k0, rows), 0, m, rows, k0 > 0 ? kGemmFlagAccumulate : base_flags, {c.view()}, m);
   }
 }
 

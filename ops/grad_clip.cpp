@@ -4,6 +4,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -33,7 +34,6 @@ struct GradClipScaleParams {
 };
 static_assert(sizeof(GradClipScaleParams) == 32, "must match shaders/grad_clip_scale.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 // Partials per tensor stay at most this many (the finish pass sums them all); a partial covers at
 // least kMinChunk4 vec4s and never so many that a lane passes lavapipe's 65,535 loop iterations.
 constexpr uint64_t kMaxPartialsPerTensor = 4096;  // spreads one flat arena (ops/nn/parameter_arena.h) over many lanes

@@ -4,6 +4,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <cmath>
 #include <memory>
@@ -18,7 +19,6 @@ struct L1LossParams {
 };
 static_assert(sizeof(L1LossParams) == 24, "must match shaders/l1_loss.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 void requireVector(const char* op, const Tensor& t, uint64_t n, const char* role) {
   requireDefined(op, t, role);

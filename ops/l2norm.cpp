@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -21,7 +22,6 @@ struct L2NormParams {
 };
 static_assert(sizeof(L2NormParams) == 12, "must match shaders/l2norm.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 void checkEps(const char* op, float eps) {
   if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError(std::string(op) + ": eps must be finite and > 0");

@@ -5,6 +5,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +24,6 @@ struct NoiseParams {
 };
 static_assert(sizeof(NoiseParams) == 32, "must match shaders/noise.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 }  // namespace
 

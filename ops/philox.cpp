@@ -4,6 +4,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <vector>
@@ -18,7 +19,6 @@ struct PhiloxBitsParams {
 };
 static_assert(sizeof(PhiloxBitsParams) == 24, "must match shaders/philox_bits.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 }  // namespace
 

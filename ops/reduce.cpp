@@ -6,6 +6,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -25,7 +26,6 @@ struct ReduceRowsParams {
 };
 static_assert(sizeof(ReduceRowsParams) == 12, "must match shaders/reduce_rows.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kRowsPerChunk = 256;
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <limits>
@@ -27,7 +28,6 @@ struct SegmentPoolBackwardParams {
 };
 static_assert(sizeof(SegmentPoolBackwardParams) == 24, "must match shaders/segment_pool_backward.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kAccumulate = 1, kFinish = 2;
 // Rows one forward pass walks per output: lavapipe ends an invocation after 65,535 loop iterations
 // in all (LP_MAX_TGSI_LOOP_ITERATIONS); the shader visits 16 rows per iteration, so longer inputs

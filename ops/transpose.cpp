@@ -4,6 +4,7 @@
 #include "ops/shape_check.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 namespace lightloc::ops {
 
@@ -13,7 +14,6 @@ struct TransposeParams {
   uint32_t rows, cols, in_stride4, out_stride4;
 };
 static_assert(sizeof(TransposeParams) == 16, "must match shaders/transpose.comp");
-constexpr uint32_t kWorkgroup = 64;
 }  // namespace
 
 void transpose(rt::Stream& stream, const Tensor& in, Tensor& out) {

@@ -7,7 +7,8 @@
 #   default checks only the lines a branch touches (a fix in an old file does not force
 #   reformatting the whole file).
 #   clang-tidy (.clang-tidy: its checks, warnings as errors) on every library source (runtime/,
-#   ops/, lightloc/), through <build dir>/compile_commands.json. LINT_TIDY=0 skips it;
+#   ops/, lightloc/), through <build dir>/compile_commands.json (for a unity build, that of
+#   <build dir>/file-by-file, configured file by file). LINT_TIDY=0 skips it;
 #   LINT_JOBS (default: nproc) runs that many clang-tidy processes.
 # Exit status 1 when either finds something.
 set -uo pipefail
@@ -51,11 +52,22 @@ if [ "${LINT_TIDY:-1}" != 0 ]; then
     echo "lint: $build/compile_commands.json is missing (configure the build first)"
     exit 1
   fi
+  # clang-tidy looks each source up in the compilation database; a unity build's lists only its
+  # batches (docs/building.md), so a file-by-file configuration beside it provides the entries.
+  db=$build
+  if grep -q '/Unity/unity_' "$build/compile_commands.json"; then
+    db=$build/file-by-file
+    if ! cmake -S "$root" -B "$db" -DLIGHTLOC_UNITY_BUILD=OFF -DCMAKE_BUILD_TYPE=Release > "$db.log" 2>&1; then
+      cat "$db.log"
+      echo "lint: configuring $db (file by file, for clang-tidy) failed"
+      exit 1
+    fi
+  fi
   sources=$(git ls-files 'runtime/*.cpp' 'ops/*.cpp' 'lightloc/*.cpp')
   count=$(echo "$sources" | wc -l)
   log=$(mktemp)
   # clang-tidy prints the count of (suppressed) warnings of system headers on stderr: noise.
-  if echo "$sources" | xargs -P "${LINT_JOBS:-$(nproc)}" -n 4 clang-tidy -p "$build" --quiet > "$log" 2>/dev/null; then
+  if echo "$sources" | xargs -P "${LINT_JOBS:-$(nproc)}" -n 4 clang-tidy -p "$db" --quiet > "$log" 2>/dev/null; then
     echo "lint: clang-tidy clean on $count library source(s)"
   else
     cat "$log"

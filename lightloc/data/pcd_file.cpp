@@ -40,7 +40,7 @@ std::vector<std::string> words(const std::string& line) {
   return out;
 }
 
-PcdHeader parseHeader(const std::string& bytes, const std::filesystem::path& file) {
+PcdHeader parsePcdHeader(const std::string& bytes, const std::filesystem::path& file) {
   // No count can exceed the file's size (every point, value and byte of it is in the file).
   auto parseCount = [&bytes](const std::string& text, const std::string& where) {
     return parseHeaderCount(text, bytes.size(), where);
@@ -129,7 +129,7 @@ const PcdField* findField(const PcdHeader& header, const std::string& name) {
 
 PointCloud readPcdScan(const std::filesystem::path& file) {
   const std::string bytes = readFileBytes(file);
-  const PcdHeader header = parseHeader(bytes, file);
+  const PcdHeader header = parsePcdHeader(bytes, file);
   const PcdField* fx = findField(header, "x");
   const PcdField* fy = findField(header, "y");
   const PcdField* fz = findField(header, "z");

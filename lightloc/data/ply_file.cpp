@@ -44,7 +44,7 @@ struct PlyHeader {
   size_t data_start = 0;
 };
 
-PlyHeader parseHeader(const std::string& bytes, const std::filesystem::path& file) {
+PlyHeader parsePlyHeader(const std::string& bytes, const std::filesystem::path& file) {
   PlyHeader header;
   size_t pos = 0;
   bool ended = false;
@@ -143,7 +143,7 @@ void readBinaryRecord(const std::string& bytes, size_t& pos, const PlyElement& e
 
 PointCloud readPlyScan(const std::filesystem::path& file) {
   const std::string bytes = readFileBytes(file);
-  const PlyHeader header = parseHeader(bytes, file);
+  const PlyHeader header = parsePlyHeader(bytes, file);
   size_t vertex_index = header.elements.size();
   for (size_t i = 0; i < header.elements.size(); ++i) {
     if (header.elements[i].name == "vertex") vertex_index = i;

@@ -19,18 +19,6 @@ constexpr double kSmoothXyM = 2.0;
 constexpr double kSmoothZM = 10.0;
 constexpr double kTangentBaseM = 2.0;
 
-struct Cloud {
-  const std::vector<Eigen::Vector3d>* points;
-  size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 2, size_t>;
-
 std::vector<Eigen::Vector3d> boxSmooth(const std::vector<Eigen::Vector3d>& in, int half_xy, int half_z) {
   const int n = static_cast<int>(in.size());
   std::vector<Eigen::Vector3d> out(in.size());
@@ -53,8 +41,26 @@ std::vector<Eigen::Vector3d> boxSmooth(const std::vector<Eigen::Vector3d>& in, i
 
 }  // namespace
 
+// The nanoflann adaptor over ArcPath::Index's samples. In a named namespace, not an anonymous
+// one: a member of ArcPath::Index (declared in the header) may not have a type of internal linkage.
+namespace arc_path_detail {
+struct Cloud {
+  const std::vector<Eigen::Vector3d>* points;
+  size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 2, size_t>;
+}  // namespace arc_path_detail
+
 // Owns its copy of the samples so that copies of an ArcPath can share it safely.
 struct ArcPath::Index {
+  using Cloud = arc_path_detail::Cloud;
+  using Tree = arc_path_detail::Tree;
   std::vector<Eigen::Vector3d> points;
   Cloud cloud;
   Tree tree;

@@ -8,6 +8,7 @@
 #include "base/error.h"
 #include "runtime/pipeline.h"
 #include "runtime/transfer.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -33,7 +34,6 @@ struct CompactParams {
 };
 static_assert(sizeof(CompactParams) == 8, "must match shaders/sparse_compact.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 using K = rt::BindingKind;
 

@@ -4,6 +4,7 @@
 #include "runtime/context.h"
 #include "base/error.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <numeric>
@@ -32,7 +33,6 @@ struct PermuteParams {
 };
 static_assert(sizeof(PermuteParams) == 8, "must match shaders/sparse_permute_rows.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 }  // namespace
 

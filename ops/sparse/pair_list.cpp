@@ -5,6 +5,7 @@
 #include "ops/sparse/prefix_sum.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <limits>
 
@@ -18,7 +19,6 @@ struct PairListParams {
 };
 static_assert(sizeof(PairListParams) == 12, "must match shaders/sparse_pair_list.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 
 }  // namespace
 

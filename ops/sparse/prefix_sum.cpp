@@ -4,6 +4,7 @@
 #include "runtime/context.h"
 #include "base/error.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <memory>
 
@@ -17,7 +18,6 @@ struct ScanParams {
 };
 static_assert(sizeof(ScanParams) == 8, "must match shaders/sparse_scan.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint32_t kBlock = 64;
 // Block sums one invocation scans (sparse_scan.comp, PASS 2), well inside lavapipe's loop limit.
 constexpr uint64_t kMaxSerialBlocks = 32768;

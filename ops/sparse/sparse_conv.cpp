@@ -9,6 +9,7 @@
 #include "runtime/context.h"
 #include "base/error.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <memory>
@@ -43,7 +44,6 @@ struct TransposeParams {
 static_assert(sizeof(TransposeParams) == 20, "must match shaders/sparse_transpose_weights.comp");
 
 constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8, kFlagOrdered = 16;
-constexpr uint32_t kWorkgroup = 64;
 constexpr uint64_t kMaxWgradRounds = 32768;
 
 using K = rt::BindingKind;

@@ -6,6 +6,7 @@
 #include "runtime/context.h"
 #include "base/error.h"
 #include "runtime/pipeline.h"
+#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <memory>
@@ -34,7 +35,6 @@ struct GatherParams {
 };
 static_assert(sizeof(GatherParams) == 20, "must match shaders/sparse_gather.comp");
 
-constexpr uint32_t kWorkgroup = 64;
 using K = rt::BindingKind;
 
 void requireFeatures(const char* op, const SparseTensor& t) {

@@ -4,6 +4,10 @@
 # in the normal build each links fuzz_replay.cpp instead and ctest replays both folders (label cpu).
 add_library(lightloc_fuzz_support STATIC fuzz_support.cpp)
 target_link_libraries(lightloc_fuzz_support PUBLIC lightloc_data)
+if(NOT LIGHTLOC_FUZZ)
+  # The replay main() every <name>_fuzz_replay links, compiled once.
+  add_library(lightloc_fuzz_replay_main STATIC fuzz_replay.cpp)
+endif()
 
 # lightloc_add_fuzz_target(<name> LIBS ... [REPLAY_ONLY <folder>]): <name>_fuzz (fuzz build) or
 # <name>_fuzz_replay + its test. REPLAY_ONLY names a folder of <name>/ replayed by ctest but not
@@ -17,7 +21,8 @@ function(lightloc_add_fuzz_target name)
     target_link_options(${exe} PRIVATE -fsanitize=fuzzer)
   else()
     set(exe ${name}_fuzz_replay)
-    add_executable(${exe} ${name}_fuzz.cpp fuzz_replay.cpp)
+    add_executable(${exe} ${name}_fuzz.cpp)
+    target_link_libraries(${exe} PRIVATE lightloc_fuzz_replay_main)
     target_compile_definitions(${exe} PRIVATE LIGHTLOC_FUZZ_REPLAY=1)
     set(folders ${CMAKE_CURRENT_SOURCE_DIR}/${name}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/${name}/crashers)
     if(F_REPLAY_ONLY)

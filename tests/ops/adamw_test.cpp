@@ -42,20 +42,20 @@ Model makeModel(rt::Context& ctx, const std::vector<Shape>& shapes, uint64_t see
 
 std::vector<float> toFloat(const std::vector<double>& d) { return std::vector<float>(d.begin(), d.end()); }
 
-const std::vector<Shape> kShapes = {{0, 4}, {1, 1}, {7, 5}, {1, 537}, {300, 13}, {3, 3},
+const std::vector<Shape> kAdamShapes = {{0, 4}, {1, 1}, {7, 5}, {1, 537}, {300, 13}, {3, 3},
                                     {64, 2}, {5, 1}, {1, 100}, {33, 9}, {2, 1074}};  // 11 tensors
 
 TEST_F(AdamWTest, TenStepsMatchPyTorchFormulas) {
   auto& ctx = context();
   for (uint32_t slots : {1u, 8u}) {
     SCOPED_TRACE("tensors per dispatch " + std::to_string(slots));
-    Model model = makeModel(ctx, kShapes, 10);
+    Model model = makeModel(ctx, kAdamShapes, 10);
     AdamW opt(ctx, model.params, model.grads, AdamWConfig{}, slots);
     const OneCycleConfig schedule{5e-3, 10};
     for (uint64_t step = 1; step <= 10; ++step) {
       const float lr = static_cast<float>(oneCycleLr(schedule, step - 1));
       std::vector<std::vector<float>> grads;
-      for (size_t i = 0; i < kShapes.size(); ++i) {
+      for (size_t i = 0; i < kAdamShapes.size(); ++i) {
         // Gradients of mixed magnitudes, including exact zeros, as real heads produce.
         auto g = test::randomFloats(model.grads[i].numel(), step * 100 + i, -1.0f, 1.0f);
         for (size_t k = 0; k < g.size(); ++k) g[k] = k % 7 == 0 ? 0.0f : g[k] * std::pow(10.0f, float(k % 5) - 3);
@@ -66,11 +66,11 @@ TEST_F(AdamWTest, TenStepsMatchPyTorchFormulas) {
       rt::Stream s(ctx);
       opt.record(s);
       s.submitAndWait();
-      for (size_t i = 0; i < kShapes.size(); ++i) {
+      for (size_t i = 0; i < kAdamShapes.size(); ++i) {
         adamwReferenceStep(model.p[i], grads[i], model.m[i], model.v[i], step, lr, AdamWConfig{});
       }
     }
-    for (size_t i = 0; i < kShapes.size(); ++i) {
+    for (size_t i = 0; i < kAdamShapes.size(); ++i) {
       SCOPED_TRACE("tensor " + std::to_string(i));
       test::expectClose(model.params[i].download(), toFloat(model.p[i]), 1e-5, 1e-6, "param");
       // m and v are running sums of gradients of either sign: float rounding is absolute, not relative.

@@ -14,11 +14,11 @@ using test::GpuTest;
 
 class ElementwiseTest : public GpuTest {};
 
-const std::pair<uint64_t, uint64_t> kShapes[] = {{0, 5}, {1, 1}, {7, 3}, {13, 9}, {3, 513}, {1, 70001}};
+const std::pair<uint64_t, uint64_t> kElementwiseShapes[] = {{0, 5}, {1, 1}, {7, 3}, {13, 9}, {3, 513}, {1, 70001}};
 
 TEST_F(ElementwiseTest, AddScaleAxpyMatchReference) {
   auto& ctx = context();
-  for (auto [r, c] : kShapes) {
+  for (auto [r, c] : kElementwiseShapes) {
     SCOPED_TRACE(std::to_string(r) + "x" + std::to_string(c));
     auto ha = test::randomFloats(r * c, 1), hb = test::randomFloats(r * c, 2);
     Tensor a = Tensor::fromHost(ctx, "a", r, c, ha), b = Tensor::fromHost(ctx, "b", r, c, hb);
@@ -36,7 +36,7 @@ TEST_F(ElementwiseTest, AddScaleAxpyMatchReference) {
 
 TEST_F(ElementwiseTest, FillAndCopy) {
   auto& ctx = context();
-  for (auto [r, c] : kShapes) {
+  for (auto [r, c] : kElementwiseShapes) {
     Tensor t(ctx, "t", r, c), u(ctx, "u", r, c);
     rt::Stream s(ctx);
     fill(s, t, 3.25f);

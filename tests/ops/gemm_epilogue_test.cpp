@@ -16,11 +16,11 @@ namespace {
 
 using test::GpuTest;
 
-struct Shape {
+struct EpilogueShape {
   uint64_t m, n, k;
 };
 
-const char* name(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
+const char* epilogueFormName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
 
 struct Outcome {
   std::vector<float> c, a_sums;
@@ -31,8 +31,8 @@ class GemmEpilogueTest : public GpuTest {
  protected:
   // Runs one gemm with the requested epilogue parts, checks C (and a_sums) against the
   // reference, and returns what the device wrote.
-  Outcome check(Transpose t, Shape g, bool use_mask, bool use_sums, bool accumulate, GemmOptions options = {}) {
-    SCOPED_TRACE(std::string(name(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
+  Outcome check(Transpose t, EpilogueShape g, bool use_mask, bool use_sums, bool accumulate, GemmOptions options = {}) {
+    SCOPED_TRACE(std::string(epilogueFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (use_mask ? " mask" : "") + (use_sums ? " a_sums" : "") +
                  (accumulate ? " acc" : "") + (options.tn_path == TnPath::Direct      ? " direct"
                                                : options.tn_path == TnPath::Transpose ? " transposed"
@@ -74,7 +74,7 @@ class GemmEpilogueTest : public GpuTest {
   }
 
   // Every combination, and both TN paths.
-  void checkAll(Transpose t, Shape g, GemmOptions options = {}) {
+  void checkAll(Transpose t, EpilogueShape g, GemmOptions options = {}) {
     for (bool mask : {false, true}) {
       for (bool sums : {false, true}) {
         for (bool acc : {false, true}) {
@@ -93,9 +93,9 @@ class GemmEpilogueTest : public GpuTest {
 };
 
 TEST_F(GemmEpilogueTest, MaskAndASumsOnAwkwardShapes) {
-  const Shape shapes[] = {{1, 1, 1}, {7, 5, 3}, {37, 19, 11}, {17, 33, 130}, {5, 2, 1}};
+  const EpilogueShape shapes[] = {{1, 1, 1}, {7, 5, 3}, {37, 19, 11}, {17, 33, 130}, {5, 2, 1}};
   for (Transpose t : {Transpose::NN, Transpose::NT, Transpose::TN}) {
-    for (const Shape& g : shapes) checkAll(t, g);
+    for (const EpilogueShape& g : shapes) checkAll(t, g);
   }
 }
 
@@ -111,7 +111,7 @@ TEST_F(GemmEpilogueTest, ASumsOverChunkedReductionAndRows) {
 TEST_F(GemmEpilogueTest, EmptyReductionGivesZeroSums) {
   for (Transpose t : {Transpose::NN, Transpose::NT, Transpose::TN}) {
     const Outcome out = check(t, {6, 5, 0}, false, true, false);
-    for (float v : out.a_sums) EXPECT_EQ(v, 0.0f) << name(t);
+    for (float v : out.a_sums) EXPECT_EQ(v, 0.0f) << epilogueFormName(t);
   }
 }
 
@@ -122,10 +122,10 @@ TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
   for (Transpose t : {Transpose::NN, Transpose::NT}) {
     // (A of 1,000 x 12 floats fits one texel binding; a mask as large as C would not.)
     const Outcome out = check(t, {1000, 40, 12}, false, true, true, limit);
-    EXPECT_EQ(out.dispatches, 1u) << name(t);
+    EXPECT_EQ(out.dispatches, 1u) << epilogueFormName(t);
     // Beyond four bindings of C the rows are split into more dispatches, still correct.
     const Outcome split = check(t, {2600, 40, 12}, false, false, false, limit);
-    EXPECT_EQ(split.dispatches, 2u) << name(t);
+    EXPECT_EQ(split.dispatches, 2u) << epilogueFormName(t);
   }
 }
 
@@ -145,8 +145,8 @@ TEST_F(GemmEpilogueTest, DeterministicBitIdentical) {
     const Outcome first = check(t, {300, 90, 70}, true, true, false);
     const Outcome second = check(t, {300, 90, 70}, true, true, false);
     ASSERT_EQ(first.c.size(), second.c.size());
-    EXPECT_EQ(0, std::memcmp(first.c.data(), second.c.data(), first.c.size() * 4)) << name(t);
-    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4)) << name(t);
+    EXPECT_EQ(0, std::memcmp(first.c.data(), second.c.data(), first.c.size() * 4)) << epilogueFormName(t);
+    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4)) << epilogueFormName(t);
   }
 }
 

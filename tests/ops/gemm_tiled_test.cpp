@@ -19,11 +19,11 @@ namespace {
 
 using test::GpuTest;
 
-struct Shape {
+struct TiledShape {
   uint64_t m, n, k;
 };
 
-const char* name(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
+const char* tiledFormName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
 
 // The CPU row of the tile table, the NVIDIA/AMD tile, and a narrow one with several threads per row.
 const rt::GemmTile kSmall{32, 32, 8, 4, 4}, kBig{128, 128, 8, 8, 8}, kNarrow{16, 64, 4, 4, 8};
@@ -44,8 +44,8 @@ class GemmTiledTest : public GpuTest {
  protected:
   // Runs the product with `parts` of the epilogue, checks C (and a_sums) against the reference
   // and returns C as the device wrote it.
-  std::vector<float> check(Transpose t, Shape g, Parts e, const GemmOptions& options) {
-    SCOPED_TRACE(std::string(name(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
+  std::vector<float> check(Transpose t, TiledShape g, Parts e, const GemmOptions& options) {
+    SCOPED_TRACE(std::string(tiledFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + " tile " + std::to_string(options.tile.bm) + "x" +
                  std::to_string(options.tile.bn) + " split " + std::to_string(options.split_k) +
                  (e.bias ? " bias" : "") + (e.relu ? " relu" : "") + (e.accumulate ? " acc" : "") +
@@ -86,14 +86,14 @@ class GemmTiledTest : public GpuTest {
 };
 
 TEST_F(GemmTiledTest, AwkwardShapesEveryTransposeAndTile) {
-  const Shape shapes[] = {{1, 1, 1}, {7, 7, 7}, {3, 5, 13}, {130, 33, 7}, {12, 131, 9}, {25, 6, 130}, {2, 3, 1}};
+  const TiledShape shapes[] = {{1, 1, 1}, {7, 7, 7}, {3, 5, 13}, {130, 33, 7}, {12, 131, 9}, {25, 6, 130}, {2, 3, 1}};
   for (Transpose t : {Transpose::NN, Transpose::NT, Transpose::TN}) {
     for (const auto& g : shapes) {
       for (const rt::GemmTile& tile : {kSmall, kNarrow}) check(t, g, {}, tiled(tile, 1));
       check(t, g, {}, tiled(kSmall, 3));  // split-K, clamped to the reduction's steps
     }
     // 256 threads with barriers are slow on lavapipe: the big tile on fewer shapes.
-    for (const Shape& g : {Shape{1, 1, 1}, Shape{130, 33, 7}, Shape{12, 131, 9}}) check(t, g, {}, tiled(kBig, 2));
+    for (const TiledShape& g : {TiledShape{1, 1, 1}, TiledShape{130, 33, 7}, TiledShape{12, 131, 9}}) check(t, g, {}, tiled(kBig, 2));
   }
 }
 

@@ -15,7 +15,7 @@ using test::GpuTest;
 
 class GradClipTest : public GpuTest {};
 
-using Shape = std::pair<uint64_t, uint64_t>;
+using ClipShape = std::pair<uint64_t, uint64_t>;
 
 struct Grads {
   std::vector<std::vector<float>> host;
@@ -23,7 +23,7 @@ struct Grads {
 };
 
 // Random gradients of the given shapes, rescaled on the host so that their global norm is `norm`.
-Grads makeGrads(rt::Context& ctx, const std::vector<Shape>& shapes, double norm, uint64_t seed) {
+Grads makeGrads(rt::Context& ctx, const std::vector<ClipShape>& shapes, double norm, uint64_t seed) {
   Grads g;
   double sum = 0.0;
   for (size_t i = 0; i < shapes.size(); ++i) {
@@ -45,14 +45,14 @@ double globalNorm(const std::vector<Tensor>& grads) {
   return std::sqrt(sum);
 }
 
-const std::vector<Shape> kShapes = {{0, 3}, {1, 1}, {7, 5}, {1, 537}, {300, 513}, {3, 3}, {1, 1},
+const std::vector<ClipShape> kClipShapes = {{0, 3}, {1, 1}, {7, 5}, {1, 537}, {300, 513}, {3, 3}, {1, 1},
                                     {64, 2}, {5, 1}, {1, 100}, {257, 9}};  // 11 tensors: two norm dispatches
 
 TEST_F(GradClipTest, NormTenIsScaledToOne) {
   auto& ctx = context();
   for (uint32_t slots : {1u, 8u}) {
     SCOPED_TRACE("tensors per dispatch " + std::to_string(slots));
-    Grads g = makeGrads(ctx, kShapes, 10.0, 1);
+    Grads g = makeGrads(ctx, kClipShapes, 10.0, 1);
     GradientClipper clip(ctx, g.device, 1.0f, slots);
     rt::Stream s(ctx);
     clip.recordNorm(s);
@@ -70,7 +70,7 @@ TEST_F(GradClipTest, NormTenIsScaledToOne) {
 
 TEST_F(GradClipTest, NormBelowMaxIsUnchanged) {
   auto& ctx = context();
-  Grads g = makeGrads(ctx, kShapes, 0.5, 2);
+  Grads g = makeGrads(ctx, kClipShapes, 0.5, 2);
   GradientClipper clip(ctx, g.device);
   rt::Stream s(ctx);
   clip.recordNorm(s);

@@ -4,8 +4,8 @@ lightloc_add_test(lightloc_slam_tests
   LIBS lightloc_slam lightloc_train)
 # The hierarchical classifier trained on a tiny simulated street, its confidence and the fusion.
 lightloc_add_test(lightloc_slam_gpu_tests
-  SOURCES hierarchical_fusion_test.cpp ../sim/sim_test_scene.cpp
-  LIBS lightloc_slam lightloc_train lightloc_localize lightloc_sim
+  SOURCES hierarchical_fusion_test.cpp
+  LIBS lightloc_slam lightloc_train lightloc_localize lightloc_sim lightloc_sim_test_scene
   GPU
   SLOW HierarchicalFusionTest.FusionRemovesMostOfTheOdometryDrift
        HierarchicalFusionTest.ConfidenceIsHighNearTrainingFramesAndLowFarFromThem
