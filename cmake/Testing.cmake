@@ -10,6 +10,16 @@
 include(GoogleTest)
 find_package(GTest REQUIRED)
 
+# The test files' own code (setup, comparisons) at -O1: it compiles in 60-70 % of the time -O3 takes
+# (docs/building.md), and what the tests spend their time in, the library and its CPU references,
+# keeps the build type's flags. Empty: the build type's flags for the tests too.
+set(LIGHTLOC_TEST_OPTIMIZATION -O1 CACHE STRING "Optimisation flag of the test sources (empty: the build type's)")
+function(lightloc_test_optimization target)
+  if(LIGHTLOC_TEST_OPTIMIZATION)
+    target_compile_options(${target} PRIVATE ${LIGHTLOC_TEST_OPTIMIZATION})
+  endif()
+endfunction()
+
 # What a cpu test sees instead of the system's Vulkan drivers (the old and the new loader variable).
 set(LIGHTLOC_NO_VULKAN_DRIVER /nonexistent/lightloc-cpu-test-has-no-vulkan.json)
 
@@ -23,6 +33,7 @@ set(LIGHTLOC_NO_VULKAN_DRIVER /nonexistent/lightloc-cpu-test-has-no-vulkan.json)
 function(lightloc_add_test name)
   cmake_parse_arguments(T "GPU" "" "SOURCES;LIBS;SLOW" ${ARGN})
   add_executable(${name} ${T_SOURCES})
+  lightloc_test_optimization(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} lightloc_test_support GTest::gtest GTest::gmock)
   # One value per property: gtest_discover_tests flattens a list value into separate arguments
   # (an ENVIRONMENT of two variables lost the second one and the TIMEOUT after it).
@@ -113,6 +124,7 @@ function(lightloc_add_mpi_test name)
     return()
   endif()
   add_executable(${name} ${PROJECT_SOURCE_DIR}/tests/support/mpi_test_main.cpp ${T_SOURCES})
+  lightloc_test_optimization(${name})
   target_link_libraries(${name} PRIVATE ${T_LIBS} lightloc_parallel lightloc_test_support GTest::gtest GTest::gmock)
   if(NOT T_CPU)
     target_link_libraries(${name} PRIVATE lightloc_gpu_test_support)
