@@ -3,9 +3,9 @@
 
 #include "ops/grad_clip.h"
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -53,8 +53,8 @@ AdamW::AdamW(rt::Context& context, std::vector<Tensor> params, std::vector<Tenso
       slots_(resolveTensorsPerDispatch(context, kStoragePerTensor, tensors_per_dispatch)) {
   validateAdamW(config_);
   if (params_.size() != grads_.size()) {
-    throw Error("AdamW: " + std::to_string(params_.size()) + " parameter tensors but " +
-                std::to_string(grads_.size()) + " gradient tensors");
+    throw Error("AdamW: " + std::to_string(params_.size()) + " parameter tensors but " + std::to_string(grads_.size()) +
+                " gradient tensors");
   }
   for (size_t i = 0; i < params_.size(); ++i) {
     requireSameShape("AdamW", params_[i], grads_[i]);

@@ -7,9 +7,9 @@
 #include "ops/elementwise.h"
 #include "ops/reduce.h"
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -50,7 +50,6 @@ static_assert(sizeof(FoldParams) == 20, "must match shaders/batchnorm_fold.comp"
 
 constexpr uint32_t kRowsPerChunk = 256;  // as ops/reduce.cpp
 using K = rt::BindingKind;
-
 
 void requireVector(const char* op, const Tensor& t, uint64_t cols, const char* what) {
   requireDefined(op, t, what);
@@ -105,12 +104,18 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
 void finalize(rt::Stream& stream, const BatchNorm1d& bn, const Tensor* sum, const Tensor* sq_sum, uint64_t rows,
               bool training, Tensor& stats) {
   rt::Context& ctx = stats.context();
-  const rt::Pipeline& pipe = ctx.pipelines().get(
-      {"batchnorm_finalize", {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage},
-       sizeof(FinalizeParams), {kWorkgroup}});
+  const rt::Pipeline& pipe =
+      ctx.pipelines().get({"batchnorm_finalize",
+                           {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage},
+                           sizeof(FinalizeParams),
+                           {kWorkgroup}});
   const uint64_t stride4 = stats.stride() / 4;
-  FinalizeParams params{static_cast<uint32_t>(stride4), static_cast<uint32_t>(stats.cols()), float(rows),
-                        bn.momentum, bn.eps, training ? 1u : 0u};
+  FinalizeParams params{static_cast<uint32_t>(stride4),
+                        static_cast<uint32_t>(stats.cols()),
+                        float(rows),
+                        bn.momentum,
+                        bn.eps,
+                        training ? 1u : 0u};
   const Tensor& s = sum ? *sum : bn.gamma;  // unread at inference
   const Tensor& q = sq_sum ? *sq_sum : bn.gamma;
   stream.dispatchLinear(pipe,
@@ -125,10 +130,9 @@ void apply(rt::Stream& stream, const Tensor& x, const Tensor& stats, const Tenso
   if (out.rows() == 0 || out.cols() == 0) return;
   rt::Context& ctx = out.context();
   const bool backward = dy != nullptr;
-  const std::vector<K> kinds = backward
-                                   ? std::vector<K>{K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4,
-                                                    K::TexelVec4, K::Storage}
-                                   : std::vector<K>{K::TexelVec4, K::TexelVec4, K::Storage};
+  const std::vector<K> kinds =
+      backward ? std::vector<K>{K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage}
+               : std::vector<K>{K::TexelVec4, K::TexelVec4, K::Storage};
   const char* shader = backward ? "batchnorm_backward" : "batchnorm_forward";
   const rt::Pipeline& pipe = ctx.pipelines().get({shader, kinds, sizeof(ApplyParams), {kWorkgroup}});
   const uint64_t step = rowsPerDispatch(ctx, out.stride());
@@ -191,8 +195,8 @@ void batchNormBackward(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& 
   checkLayer("batchNormBackward", bn, x.cols());
   requireSameShape("batchNormBackward", x, dy);
   if (!saved.stats.defined() || saved.stats.rows() != 4 || saved.stats.cols() != x.cols()) {
-    throw Error("batchNormBackward: saved statistics of " + bn.gamma.name() +
-                " are missing or do not fit input " + describe(x));
+    throw Error("batchNormBackward: saved statistics of " + bn.gamma.name() + " are missing or do not fit input " +
+                describe(x));
   }
   if (grads.input) requireSameShape("batchNormBackward", x, *grads.input);
   if (grads.gamma) requireVector("batchNormBackward", *grads.gamma, x.cols(), "gamma gradient");
@@ -227,13 +231,14 @@ void foldBatchNorm(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& weig
   const rt::Pipeline& pipe = ctx.pipelines().get(
       {"batchnorm_fold",
        {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage},
-       sizeof(FoldParams), {kWorkgroup}});
+       sizeof(FoldParams),
+       {kWorkgroup}});
   const Tensor& b = bias ? *bias : bn.beta;  // unread without a bias
   for (uint32_t part : {0u, 1u}) {
     const uint64_t count4 = part == 0 ? weight.rows() * weight.stride() / 4 : folded_bias.stride() / 4;
     if (count4 == 0) continue;
-    FoldParams params{static_cast<uint32_t>(count4), static_cast<uint32_t>(weight.stride() / 4), part,
-                      bias ? 1u : 0u, bn.eps};
+    FoldParams params{static_cast<uint32_t>(count4), static_cast<uint32_t>(weight.stride() / 4), part, bias ? 1u : 0u,
+                      bn.eps};
     stream.dispatchLinear(pipe,
                           {weight.view(), b.view(), bn.gamma.view(), bn.beta.view(), bn.running_mean.view(),
                            bn.running_var.view(), folded_weight.view(), folded_bias.view()},
@@ -241,8 +246,8 @@ void foldBatchNorm(rt::Stream& stream, const BatchNorm1d& bn, const Tensor& weig
   }
 }
 
-std::vector<float> batchNormTrainReference(const std::vector<float>& x, uint64_t rows, uint64_t cols,
-                                           BatchNormHost& bn, bool relu) {
+std::vector<float> batchNormTrainReference(const std::vector<float>& x, uint64_t rows, uint64_t cols, BatchNormHost& bn,
+                                           bool relu) {
   std::vector<float> y(rows * cols);
   for (uint64_t c = 0; c < cols; ++c) {
     double sum = 0.0, sq = 0.0;
@@ -291,8 +296,8 @@ BatchNormHostGradients batchNormBackwardReference(const std::vector<float>& x, c
     }
     for (uint64_t r = 0; r < rows; ++r) {
       const double xhat = (x[r * cols + c] - mean) * invstd;
-      g.input[r * cols + c] = static_cast<float>(bn.gamma[c] * invstd *
-                                                 (dy[r * cols + c] - dbeta / double(rows) - xhat * dgamma / double(rows)));
+      g.input[r * cols + c] = static_cast<float>(
+          bn.gamma[c] * invstd * (dy[r * cols + c] - dbeta / double(rows) - xhat * dgamma / double(rows)));
     }
     g.gamma[c] = static_cast<float>(dgamma);
     g.beta[c] = static_cast<float>(dbeta);

@@ -16,8 +16,8 @@ namespace lightloc::ops {
 
 // Parameters and running statistics of one BatchNorm1d; owned by the model (all 1 x C).
 struct BatchNorm1d {
-  Tensor gamma;         // scale (PyTorch "weight")
-  Tensor beta;          // shift (PyTorch "bias")
+  Tensor gamma;  // scale (PyTorch "weight")
+  Tensor beta;   // shift (PyTorch "bias")
   Tensor running_mean;
   Tensor running_var;
   float momentum = 0.1f;
@@ -65,8 +65,8 @@ struct BatchNormHost {
   float momentum = 0.1f, eps = 1e-5f;
 };
 // Training forward reference (double accumulation); updates bn's running statistics.
-std::vector<float> batchNormTrainReference(const std::vector<float>& x, uint64_t rows, uint64_t cols,
-                                           BatchNormHost& bn, bool relu = false);
+std::vector<float> batchNormTrainReference(const std::vector<float>& x, uint64_t rows, uint64_t cols, BatchNormHost& bn,
+                                           bool relu = false);
 // Inference forward reference.
 std::vector<float> batchNormInferReference(const std::vector<float>& x, uint64_t rows, uint64_t cols,
                                            const BatchNormHost& bn, bool relu = false);

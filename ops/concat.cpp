@@ -3,9 +3,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <string>
@@ -19,8 +19,6 @@ struct ConcatParams {
   uint32_t count4, stride4, out_cols, a_stride, a_cols, b_stride;
 };
 static_assert(sizeof(ConcatParams) == 24, "must match shaders/concat.comp");
-
-
 
 }  // namespace
 
@@ -39,9 +37,12 @@ void concatColumns(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor&
   const uint64_t step = rowsPerDispatch(ctx, out.stride(), 4);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
-                        static_cast<uint32_t>(out.cols()), static_cast<uint32_t>(a.stride()),
-                        static_cast<uint32_t>(a.cols()), static_cast<uint32_t>(b.stride())};
+    ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4),
+                        static_cast<uint32_t>(out.stride() / 4),
+                        static_cast<uint32_t>(out.cols()),
+                        static_cast<uint32_t>(a.stride()),
+                        static_cast<uint32_t>(a.cols()),
+                        static_cast<uint32_t>(b.stride())};
     // An input with no columns still binds: its rows are never read.
     const Tensor& left = a.cols() ? a : b;
     const Tensor& right = b.cols() ? b : a;
@@ -65,9 +66,12 @@ void sliceColumns(rt::Stream& stream, const Tensor& in, uint64_t first_col, Tens
   const uint64_t step = rowsPerDispatch(ctx, in.stride(), 4);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
-                        static_cast<uint32_t>(out.cols()), static_cast<uint32_t>(in.stride()),
-                        static_cast<uint32_t>(first_col), 0};
+    ConcatParams params{static_cast<uint32_t>(n * out.stride() / 4),
+                        static_cast<uint32_t>(out.stride() / 4),
+                        static_cast<uint32_t>(out.cols()),
+                        static_cast<uint32_t>(in.stride()),
+                        static_cast<uint32_t>(first_col),
+                        0};
     stream.dispatchLinear(pipe, {in.rowView(r0, n), out.rowView(r0, n)}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, "slice_columns");
   }

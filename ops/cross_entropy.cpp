@@ -3,9 +3,9 @@
 
 #include "ops/l1_loss.h"
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <cmath>
 #include <limits>
@@ -34,8 +34,8 @@ void requireScalar(const Tensor& t, DType dtype, const char* role) {
 
 }  // namespace
 
-void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels, float label_smoothing,
-                  Tensor& loss, Tensor& correct, Tensor* grad_logits) {
+void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels, float label_smoothing, Tensor& loss,
+                  Tensor& correct, Tensor* grad_logits) {
   requireDefined("crossEntropy", logits, "logits");
   requireDefined("crossEntropy", labels, "labels");
   if (logits.cols() == 0 || logits.dtype() != DType::F32) {
@@ -61,7 +61,8 @@ void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels
   using K = rt::BindingKind;
   const rt::Pipeline& rows_pass = ctx.pipelines().get({"cross_entropy_rows",
                                                        {K::TexelVec4, K::TexelInt, K::Storage, K::Storage},
-                                                       sizeof(CrossEntropyParams), {kWorkgroup}});
+                                                       sizeof(CrossEntropyParams),
+                                                       {kWorkgroup}});
   const uint32_t sg = ctx.limits().subgroup_size;
   const rt::Pipeline& finish = ctx.pipelines().get(
       {"cross_entropy_finish", {K::Storage, K::Storage, K::Storage}, sizeof(CrossEntropyParams), {sg}});
@@ -77,9 +78,13 @@ void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels
   }
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * kPartialBytes, logits.name() + ".ce_partials");
   const rt::BufferView partial_view{scratch, 0, partials * kPartialBytes};
-  CrossEntropyParams params{static_cast<uint32_t>(logits.rows()), static_cast<uint32_t>(logits.cols()),
-                            static_cast<uint32_t>(logits.stride() / 4), static_cast<uint32_t>(per),
-                            static_cast<uint32_t>(partials), grad_logits ? 1u : 0u, label_smoothing};
+  CrossEntropyParams params{static_cast<uint32_t>(logits.rows()),
+                            static_cast<uint32_t>(logits.cols()),
+                            static_cast<uint32_t>(logits.stride() / 4),
+                            static_cast<uint32_t>(per),
+                            static_cast<uint32_t>(partials),
+                            grad_logits ? 1u : 0u,
+                            label_smoothing};
   // Without a gradient the partials buffer stands in for the unused binding (never written as such).
   const rt::BufferView grad_view = grad_logits ? grad_logits->view() : partial_view;
   stream.dispatchLinear(rows_pass, {logits.view(), labels.view(), grad_view, partial_view}, &params,

@@ -20,8 +20,8 @@ constexpr float kLabelSmoothing = 0.1f;
 //   grad_logits (N x K, optional) = gradient of the mean loss.
 // Labels must lie in [0, K): a bad label makes the loss NaN and zeroes its gradient row (the device
 // cannot throw). For N = 0 the loss and count are 0.
-void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels, float label_smoothing,
-                  Tensor& loss, Tensor& correct, Tensor* grad_logits = nullptr);
+void crossEntropy(rt::Stream& stream, const Tensor& logits, const Tensor& labels, float label_smoothing, Tensor& loss,
+                  Tensor& correct, Tensor* grad_logits = nullptr);
 
 // CPU reference (double) on unpadded row-major logits.
 struct CrossEntropyResult {

@@ -3,9 +3,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -22,7 +22,6 @@ struct DropoutParams {
   uint32_t stream, purpose;
 };
 static_assert(sizeof(DropoutParams) == 32, "must match shaders/dropout.comp");
-
 
 void checkProbability(float p) {
   if (!(p >= 0.0f && p < 1.0f)) {
@@ -42,9 +41,13 @@ void run(rt::Stream& stream, const Tensor& in, Tensor& out, const DropoutOptions
   const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    DropoutParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
-                         static_cast<uint32_t>(out.cols()), static_cast<uint32_t>(r0), dropoutThreshold(options.p),
-                         1.0f / (1.0f - options.p), options.random.stream,
+    DropoutParams params{static_cast<uint32_t>(n * out.stride() / 4),
+                         static_cast<uint32_t>(out.stride() / 4),
+                         static_cast<uint32_t>(out.cols()),
+                         static_cast<uint32_t>(r0),
+                         dropoutThreshold(options.p),
+                         1.0f / (1.0f - options.p),
+                         options.random.stream,
                          static_cast<uint32_t>(PhiloxPurpose::Dropout)};
     stream.dispatchLinear(pipe, {in.rowView(r0, n), options.random.key->view(), out.rowView(r0, n)}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, op);

@@ -13,8 +13,8 @@ namespace lightloc::ops {
 
 // Dropout probability and where its mask comes from.
 struct DropoutOptions {
-  float p = 0.5f;        // probability of zeroing an element, in [0, 1)
-  RandomStream random;   // key {seed, step} and the layer's stream id
+  float p = 0.5f;       // probability of zeroing an element, in [0, 1)
+  RandomStream random;  // key {seed, step} and the layer's stream id
 };
 
 // out = in * mask / (1 - p) (same shapes; out may alias in). InputError when p is outside [0, 1).

@@ -4,9 +4,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -25,12 +25,12 @@ enum ElementwiseOp : uint32_t { kFill = 0, kAdd = 1, kScale = 2, kAxpy = 3 };
 
 const rt::Pipeline& pipeline(rt::Context& ctx) {
   using K = rt::BindingKind;
-  return ctx.pipelines().get({"elementwise", {K::TexelVec4, K::TexelVec4, K::Storage}, sizeof(ElementwiseParams),
-                              {kWorkgroup}});
+  return ctx.pipelines().get(
+      {"elementwise", {K::TexelVec4, K::TexelVec4, K::Storage}, sizeof(ElementwiseParams), {kWorkgroup}});
 }
 
-
-void run(rt::Stream& stream, ElementwiseOp op, const Tensor* a, const Tensor* b, Tensor& out, float s, const char* label) {
+void run(rt::Stream& stream, ElementwiseOp op, const Tensor* a, const Tensor* b, Tensor& out, float s,
+         const char* label) {
   rt::Context& ctx = out.context();
   const rt::Pipeline& p = pipeline(ctx);
   const uint64_t step = rowsPerDispatch(ctx, out.stride());

@@ -3,9 +3,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <string>
@@ -23,7 +23,8 @@ static_assert(sizeof(FilmParams) == 24, "must match shaders/film.comp");
 enum FilmOp : uint32_t { kForward = 0, kInputGrad = 1, kModulationGrad = 2 };
 
 // Records out = op(a, b) in row chunks that keep every binding (the widest is 2C) within limits.
-void run(rt::Stream& stream, FilmOp op, const Tensor& a, const Tensor& b, uint64_t cols, Tensor& out, const char* label) {
+void run(rt::Stream& stream, FilmOp op, const Tensor& a, const Tensor& b, uint64_t cols, Tensor& out,
+         const char* label) {
   if (out.rows() == 0) return;
   rt::Context& ctx = out.context();
   using K = rt::BindingKind;
@@ -33,9 +34,9 @@ void run(rt::Stream& stream, FilmOp op, const Tensor& a, const Tensor& b, uint64
   const uint64_t step = rowsPerDispatch(ctx, widest, 4);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    FilmParams params{static_cast<uint32_t>(n * out.stride()), static_cast<uint32_t>(out.stride()),
-                      static_cast<uint32_t>(cols),           static_cast<uint32_t>(a.stride()),
-                      static_cast<uint32_t>(b.stride()),     op};
+    FilmParams params{
+        static_cast<uint32_t>(n * out.stride()), static_cast<uint32_t>(out.stride()), static_cast<uint32_t>(cols),
+        static_cast<uint32_t>(a.stride()),       static_cast<uint32_t>(b.stride()),   op};
     stream.dispatchLinear(pipe, {a.rowView(r0, n), b.rowView(r0, n), out.rowView(r0, n)}, &params,
                           (params.count + kWorkgroup - 1) / kWorkgroup, label);
   }

@@ -4,9 +4,9 @@
 
 #include "ops/elementwise.h"
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -19,7 +19,6 @@ struct GatherParams {
   uint32_t count4, stride4, row0, accumulate;
 };
 static_assert(sizeof(GatherParams) == 16, "must match shaders/gather.comp");
-
 
 // A 1 x values.size() I32 tensor holding `values`.
 Tensor intTensor(rt::Context& context, std::string name, const std::vector<int32_t>& values) {

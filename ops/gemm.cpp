@@ -23,7 +23,7 @@ struct GemmParams {
   uint32_t flags;
   uint32_t rows_per_c;  // rows of C per storage binding
   uint32_t ldmask;
-  uint32_t row0;        // first row of this dispatch (index into ASums)
+  uint32_t row0;  // first row of this dispatch (index into ASums)
 };
 static_assert(sizeof(GemmParams) == 40, "must match shaders/gemm.comp");
 
@@ -54,9 +54,18 @@ Dims checkShapes(Transpose t, const Tensor& a, const Tensor& b, const Tensor& c,
   Dims d{};
   uint64_t kb = 0;
   switch (t) {
-    case Transpose::NN: d = {a.rows(), b.cols(), a.cols()}; kb = b.rows(); break;
-    case Transpose::NT: d = {a.rows(), b.rows(), a.cols()}; kb = b.cols(); break;
-    case Transpose::TN: d = {a.cols(), b.cols(), a.rows()}; kb = b.rows(); break;
+    case Transpose::NN:
+      d = {a.rows(), b.cols(), a.cols()};
+      kb = b.rows();
+      break;
+    case Transpose::NT:
+      d = {a.rows(), b.rows(), a.cols()};
+      kb = b.cols();
+      break;
+    case Transpose::TN:
+      d = {a.cols(), b.cols(), a.rows()};
+      kb = b.rows();
+      break;
   }
   const std::string what = std::string("gemm ") + transposeName(t) + ": ";
   if (kb != d.k) {
@@ -171,12 +180,12 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   using K = rt::BindingKind;
   // Specialised per epilogue (shaders/gemm.comp): parts C spans, mask, a_sums.
   auto pipeline = [&](uint64_t c_parts) -> const rt::Pipeline& {
-    return ctx.pipelines().get({shaderName(t),
-                                {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage,
-                                 K::Storage, K::TexelVec4, K::Storage},
-                                sizeof(GemmParams),
-                                {tiles.subgroup, tiles.rows, static_cast<uint32_t>(c_parts), e.mask ? 1u : 0u,
-                                 e.a_sums ? 1u : 0u}});
+    return ctx.pipelines().get(
+        {shaderName(t),
+         {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage, K::TexelVec4,
+          K::Storage},
+         sizeof(GemmParams),
+         {tiles.subgroup, tiles.rows, static_cast<uint32_t>(c_parts), e.mask ? 1u : 0u, e.a_sums ? 1u : 0u}});
   };
   // Unused bindings get one row of C: valid for either binding kind and never read.
   const rt::BufferView unused = c.rowView(0, 1);
@@ -184,16 +193,22 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
   const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
   auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
-  const uint32_t base_flags = (e.bias ? kGemmFlagBias : 0) | (e.relu ? kGemmFlagRelu : 0) | (e.accumulate ? kGemmFlagAccumulate : 0);
+  const uint32_t base_flags =
+      (e.bias ? kGemmFlagBias : 0) | (e.relu ? kGemmFlagRelu : 0) | (e.accumulate ? kGemmFlagAccumulate : 0);
   const uint64_t groups_x = std::max<uint64_t>(((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup, 1);
   const std::string label = std::string("gemm_") + transposeName(t) + " " + std::to_string(d.m) + "x" +
                             std::to_string(d.n) + "x" + std::to_string(d.k);
   auto params = [&](uint64_t rows, uint64_t k, uint32_t flags, uint64_t rows_per_c, uint64_t row0) {
-    return GemmParams{static_cast<uint32_t>(rows),       static_cast<uint32_t>(d.n),
-                      static_cast<uint32_t>(k),          static_cast<uint32_t>(a.stride()),
-                      static_cast<uint32_t>(b.stride()), static_cast<uint32_t>(c.stride()),
-                      flags,                             static_cast<uint32_t>(rows_per_c),
-                      static_cast<uint32_t>(mask_stride), static_cast<uint32_t>(row0)};
+    return GemmParams{static_cast<uint32_t>(rows),
+                      static_cast<uint32_t>(d.n),
+                      static_cast<uint32_t>(k),
+                      static_cast<uint32_t>(a.stride()),
+                      static_cast<uint32_t>(b.stride()),
+                      static_cast<uint32_t>(c.stride()),
+                      flags,
+                      static_cast<uint32_t>(rows_per_c),
+                      static_cast<uint32_t>(mask_stride),
+                      static_cast<uint32_t>(row0)};
   };
 
   if (t != Transpose::TN) {
@@ -247,10 +262,10 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
     uint32_t flags = base_flags;
     if (k0 > 0) flags = kGemmFlagAccumulate;  // bias and the caller's accumulate apply once
     const GemmParams pc = params(d.m, rows, flags, d.m, 0);
-    stream.dispatch(pipeline(1),
-                    {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m),
-                     a_sums},
-                    &pc, groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));
+    stream.dispatch(
+        pipeline(1),
+        {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums}, &pc,
+        groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));
   }
 }
 

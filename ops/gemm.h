@@ -25,7 +25,7 @@ enum class Transpose { NN, NT, TN };
 struct GemmEpilogue {
   const Tensor* bias = nullptr;  // 1 x N, added to every row
   bool relu = false;
-  bool accumulate = false;       // C += result instead of C = result (a_sums too)
+  bool accumulate = false;  // C += result instead of C = result (a_sums too)
   // M x N: the product is zeroed where mask <= 0 (the ReLU backward of the layer whose output the
   // mask is), so a Linear's input gradient comes out already masked for the layer before it.
   const Tensor* mask = nullptr;
@@ -45,9 +45,9 @@ enum class TnPath { Auto, Direct, Transpose };
 
 // Per-call options; defaults come from the device.
 struct GemmOptions {
-  GemmTiles tiles{0, 0};            // {0, 0}: the device's tuned tiles
-  uint64_t max_binding_bytes = 0;   // 0: device limits; smaller values force chunking (tests)
-  uint64_t tn_k_chunk = 0;          // TN: rows of the reduction per dispatch (0: the device's tuned value)
+  GemmTiles tiles{0, 0};           // {0, 0}: the device's tuned tiles
+  uint64_t max_binding_bytes = 0;  // 0: device limits; smaller values force chunking (tests)
+  uint64_t tn_k_chunk = 0;         // TN: rows of the reduction per dispatch (0: the device's tuned value)
   // Auto: on CPU devices transpose + NN when one scratch chunk covers the reduction (the NN kernel
   // is faster there), else the direct kernel (one dispatch instead of two per chunk).
   TnPath tn_path = TnPath::Auto;

@@ -232,7 +232,8 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   for (uint64_t k0 = 0; k0 < k; k0 += step) {
     const uint64_t rows = std::min(step, k - k0);
     // Bias and the caller's accumulate apply once; the mask multiplies every chunk alike.
-    pass(a.rowView(k0, rows), b.rowView(k0, rows), 0, m, rows, k0 > 0 ? kGemmFlagAccumulate : base_flags, {c.view()}, m);
+    pass(a.rowView(k0, rows), b.rowView(k0, rows), 0, m, rows, k0 > 0 ? kGemmFlagAccumulate : base_flags, {c.view()},
+         m);
   }
 }
 

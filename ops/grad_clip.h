@@ -47,8 +47,8 @@ class GradientClipper {
   std::vector<Tensor> grads_;
   float max_norm_;
   Tensor state_;
-  Tensor partials_;                    // 1 x total partials
-  std::vector<uint32_t> chunk4_;       // vec4s per partial, per tensor
+  Tensor partials_;               // 1 x total partials
+  std::vector<uint32_t> chunk4_;  // vec4s per partial, per tensor
   std::vector<uint32_t> first_partial_;
   uint32_t total_partials_ = 0;
   uint32_t norm_slots_ = 1, scale_slots_ = 1;

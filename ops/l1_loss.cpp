@@ -2,9 +2,9 @@
 #include "ops/l1_loss.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <cmath>
 #include <memory>
@@ -18,7 +18,6 @@ struct L1LossParams {
   uint32_t rows, cols, stride4, rows_per_invocation, partials, flags;
 };
 static_assert(sizeof(L1LossParams) == 24, "must match shaders/l1_loss.comp");
-
 
 void requireVector(const char* op, const Tensor& t, uint64_t n, const char* role) {
   requireDefined(op, t, role);
@@ -43,9 +42,10 @@ void l1Loss(rt::Stream& stream, const Tensor& pred, const Tensor& target, Tensor
   }
   rt::Context& ctx = pred.context();
   using K = rt::BindingKind;
-  const rt::Pipeline& rows_pass = ctx.pipelines().get(
-      {"l1_loss_rows", {K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage}, sizeof(L1LossParams),
-       {kWorkgroup}});
+  const rt::Pipeline& rows_pass = ctx.pipelines().get({"l1_loss_rows",
+                                                       {K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage},
+                                                       sizeof(L1LossParams),
+                                                       {kWorkgroup}});
   const uint32_t sg = ctx.limits().subgroup_size;
   const rt::Pipeline& finish =
       ctx.pipelines().get({"l1_loss_finish", {K::Storage, K::Storage}, sizeof(L1LossParams), {sg}});
@@ -54,9 +54,9 @@ void l1Loss(rt::Stream& stream, const Tensor& pred, const Tensor& target, Tensor
   if ((partials + sg - 1) / sg > kLossLoopBudget) throw Error("l1Loss: " + describe(pred) + " has too many rows");
   auto scratch = std::make_shared<rt::Buffer>(ctx, partials * 4, pred.name() + ".l1_partials");
   const rt::BufferView partial_view{scratch, 0, partials * 4};
-  L1LossParams params{static_cast<uint32_t>(pred.rows()), static_cast<uint32_t>(pred.cols()),
+  L1LossParams params{static_cast<uint32_t>(pred.rows()),       static_cast<uint32_t>(pred.cols()),
                       static_cast<uint32_t>(pred.stride() / 4), static_cast<uint32_t>(per),
-                      static_cast<uint32_t>(partials), grad_pred ? 1u : 0u};
+                      static_cast<uint32_t>(partials),          grad_pred ? 1u : 0u};
   // Without a gradient the row-loss tensor stands in for the unused binding (never written as such).
   const rt::BufferView grad_view = grad_pred ? grad_pred->view() : row_loss.view();
   stream.dispatchLinear(rows_pass, {pred.view(), target.view(), row_loss.view(), grad_view, partial_view}, &params,

@@ -3,9 +3,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -22,7 +22,6 @@ struct L2NormParams {
 };
 static_assert(sizeof(L2NormParams) == 12, "must match shaders/l2norm.comp");
 
-
 void checkEps(const char* op, float eps) {
   if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError(std::string(op) + ": eps must be finite and > 0");
 }
@@ -31,10 +30,10 @@ void run(rt::Stream& stream, bool backward, const Tensor& x, const Tensor* dy, T
   if (out.rows() == 0 || out.cols() == 0) return;
   rt::Context& ctx = out.context();
   using K = rt::BindingKind;
-  std::vector<K> kinds = backward ? std::vector<K>{K::TexelVec4, K::TexelVec4, K::Storage}
-                                  : std::vector<K>{K::TexelVec4, K::Storage};
-  const rt::Pipeline& pipe = ctx.pipelines().get(
-      {backward ? "l2norm_backward" : "l2norm_forward", kinds, sizeof(L2NormParams), {kWorkgroup}});
+  std::vector<K> kinds =
+      backward ? std::vector<K>{K::TexelVec4, K::TexelVec4, K::Storage} : std::vector<K>{K::TexelVec4, K::Storage};
+  const rt::Pipeline& pipe =
+      ctx.pipelines().get({backward ? "l2norm_backward" : "l2norm_forward", kinds, sizeof(L2NormParams), {kWorkgroup}});
   const uint64_t step = rowsPerDispatch(ctx, out.stride());
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);

@@ -3,9 +3,9 @@
 #include "ops/launch_limits.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +23,6 @@ struct NoiseParams {
   uint32_t stream, purpose;
 };
 static_assert(sizeof(NoiseParams) == 32, "must match shaders/noise.comp");
-
 
 }  // namespace
 

@@ -15,9 +15,9 @@ namespace lightloc::ops {
 
 // Noise level, where it goes and where its draws come from.
 struct NoiseOptions {
-  float sigma = 0.1f;           // standard deviation, >= 0
-  uint64_t noisy_cols = 0;      // noise goes to columns [0, noisy_cols); must be <= cols
-  RandomStream random;          // key {seed, step} and the layer's stream id
+  float sigma = 0.1f;       // standard deviation, >= 0
+  uint64_t noisy_cols = 0;  // noise goes to columns [0, noisy_cols); must be <= cols
+  RandomStream random;      // key {seed, step} and the layer's stream id
   // Row index of the tensor's first row in the draw: a rank holding rows [a, b) of a batch passes
   // a, so its draws are those rows' draws in the whole batch.
   uint64_t first_row = 0;

@@ -2,9 +2,9 @@
 #include "ops/philox.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <vector>
@@ -18,7 +18,6 @@ struct PhiloxBitsParams {
   uint32_t count4, stride4, cols, row0, stream, purpose;
 };
 static_assert(sizeof(PhiloxBitsParams) == 24, "must match shaders/philox_bits.comp");
-
 
 }  // namespace
 
@@ -59,8 +58,11 @@ void randomBits(rt::Stream& stream, const RandomStream& random, Tensor& out) {
   const uint64_t step = std::max<uint64_t>(ctx.limits().max_storage_buffer_range / (out.stride() * 4), 1);
   for (uint64_t r0 = 0; r0 < out.rows(); r0 += step) {
     const uint64_t n = std::min(step, out.rows() - r0);
-    PhiloxBitsParams params{static_cast<uint32_t>(n * out.stride() / 4), static_cast<uint32_t>(out.stride() / 4),
-                            static_cast<uint32_t>(out.cols()), static_cast<uint32_t>(r0), random.stream,
+    PhiloxBitsParams params{static_cast<uint32_t>(n * out.stride() / 4),
+                            static_cast<uint32_t>(out.stride() / 4),
+                            static_cast<uint32_t>(out.cols()),
+                            static_cast<uint32_t>(r0),
+                            random.stream,
                             static_cast<uint32_t>(PhiloxPurpose::Bits)};
     stream.dispatchLinear(p, {random.key->view(), out.rowView(r0, n)}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, "random_bits");

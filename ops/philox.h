@@ -40,9 +40,8 @@ struct RandomStream {
 // The 4 random words of columns [4 * col4, 4 * col4 + 4) of `row` (mirrors philoxTensorCounter()).
 inline PhiloxCounter philoxTensorWords(PhiloxKey key, uint64_t row, uint64_t col4, uint32_t stream,
                                        PhiloxPurpose purpose) {
-  return philox4x32_10({static_cast<uint32_t>(col4), static_cast<uint32_t>(row), stream,
-                        static_cast<uint32_t>(purpose)},
-                       key);
+  return philox4x32_10(
+      {static_cast<uint32_t>(col4), static_cast<uint32_t>(row), stream, static_cast<uint32_t>(purpose)}, key);
 }
 
 // The random word of element (row, col) of a tensor, as the shaders draw it.

@@ -4,9 +4,9 @@
 
 #include "ops/elementwise.h"
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 
@@ -34,8 +34,8 @@ void sumColumns(rt::Stream& stream, const Tensor& in, Tensor& out) {
   requireDefined("sumColumns", in, "input");
   requireDefined("sumColumns", out, "output");
   if (out.rows() != 1 || out.cols() != in.cols()) {
-    throw Error("sumColumns: output " + describe(out) + " must be 1 x " + std::to_string(in.cols()) +
-                " for input " + describe(in));
+    throw Error("sumColumns: output " + describe(out) + " must be 1 x " + std::to_string(in.cols()) + " for input " +
+                describe(in));
   }
   rt::Context& ctx = in.context();
   if (in.rows() == 0) {

@@ -4,9 +4,9 @@
 #include "ops/segment_pool.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <limits>
@@ -66,8 +66,7 @@ uint64_t checkOffsets(const char* op, const Tensor& offsets) {
   return offsets.cols() - 1;
 }
 
-void checkPerSegment(const char* op, const Tensor& t, uint64_t segments, uint64_t cols, DType dtype,
-                     const char* role) {
+void checkPerSegment(const char* op, const Tensor& t, uint64_t segments, uint64_t cols, DType dtype, const char* role) {
   requireDefined(op, t, role);
   if (t.rows() != segments || t.cols() != cols || t.dtype() != dtype) {
     throw Error(std::string(op) + ": " + role + " " + describe(t) + " must be " + std::to_string(segments) + " x " +
@@ -117,7 +116,8 @@ void segmentPool(rt::Stream& stream, SegmentReduce mode, const Tensor& in, const
   using K = rt::BindingKind;
   const rt::Pipeline& p = ctx.pipelines().get({std::string("segment_pool_") + modeName(mode),
                                                {K::TexelVec4, K::TexelInt, K::Storage, K::Storage},
-                                               sizeof(SegmentPoolParams), {kWorkgroup}});
+                                               sizeof(SegmentPoolParams),
+                                               {kWorkgroup}});
   const uint64_t step = std::min(chunkRows(in, max_binding_bytes), kMaxRowsPerPass);
   const uint64_t stride4 = in.stride() / 4;
   const uint64_t groups = (segments * stride4 + kWorkgroup - 1) / kWorkgroup;
@@ -126,9 +126,12 @@ void segmentPool(rt::Stream& stream, SegmentReduce mode, const Tensor& in, const
   uint64_t r0 = 0;
   do {
     const uint64_t n = std::min(step, in.rows() - r0);
-    SegmentPoolParams params{static_cast<uint32_t>(segments), static_cast<uint32_t>(in.rows()),
-                             static_cast<uint32_t>(stride4), static_cast<uint32_t>(in.cols()),
-                             static_cast<uint32_t>(r0), static_cast<uint32_t>(n),
+    SegmentPoolParams params{static_cast<uint32_t>(segments),
+                             static_cast<uint32_t>(in.rows()),
+                             static_cast<uint32_t>(stride4),
+                             static_cast<uint32_t>(in.cols()),
+                             static_cast<uint32_t>(r0),
+                             static_cast<uint32_t>(n),
                              (r0 > 0 ? kAccumulate : 0u) | (r0 + n >= in.rows() ? kFinish : 0u)};
     stream.dispatchLinear(p, {in.rowView(r0, n), offsets.view(), out.view(), argmax_view}, &params, groups,
                           std::string("segment_pool_") + modeName(mode));
@@ -153,15 +156,16 @@ void segmentPoolBackward(rt::Stream& stream, SegmentReduce mode, const Tensor& g
   using K = rt::BindingKind;
   const rt::Pipeline& p = ctx.pipelines().get({std::string("segment_pool_backward_") + modeName(mode),
                                                {K::TexelVec4, K::TexelInt, K::TexelUvec4, K::Storage},
-                                               sizeof(SegmentPoolBackwardParams), {kWorkgroup}});
+                                               sizeof(SegmentPoolBackwardParams),
+                                               {kWorkgroup}});
   const uint64_t step = chunkRows(grad_in, max_binding_bytes);
   const uint64_t stride4 = grad_in.stride() / 4;
   const rt::BufferView argmax_view = is_max ? argmax->view() : grad_out.view();
   for (uint64_t r0 = 0; r0 < grad_in.rows(); r0 += step) {
     const uint64_t n = std::min(step, grad_in.rows() - r0);
     SegmentPoolBackwardParams params{static_cast<uint32_t>(segments), static_cast<uint32_t>(grad_in.rows()),
-                                     static_cast<uint32_t>(stride4), static_cast<uint32_t>(grad_in.cols()),
-                                     static_cast<uint32_t>(r0), static_cast<uint32_t>(n)};
+                                     static_cast<uint32_t>(stride4),  static_cast<uint32_t>(grad_in.cols()),
+                                     static_cast<uint32_t>(r0),       static_cast<uint32_t>(n)};
     stream.dispatchLinear(p, {grad_out.view(), offsets.view(), argmax_view, grad_in.rowView(r0, n)}, &params,
                           (n * stride4 + kWorkgroup - 1) / kWorkgroup,
                           std::string("segment_pool_backward_") + modeName(mode));

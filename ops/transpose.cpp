@@ -2,9 +2,9 @@
 #include "ops/transpose.h"
 
 #include "ops/shape_check.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 namespace lightloc::ops {
 

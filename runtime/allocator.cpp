@@ -10,7 +10,7 @@
 namespace lightloc::rt {
 
 namespace {
-constexpr VkDeviceSize kBlockSize = 64ull << 20;       // shared blocks
+constexpr VkDeviceSize kBlockSize = 64ull << 20;           // shared blocks
 constexpr VkDeviceSize kDedicatedThreshold = 32ull << 20;  // larger requests get their own memory
 constexpr VkDeviceSize kMinAlignment = 256;
 
@@ -55,8 +55,8 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   Block b;
   VkResult r = vkAllocateMemory(device_, &info, nullptr, &b.memory);
   if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY) {
-    throw DeviceError("out of device memory allocating " + mib(size) + " for tensor '" + name + "' (" +
-                      mib(in_use_) + " already in use): reduce the batch size or the model width");
+    throw DeviceError("out of device memory allocating " + mib(size) + " for tensor '" + name + "' (" + mib(in_use_) +
+                      " already in use): reduce the batch size or the model width");
   }
   checkVk(r, ("vkAllocateMemory for tensor '" + name + "'").c_str());
   if (props_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {

@@ -65,7 +65,9 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   ctx->options_ = options;
   const bool validate = options.validation;
   if (validate && !hasLayer("VK_LAYER_KHRONOS_validation")) {
-    throw DeviceError("LIGHTLOC_VALIDATION=1 but VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)");
+    throw DeviceError(
+        "LIGHTLOC_VALIDATION=1 but VK_LAYER_KHRONOS_validation is not installed (apt-get install "
+        "vulkan-validationlayers)");
   }
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "lightloc";
@@ -75,7 +77,8 @@ std::unique_ptr<Context> Context::create(const ContextOptions& options) {
   VkDebugUtilsMessengerCreateInfoEXT messenger_info{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messenger_info.messageSeverity =
       VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-  messenger_info.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT;
+  messenger_info.messageType =
+      VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT;
   messenger_info.pfnUserCallback = onValidationMessage;
   messenger_info.pUserData = ctx.get();
   VkInstanceCreateInfo info{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
@@ -132,7 +135,8 @@ void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
   int chosen = -1;
   for (uint32_t f = 0; f < family_count; ++f) {
     if (!(families[f].queueFlags & VK_QUEUE_COMPUTE_BIT)) continue;
-    if (chosen < 0 || (families[f].timestampValidBits > 0 && families[chosen].timestampValidBits == 0)) chosen = static_cast<int>(f);
+    if (chosen < 0 || (families[f].timestampValidBits > 0 && families[chosen].timestampValidBits == 0))
+      chosen = static_cast<int>(f);
   }
   if (chosen < 0) throw DeviceError("device '" + description_.name + "' has no compute queue");
   queue_family_ = static_cast<uint32_t>(chosen);
@@ -158,7 +162,8 @@ void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
   atomics.shaderBufferInt64Atomics = needs.buffer_int64_atomics;
   VkPhysicalDeviceShaderFloat16Int8Features f16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
   f16.shaderFloat16 = needs.shader_float16;
-  VkPhysicalDeviceSubgroupSizeControlFeatures size_control{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_FEATURES};
+  VkPhysicalDeviceSubgroupSizeControlFeatures size_control{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_FEATURES};
   size_control.subgroupSizeControl = needs.full_subgroups;
   size_control.computeFullSubgroups = needs.full_subgroups;
   features.pNext = &storage16;
@@ -197,8 +202,10 @@ void Context::finishInit() {
 
 Context::~Context() {
   // An adopted device may be busy with the host's rendering: wait only for our queue.
-  if (owns_device_ && device_) vkDeviceWaitIdle(device_);
-  else if (queue_) vkQueueWaitIdle(queue_);
+  if (owns_device_ && device_)
+    vkDeviceWaitIdle(device_);
+  else if (queue_)
+    vkQueueWaitIdle(queue_);
   pipelines_.reset();
   allocator_.reset();
   if (owns_device_ && device_) vkDestroyDevice(device_, nullptr);

@@ -51,11 +51,11 @@ HostEnabledFeatures requiredHostFeatures(VkPhysicalDevice physical, uint32_t api
 
 // How to create a context; defaults come from the environment (runtime/env.h).
 struct ContextOptions {
-  std::string device;           // index or name substring; "" = best device
-  bool validation = false;      // Khronos validation layer + debug messenger
-  bool sync_validation = false; // also the layer's synchronization validation (with validation only)
-  std::string pipeline_cache;   // directory of the on-disk pipeline cache; "" or "off" = none
-  std::string kernels;          // kernel family: "auto" or "" (by device type), "gpu", "cpu" (runtime/kernel_profile.h)
+  std::string device;            // index or name substring; "" = best device
+  bool validation = false;       // Khronos validation layer + debug messenger
+  bool sync_validation = false;  // also the layer's synchronization validation (with validation only)
+  std::string pipeline_cache;    // directory of the on-disk pipeline cache; "" or "off" = none
+  std::string kernels;  // kernel family: "auto" or "" (by device type), "gpu", "cpu" (runtime/kernel_profile.h)
   // The options the LIGHTLOC_* environment variables ask for.
   static ContextOptions fromEnvironment();
 };

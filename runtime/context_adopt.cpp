@@ -22,7 +22,8 @@ bool enabledExtension(const HostEnabledFeatures& h, const char* name) {
 // The device as the host made it: a feature counts only where the device has it and the host
 // enabled it; an extension only where the host enabled it; the version is capped by the instance's.
 DeviceDescription asEnabled(DeviceDescription d, const HostEnabledFeatures& h) {
-  const uint32_t host_version = VK_MAKE_API_VERSION(0, VK_API_VERSION_MAJOR(h.api_version), VK_API_VERSION_MINOR(h.api_version), 0);
+  const uint32_t host_version =
+      VK_MAKE_API_VERSION(0, VK_API_VERSION_MAJOR(h.api_version), VK_API_VERSION_MINOR(h.api_version), 0);
   d.vk_api_version = std::min(d.vk_api_version, host_version);
   d.has_ext_subgroup_size_control = enabledExtension(h, VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
   d.has_ext_atomic_int64 = enabledExtension(h, VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
@@ -49,9 +50,12 @@ HostEnabledFeatures requiredHostFeatures(VkPhysicalDevice physical, uint32_t api
   h.compute_full_subgroups = needs.full_subgroups;
   h.storage_16bit = needs.storage_16bit;
   h.shader_float16 = needs.shader_float16;
-  if (needs.buffer_int64_atomics && d.vk_api_version < VK_API_VERSION_1_2) h.extensions.push_back(VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
-  if (needs.shader_float16 && d.vk_api_version < VK_API_VERSION_1_2) h.extensions.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
-  if (needs.full_subgroups && d.vk_api_version < VK_API_VERSION_1_3) h.extensions.push_back(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
+  if (needs.buffer_int64_atomics && d.vk_api_version < VK_API_VERSION_1_2)
+    h.extensions.push_back(VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+  if (needs.shader_float16 && d.vk_api_version < VK_API_VERSION_1_2)
+    h.extensions.push_back(VK_KHR_SHADER_FLOAT16_INT8_EXTENSION_NAME);
+  if (needs.full_subgroups && d.vk_api_version < VK_API_VERSION_1_3)
+    h.extensions.push_back(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
   return h;
 }
 
@@ -66,10 +70,12 @@ std::unique_ptr<Context> Context::adopt(const ExternalDevice& external, const Co
   ctx->physical_ = external.physical_device;
   ctx->device_ = external.device;
   ctx->queue_family_ = external.queue_family;
-  ctx->description_ = asEnabled(describeDevice(external.physical_device, 0, external.enabled.api_version), external.enabled);
+  ctx->description_ =
+      asEnabled(describeDevice(external.physical_device, 0, external.enabled.api_version), external.enabled);
   if (const auto missing = missingRequirements(ctx->description_); !missing.empty()) {
-    throw DeviceError("Context::adopt: device '" + ctx->description_.name + "' was not created with what LightLoc-VK needs; missing: " +
-                      joinReasons(missing) + " (enable them in VkDeviceCreateInfo and declare them in ExternalDevice::enabled; "
+    throw DeviceError("Context::adopt: device '" + ctx->description_.name +
+                      "' was not created with what LightLoc-VK needs; missing: " + joinReasons(missing) +
+                      " (enable them in VkDeviceCreateInfo and declare them in ExternalDevice::enabled; "
                       "rt::requiredHostFeatures lists them)");
   }
   kernelProfile(ctx->description_, options.kernels);  // an unknown kernel family fails here
@@ -78,7 +84,8 @@ std::unique_ptr<Context> Context::adopt(const ExternalDevice& external, const Co
   std::vector<VkQueueFamilyProperties> families(family_count);
   vkGetPhysicalDeviceQueueFamilyProperties(ctx->physical_, &family_count, families.data());
   if (external.queue_family >= family_count || !(families[external.queue_family].queueFlags & VK_QUEUE_COMPUTE_BIT)) {
-    throw InputError("Context::adopt: queue family " + std::to_string(external.queue_family) + " does not support compute");
+    throw InputError("Context::adopt: queue family " + std::to_string(external.queue_family) +
+                     " does not support compute");
   }
   if (external.queue_index >= families[external.queue_family].queueCount) {
     throw InputError("Context::adopt: queue " + std::to_string(external.queue_index) + " of family " +

@@ -34,7 +34,8 @@ static int typeRank(VkPhysicalDeviceType t) {
 
 uint32_t instanceApiVersion() {
   uint32_t loader = VK_API_VERSION_1_0;
-  auto enumerate = reinterpret_cast<PFN_vkEnumerateInstanceVersion>(vkGetInstanceProcAddr(nullptr, "vkEnumerateInstanceVersion"));
+  auto enumerate =
+      reinterpret_cast<PFN_vkEnumerateInstanceVersion>(vkGetInstanceProcAddr(nullptr, "vkEnumerateInstanceVersion"));
   if (enumerate) LL_VK_CHECK(enumerate(&loader));
   return std::min<uint32_t>(VK_MAKE_API_VERSION(0, VK_API_VERSION_MAJOR(loader), VK_API_VERSION_MINOR(loader), 0),
                             VK_API_VERSION_1_3);
@@ -52,7 +53,8 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   VkPhysicalDeviceProperties base;
   vkGetPhysicalDeviceProperties(physical, &base);
   // Usable version: the device's, capped by the instance's (major.minor only).
-  const uint32_t dev_version = VK_MAKE_API_VERSION(0, VK_API_VERSION_MAJOR(base.apiVersion), VK_API_VERSION_MINOR(base.apiVersion), 0);
+  const uint32_t dev_version =
+      VK_MAKE_API_VERSION(0, VK_API_VERSION_MAJOR(base.apiVersion), VK_API_VERSION_MINOR(base.apiVersion), 0);
   d.vk_api_version = std::min(dev_version, instance_api_version);
   uint32_t ext_count = 0;
   LL_VK_CHECK(vkEnumerateDeviceExtensionProperties(physical, nullptr, &ext_count, nullptr));
@@ -71,12 +73,19 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   VkPhysicalDeviceSubgroupProperties subgroup{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceMaintenance3Properties m3{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
   VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
-  VkPhysicalDeviceSubgroupSizeControlProperties sg_props{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_PROPERTIES};
+  VkPhysicalDeviceSubgroupSizeControlProperties sg_props{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_PROPERTIES};
   props.pNext = &subgroup;
   subgroup.pNext = &m3;
   void** tail = &m3.pNext;
-  if (driver_props) { *tail = &driver; tail = &driver.pNext; }
-  if (size_control) { *tail = &sg_props; tail = &sg_props.pNext; }
+  if (driver_props) {
+    *tail = &driver;
+    tail = &driver.pNext;
+  }
+  if (size_control) {
+    *tail = &sg_props;
+    tail = &sg_props.pNext;
+  }
   vkGetPhysicalDeviceProperties2(physical, &props);
   const VkPhysicalDeviceLimits& l = props.properties.limits;
 
@@ -84,7 +93,8 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   d.name = props.properties.deviceName;
   d.vk_type = props.properties.deviceType;
   d.type = typeName(d.vk_type);
-  d.driver = driver_props ? std::string(driver.driverName) + " " + driver.driverInfo : std::string("(driver properties not offered)");
+  d.driver = driver_props ? std::string(driver.driverName) + " " + driver.driverInfo
+                          : std::string("(driver properties not offered)");
   uint32_t v = props.properties.apiVersion;
   d.api_version = std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
                   std::to_string(VK_API_VERSION_PATCH(v));
@@ -111,25 +121,35 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
     if (mem.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
       d.limits.device_local_bytes = std::max<uint64_t>(d.limits.device_local_bytes, mem.memoryHeaps[h].size);
   }
-  const VkMemoryPropertyFlags uma = VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
-                                    VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  const VkMemoryPropertyFlags uma =
+      VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   bool has_uma_type = false;
   for (uint32_t t = 0; t < mem.memoryTypeCount; ++t) {
     if ((mem.memoryTypes[t].propertyFlags & uma) == uma) has_uma_type = true;
   }
-  d.unified_memory = has_uma_type && (d.vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU ||
-                                      d.vk_type == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU);
+  d.unified_memory =
+      has_uma_type && (d.vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU || d.vk_type == VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU);
 
   VkPhysicalDeviceFeatures2 feats{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   VkPhysicalDevice16BitStorageFeatures storage16{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_16BIT_STORAGE_FEATURES};
   VkPhysicalDeviceShaderAtomicInt64Features atomics{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES};
   VkPhysicalDeviceShaderFloat16Int8Features f16_feats{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_FLOAT16_INT8_FEATURES};
-  VkPhysicalDeviceSubgroupSizeControlFeatures sg_feats{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_FEATURES};
+  VkPhysicalDeviceSubgroupSizeControlFeatures sg_feats{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_SIZE_CONTROL_FEATURES};
   feats.pNext = &storage16;
   tail = &storage16.pNext;
-  if (atomic64) { *tail = &atomics; tail = &atomics.pNext; }
-  if (f16) { *tail = &f16_feats; tail = &f16_feats.pNext; }
-  if (size_control) { *tail = &sg_feats; tail = &sg_feats.pNext; }
+  if (atomic64) {
+    *tail = &atomics;
+    tail = &atomics.pNext;
+  }
+  if (f16) {
+    *tail = &f16_feats;
+    tail = &f16_feats.pNext;
+  }
+  if (size_control) {
+    *tail = &sg_feats;
+    tail = &sg_feats.pNext;
+  }
   vkGetPhysicalDeviceFeatures2(physical, &feats);
   DeviceFeatures& f = d.features;
   f.shader_int64 = feats.features.shaderInt64;
@@ -181,20 +201,24 @@ static std::string lower(std::string s) {
 
 uint32_t selectDevice(const std::vector<DeviceDescription>& devices, const std::string& selector) {
   if (devices.empty()) {
-    throw DeviceError("no Vulkan device found: install a driver (on a CPU-only machine: mesa-vulkan-drivers for lavapipe)");
+    throw DeviceError(
+        "no Vulkan device found: install a driver (on a CPU-only machine: mesa-vulkan-drivers for lavapipe)");
   }
   std::string names;
   for (const auto& d : devices) names += "\n  " + std::to_string(d.index) + ": " + d.name + " (" + d.type + ")";
   if (selector.empty()) {
     // Rank usable devices above unusable ones, then by type.
-    auto rank = [](const DeviceDescription& d) { return (missingRequirements(d).empty() ? 8 : 0) + typeRank(d.vk_type); };
+    auto rank = [](const DeviceDescription& d) {
+      return (missingRequirements(d).empty() ? 8 : 0) + typeRank(d.vk_type);
+    };
     uint32_t best = 0;
     for (uint32_t i = 1; i < devices.size(); ++i) {
       if (rank(devices[i]) > rank(devices[best])) best = i;
     }
     return best;
   }
-  if (std::all_of(selector.begin(), selector.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); })) {
+  if (std::all_of(selector.begin(), selector.end(),
+                  [](char c) { return std::isdigit(static_cast<unsigned char>(c)); })) {
     unsigned long idx = std::stoul(selector);
     if (idx >= devices.size()) {
       throw InputError("LIGHTLOC_DEVICE=" + selector + ": there are only " + std::to_string(devices.size()) +

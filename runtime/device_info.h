@@ -11,19 +11,19 @@ namespace lightloc::rt {
 
 // Limits every launcher checks before it binds or dispatches.
 struct DeviceLimits {
-  uint64_t max_storage_buffer_range = 0;   // bytes of one storage-buffer binding (128 MiB on lavapipe)
-  uint64_t max_texel_buffer_elements = 0;  // texels of one texel-buffer binding
-  uint64_t max_memory_allocation = 0;      // bytes of one VkDeviceMemory
+  uint64_t max_storage_buffer_range = 0;              // bytes of one storage-buffer binding (128 MiB on lavapipe)
+  uint64_t max_texel_buffer_elements = 0;             // texels of one texel-buffer binding
+  uint64_t max_memory_allocation = 0;                 // bytes of one VkDeviceMemory
   uint32_t max_memory_allocation_count = UINT32_MAX;  // live VkDeviceMemory objects (4,096 on many drivers)
-  uint64_t device_local_bytes = 0;         // size of the largest device-local heap
+  uint64_t device_local_bytes = 0;                    // size of the largest device-local heap
   uint32_t max_workgroup_count[3] = {0, 0, 0};
   uint32_t max_workgroup_invocations = 0;
   uint32_t max_shared_memory = 0;  // bytes of shared memory per workgroup (maxComputeSharedMemorySize)
   uint32_t max_push_constants = 0;
-  uint32_t subgroup_size = 0;              // queried, never assumed (8 or 16 on lavapipe, 32 NVIDIA)
+  uint32_t subgroup_size = 0;  // queried, never assumed (8 or 16 on lavapipe, 32 NVIDIA)
   uint64_t min_texel_offset_alignment = 0;
   uint64_t min_storage_offset_alignment = 0;
-  float timestamp_period_ns = 0.0f;        // 0 when the queue has no timestamps
+  float timestamp_period_ns = 0.0f;  // 0 when the queue has no timestamps
 };
 
 // Features as the device reports them (or, for an adopted device, as the host enabled them).
@@ -33,12 +33,12 @@ struct DeviceFeatures {
   bool buffer_int64_atomics = false;
   bool shader_float16 = false;
   bool storage_16bit = false;
-  bool subgroup_shuffle = false;          // SHUFFLE in compute shaders (kept for callers)
-  bool subgroup_in_compute = false;       // supportedStages holds COMPUTE
-  uint32_t subgroup_operations = 0;       // VkSubgroupFeatureFlags (supportedOperations)
-  bool subgroup_size_control = false;     // subgroupSizeControl (1.3 core or VK_EXT_subgroup_size_control)
-  bool compute_full_subgroups = false;    // computeFullSubgroups
-  bool size_control_in_compute = false;   // requiredSubgroupSizeStages holds COMPUTE
+  bool subgroup_shuffle = false;         // SHUFFLE in compute shaders (kept for callers)
+  bool subgroup_in_compute = false;      // supportedStages holds COMPUTE
+  uint32_t subgroup_operations = 0;      // VkSubgroupFeatureFlags (supportedOperations)
+  bool subgroup_size_control = false;    // subgroupSizeControl (1.3 core or VK_EXT_subgroup_size_control)
+  bool compute_full_subgroups = false;   // computeFullSubgroups
+  bool size_control_in_compute = false;  // requiredSubgroupSizeStages holds COMPUTE
   uint32_t min_subgroup_size = 0, max_subgroup_size = 0;
   uint32_t max_compute_workgroup_subgroups = 0;
 };
@@ -47,8 +47,8 @@ struct DeviceFeatures {
 struct DeviceDescription {
   uint32_t index = 0;
   std::string name;
-  std::string type;     // "discrete", "integrated", "virtual", "cpu", "other"
-  std::string driver;   // driver name and version info
+  std::string type;    // "discrete", "integrated", "virtual", "cpu", "other"
+  std::string driver;  // driver name and version info
   std::string api_version;
   uint32_t vk_api_version = 0;  // VkPhysicalDeviceProperties::apiVersion
   // Device extensions LightLoc-VK may use that the device offers (VK_EXT_subgroup_size_control,

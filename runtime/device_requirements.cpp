@@ -29,10 +29,14 @@ const DeviceRequirements& shaderRequirements() {
 
 std::string subgroupOperationNames(uint32_t flags) {
   static const std::pair<uint32_t, const char*> names[] = {
-      {VK_SUBGROUP_FEATURE_BASIC_BIT, "basic"},     {VK_SUBGROUP_FEATURE_VOTE_BIT, "vote"},
-      {VK_SUBGROUP_FEATURE_ARITHMETIC_BIT, "arithmetic"}, {VK_SUBGROUP_FEATURE_BALLOT_BIT, "ballot"},
-      {VK_SUBGROUP_FEATURE_SHUFFLE_BIT, "shuffle"}, {VK_SUBGROUP_FEATURE_SHUFFLE_RELATIVE_BIT, "shuffle_relative"},
-      {VK_SUBGROUP_FEATURE_CLUSTERED_BIT, "clustered"}, {VK_SUBGROUP_FEATURE_QUAD_BIT, "quad"}};
+      {VK_SUBGROUP_FEATURE_BASIC_BIT, "basic"},
+      {VK_SUBGROUP_FEATURE_VOTE_BIT, "vote"},
+      {VK_SUBGROUP_FEATURE_ARITHMETIC_BIT, "arithmetic"},
+      {VK_SUBGROUP_FEATURE_BALLOT_BIT, "ballot"},
+      {VK_SUBGROUP_FEATURE_SHUFFLE_BIT, "shuffle"},
+      {VK_SUBGROUP_FEATURE_SHUFFLE_RELATIVE_BIT, "shuffle_relative"},
+      {VK_SUBGROUP_FEATURE_CLUSTERED_BIT, "clustered"},
+      {VK_SUBGROUP_FEATURE_QUAD_BIT, "quad"}};
   std::string out;
   for (const auto& [bit, name] : names) {
     if (flags & bit) out += (out.empty() ? "" : ", ") + std::string(name);
@@ -62,12 +66,15 @@ std::vector<std::string> missingRequirements(const DeviceDescription& d, const D
     if (!f.subgroup_in_compute) {
       out.push_back("subgroup operations in compute shaders (supportedStages lacks COMPUTE)");
     } else if (const uint32_t lacking = needs.subgroup_operations & ~f.subgroup_operations) {
-      out.push_back("subgroup operations " + subgroupOperationNames(lacking) + " in compute shaders (supportedOperations)");
+      out.push_back("subgroup operations " + subgroupOperationNames(lacking) +
+                    " in compute shaders (supportedOperations)");
     }
   }
   if (needs.shader_int64 && !f.shader_int64) out.push_back("64-bit integers in shaders (shaderInt64)");
   if (needs.buffer_int64_atomics && !f.buffer_int64_atomics) {
-    out.push_back("64-bit buffer atomics (shaderBufferInt64Atomics; Vulkan 1.2 or VK_KHR_shader_atomic_int64), for the sparse hash table");
+    out.push_back(
+        "64-bit buffer atomics (shaderBufferInt64Atomics; Vulkan 1.2 or VK_KHR_shader_atomic_int64), for the sparse "
+        "hash table");
   }
   if (needs.storage_16bit && !f.storage_16bit) out.push_back("16-bit storage buffers (storageBuffer16BitAccess)");
   if (needs.shader_float16 && !f.shader_float16) out.push_back("16-bit floats in shaders (shaderFloat16)");
@@ -76,7 +83,8 @@ std::vector<std::string> missingRequirements(const DeviceDescription& d, const D
       out.push_back("subgroup size control (subgroupSizeControl; Vulkan 1.3 or VK_EXT_subgroup_size_control)");
     } else {
       if (!f.compute_full_subgroups) out.push_back("full compute subgroups (computeFullSubgroups)");
-      if (!f.size_control_in_compute) out.push_back("a required subgroup size in compute shaders (requiredSubgroupSizeStages lacks COMPUTE)");
+      if (!f.size_control_in_compute)
+        out.push_back("a required subgroup size in compute shaders (requiredSubgroupSizeStages lacks COMPUTE)");
       const uint32_t sg = d.limits.subgroup_size;
       if (f.size_control_in_compute && (sg < f.min_subgroup_size || sg > f.max_subgroup_size)) {
         out.push_back("subgroup size " + std::to_string(sg) + " within [" + std::to_string(f.min_subgroup_size) + ", " +

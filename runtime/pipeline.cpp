@@ -1,19 +1,19 @@
 // Pipeline creation from embedded SPIR-V and the on-disk pipeline cache.
 #include "runtime/pipeline.h"
 
-#include "runtime/context.h"
-#include "runtime/device_requirements.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "runtime/context.h"
+#include "runtime/device_requirements.h"
 #include "runtime/shader_registry.h"
 #include "runtime/spirv_reflect.h"
 #include "runtime/vk_check.h"
 
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <unistd.h>
 
 namespace lightloc::rt {
 
@@ -86,7 +86,8 @@ static bool needsFullSubgroups(const Context& context, const PipelineDesc& desc,
   }
   const uint32_t sg = context.limits().subgroup_size;
   const uint32_t x = workgroupSize(iface, 0, desc.spec_constants);
-  const uint32_t total = x * workgroupSize(iface, 1, desc.spec_constants) * workgroupSize(iface, 2, desc.spec_constants);
+  const uint32_t total =
+      x * workgroupSize(iface, 1, desc.spec_constants) * workgroupSize(iface, 2, desc.spec_constants);
   if (x % sg != 0) {
     throw Error(who + "workgroup width " + std::to_string(x) + " is not a multiple of the subgroup size " +
                 std::to_string(sg) + " (a launcher bug)");
@@ -216,7 +217,8 @@ const Pipeline& PipelineCache::get(const PipelineDesc& desc) {
   info.stage.pName = "main";
   info.stage.pSpecializationInfo = entries.empty() ? nullptr : &spec;
   // Subgroup shaders run as whole subgroups of the size the launchers tiled for (limits().subgroup_size).
-  VkPipelineShaderStageRequiredSubgroupSizeCreateInfo required{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_REQUIRED_SUBGROUP_SIZE_CREATE_INFO};
+  VkPipelineShaderStageRequiredSubgroupSizeCreateInfo required{
+      VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_REQUIRED_SUBGROUP_SIZE_CREATE_INFO};
   if (full_subgroups) {
     required.requiredSubgroupSize = context_.limits().subgroup_size;
     info.stage.pNext = &required;

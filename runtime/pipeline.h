@@ -17,21 +17,21 @@ class Context;
 
 // How a shader binding is declared in GLSL; the runtime creates the matching descriptor.
 enum class BindingKind {
-  Storage,       // buffer { ... }           storage buffer, read/write
-  TexelVec4,     // uniform samplerBuffer    RGBA32F texels (bulk float reads, fast on lavapipe)
-  TexelFloat,    // uniform samplerBuffer    R32F texels
-  TexelUint,     // uniform usamplerBuffer   R32UI texels
-  TexelInt,      // uniform isamplerBuffer   R32I texels
-  TexelUvec4,    // uniform usamplerBuffer   RGBA32UI texels
-  Uniform,       // uniform { ... }          small uniform buffer (per-step values)
+  Storage,     // buffer { ... }           storage buffer, read/write
+  TexelVec4,   // uniform samplerBuffer    RGBA32F texels (bulk float reads, fast on lavapipe)
+  TexelFloat,  // uniform samplerBuffer    R32F texels
+  TexelUint,   // uniform usamplerBuffer   R32UI texels
+  TexelInt,    // uniform isamplerBuffer   R32I texels
+  TexelUvec4,  // uniform usamplerBuffer   RGBA32UI texels
+  Uniform,     // uniform { ... }          small uniform buffer (per-step values)
 };
 
 // Everything that identifies a pipeline.
 struct PipelineDesc {
-  std::string shader;                   // name in shaders/CMakeLists.txt
-  std::vector<BindingKind> bindings;    // binding i of set 0
-  uint32_t push_constant_bytes = 0;     // size of the push-constant block (<= 128)
-  std::vector<uint32_t> spec_constants; // values of constant_id 0, 1, ... (tile and workgroup sizes)
+  std::string shader;                    // name in shaders/CMakeLists.txt
+  std::vector<BindingKind> bindings;     // binding i of set 0
+  uint32_t push_constant_bytes = 0;      // size of the push-constant block (<= 128)
+  std::vector<uint32_t> spec_constants;  // values of constant_id 0, 1, ... (tile and workgroup sizes)
 };
 
 // One compute pipeline with its layouts; owned by the PipelineCache.

@@ -13,12 +13,35 @@ namespace lightloc::rt {
 namespace {
 
 enum Op : uint32_t {
-  OpExecutionMode = 16, OpCapability = 17, OpSpecConstant = 50, OpSpecConstantComposite = 51,
-  OpTypeInt = 21, OpTypeFloat = 22, OpTypeVector = 23, OpTypeMatrix = 24, OpTypeImage = 25,
-  OpTypeSampledImage = 27, OpTypeArray = 28, OpTypeRuntimeArray = 29, OpTypeStruct = 30, OpTypePointer = 32,
-  OpConstant = 43, OpVariable = 59, OpDecorate = 71, OpMemberDecorate = 72,
+  OpExecutionMode = 16,
+  OpCapability = 17,
+  OpSpecConstant = 50,
+  OpSpecConstantComposite = 51,
+  OpTypeInt = 21,
+  OpTypeFloat = 22,
+  OpTypeVector = 23,
+  OpTypeMatrix = 24,
+  OpTypeImage = 25,
+  OpTypeSampledImage = 27,
+  OpTypeArray = 28,
+  OpTypeRuntimeArray = 29,
+  OpTypeStruct = 30,
+  OpTypePointer = 32,
+  OpConstant = 43,
+  OpVariable = 59,
+  OpDecorate = 71,
+  OpMemberDecorate = 72,
 };
-enum Decoration : uint32_t { SpecId = 1, BuiltIn = 11, Block = 2, BufferBlock = 3, ArrayStride = 6, Binding = 33, DescriptorSet = 34, Offset = 35 };
+enum Decoration : uint32_t {
+  SpecId = 1,
+  BuiltIn = 11,
+  Block = 2,
+  BufferBlock = 3,
+  ArrayStride = 6,
+  Binding = 33,
+  DescriptorSet = 34,
+  Offset = 35
+};
 enum StorageClass : uint32_t { UniformConstant = 0, Uniform = 2, PushConstant = 9, StorageBuffer = 12 };
 constexpr uint32_t kDimBuffer = 5;
 constexpr uint32_t kBuiltInWorkgroupSize = 25, kExecutionModeLocalSize = 17;
@@ -51,7 +74,9 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
   std::unordered_map<uint32_t, uint32_t> constants, binding, set, array_stride;
   std::unordered_map<uint32_t, std::unordered_map<uint32_t, uint32_t>> member_offset;
   std::unordered_map<uint32_t, bool> block, buffer_block;
-  struct Var { uint32_t type, storage, id; };
+  struct Var {
+    uint32_t type, storage, id;
+  };
   std::vector<Var> vars;
   ShaderInterface out;
   std::unordered_map<uint32_t, uint32_t> spec_id, spec_default, builtin;
@@ -62,19 +87,23 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
     if (len == 0 || i + len > count) throw Error("shader '" + name + "': truncated SPIR-V");
     const uint32_t* w = words + i;
     switch (op) {
-      case OpTypeInt: case OpTypeFloat: case OpTypeVector: case OpTypeMatrix: case OpTypeImage:
-      case OpTypeSampledImage: case OpTypeArray: case OpTypeRuntimeArray: case OpTypeStruct: case OpTypePointer:
-        types[w[1]] = {op, std::vector<uint32_t>(w + 2, w + len)};
-        break;
+      case OpTypeInt:
+      case OpTypeFloat:
+      case OpTypeVector:
+      case OpTypeMatrix:
+      case OpTypeImage:
+      case OpTypeSampledImage:
+      case OpTypeArray:
+      case OpTypeRuntimeArray:
+      case OpTypeStruct:
+      case OpTypePointer: types[w[1]] = {op, std::vector<uint32_t>(w + 2, w + len)}; break;
       case OpConstant:
         if (len >= 4) constants[w[2]] = w[3];
         break;
       case OpSpecConstant:
         if (len >= 4) spec_default[w[2]] = w[3];
         break;
-      case OpSpecConstantComposite:
-        composites[w[2]] = std::vector<uint32_t>(w + 3, w + len);
-        break;
+      case OpSpecConstantComposite: composites[w[2]] = std::vector<uint32_t>(w + 3, w + len); break;
       case OpCapability:
         if (len >= 2) {
           out.capabilities.push_back(w[1]);
@@ -86,9 +115,7 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
           for (int d = 0; d < 3; ++d) out.local_size[d] = w[3 + d];
         }
         break;
-      case OpVariable:
-        vars.push_back({w[1], w[3], w[2]});
-        break;
+      case OpVariable: vars.push_back({w[1], w[3], w[2]}); break;
       case OpDecorate:
         if (w[2] == Binding) binding[w[1]] = w[3];
         if (w[2] == DescriptorSet) set[w[1]] = w[3];
@@ -101,8 +128,7 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
       case OpMemberDecorate:
         if (w[3] == Offset) member_offset[w[1]][w[2]] = w[4];
         break;
-      default:
-        break;
+      default: break;
     }
     i += len;
   }
@@ -111,7 +137,8 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
   std::function<uint32_t(uint32_t)> sizeOf = [&](uint32_t id) -> uint32_t {
     const Type& t = types.at(id);
     switch (t.op) {
-      case OpTypeInt: case OpTypeFloat: return t.operands[0] / 8;
+      case OpTypeInt:
+      case OpTypeFloat: return t.operands[0] / 8;
       case OpTypeVector: return t.operands[1] * sizeOf(t.operands[0]);
       case OpTypeArray: return constants.at(t.operands[1]) * array_stride.at(id);
       default: throw Error("shader '" + name + "': unsupported type in a push-constant block");
@@ -126,7 +153,8 @@ ShaderInterface reflectShader(const uint32_t* words, size_t count, const std::st
       if (auto c = constants.find(parts[d]); c != constants.end()) out.local_size[d] = c->second;
       if (auto c = spec_default.find(parts[d]); c != spec_default.end()) {
         out.local_size[d] = c->second;
-        if (auto sid = spec_id.find(parts[d]); sid != spec_id.end()) out.local_size_spec_id[d] = static_cast<int32_t>(sid->second);
+        if (auto sid = spec_id.find(parts[d]); sid != spec_id.end())
+          out.local_size_spec_id[d] = static_cast<int32_t>(sid->second);
       }
     }
   }

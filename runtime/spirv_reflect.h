@@ -23,8 +23,13 @@ struct ShaderInterface {
 
 // SPIR-V capability numbers LightLoc-VK maps to device features.
 enum SpirvCapability : uint32_t {
-  kCapFloat16 = 9, kCapFloat64 = 10, kCapInt64 = 11, kCapInt64Atomics = 12, kCapInt16 = 22,
-  kCapGroupNonUniform = 61, kCapStorageBuffer16BitAccess = 4433,
+  kCapFloat16 = 9,
+  kCapFloat64 = 10,
+  kCapInt64 = 11,
+  kCapInt64Atomics = 12,
+  kCapInt16 = 22,
+  kCapGroupNonUniform = 61,
+  kCapStorageBuffer16BitAccess = 4433,
 };
 
 // The workgroup size in dimension `dim` once `spec_constants` (values of constant_id 0, 1, ...)

@@ -1,10 +1,10 @@
 // Command recording, the barrier policy, descriptor sets and timestamp profiling.
 #include "runtime/stream.h"
 
+#include "base/error.h"
 #include "runtime/barrier.h"
 #include "runtime/context.h"
 #include "runtime/env.h"
-#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>
@@ -184,12 +184,14 @@ void Stream::dispatch(const Pipeline& pipeline, const std::vector<BufferView>& b
   if (groups_x == 0 || groups_y == 0) return;  // nothing to do; launchers handle empty shapes
   const DeviceLimits& lim = context_.limits();
   if (groups_x > lim.max_workgroup_count[0]) {
-    throw Error("shader '" + desc.shader + "': " + std::to_string(groups_x) + " workgroups along x exceed the device limit");
+    throw Error("shader '" + desc.shader + "': " + std::to_string(groups_x) +
+                " workgroups along x exceed the device limit");
   }
   const uint64_t gy = std::min<uint64_t>(groups_y, lim.max_workgroup_count[1]);
   const uint64_t gz = (groups_y + gy - 1) / gy;
   if (gz > lim.max_workgroup_count[2]) {
-    throw Error("shader '" + desc.shader + "': " + std::to_string(groups_y) + " workgroups along y are too many even folded");
+    throw Error("shader '" + desc.shader + "': " + std::to_string(groups_y) +
+                " workgroups along y are too many even folded");
   }
 
   begin();
@@ -331,7 +333,8 @@ void Stream::submitAndWait() {
     const uint32_t marks = pending_marks_;
     pending_marks_ = 0;
     LL_VK_CHECK(vkGetQueryPoolResults(context_.device(), mark_pool_, 0, marks, stamps.size() * sizeof(uint64_t),
-                                      stamps.data(), sizeof(uint64_t), VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
+                                      stamps.data(), sizeof(uint64_t),
+                                      VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
     const double period = context_.limits().timestamp_period_ns;
     for (uint64_t t : stamps) last_marks_ms_.push_back(static_cast<double>(t - stamps[0]) * period * 1e-6);
   }

@@ -48,8 +48,8 @@ class Stream {
   void dispatch(const Pipeline& pipeline, std::initializer_list<BufferView> bindings, const void* push,
                 uint64_t groups_x, uint64_t groups_y, const std::string& label, double flops = 0.0);
   // Same with the bindings in a vector.
-  void dispatch(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,
-                uint64_t groups_x, uint64_t groups_y, const std::string& label, double flops = 0.0);
+  void dispatch(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push, uint64_t groups_x,
+                uint64_t groups_y, const std::string& label, double flops = 0.0);
   // Records a 1-D dispatch of `groups` workgroups, folded over x, y and z as needed
   // (shaders use logicalGroupLinear()).
   void dispatchLinear(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,

@@ -1,11 +1,11 @@
 // Staging copies for devices whose memory the host cannot map.
 #include "runtime/transfer.h"
 
+#include "base/error.h"
 #include "runtime/allocator.h"
 #include "runtime/barrier.h"
 #include "runtime/buffer.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "runtime/vk_check.h"
 
 #include <cstring>
@@ -49,8 +49,8 @@ void runOneShot(Context& ctx, const std::function<void(VkCommandBuffer)>& record
     VkMemoryBarrier to_host{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
     to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
     to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr,
-                         0, nullptr);
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0,
+                         nullptr);
     LL_VK_CHECK(vkEndCommandBuffer(cmd));
     VkFenceCreateInfo fence_info{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     LL_VK_CHECK(vkCreateFence(ctx.device(), &fence_info, nullptr, &fence));

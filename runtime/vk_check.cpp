@@ -6,8 +6,7 @@ namespace lightloc::rt {
 const char* vkResultName(VkResult result) {
   switch (result) {
 #define LL_CASE(x) \
-  case x:          \
-    return #x;
+  case x: return #x;
     LL_CASE(VK_SUCCESS)
     LL_CASE(VK_NOT_READY)
     LL_CASE(VK_TIMEOUT)
@@ -28,8 +27,7 @@ const char* vkResultName(VkResult result) {
     LL_CASE(VK_ERROR_INVALID_EXTERNAL_HANDLE)
     LL_CASE(VK_ERROR_UNKNOWN)
 #undef LL_CASE
-    default:
-      return "VK_ERROR_(unlisted)";
+    default: return "VK_ERROR_(unlisted)";
   }
 }
 

@@ -41,8 +41,7 @@ double decodeScalar(const char* data, const ScalarType& type) {
     return static_cast<double>(value);
   };
   switch (type.kind) {
-    case 'F':
-      return type.size == 4 ? as(float{}) : as(double{});
+    case 'F': return type.size == 4 ? as(float{}) : as(double{});
     case 'I':
       if (type.size == 1) return as(int8_t{});
       if (type.size == 2) return as(int16_t{});

@@ -82,7 +82,8 @@ std::string runInChildProcess(const std::function<std::string()>& work, std::chr
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   char buffer[65536];
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       timed_out = true;
       break;
@@ -101,7 +102,8 @@ std::string runInChildProcess(const std::function<std::string()>& work, std::chr
   const int status = reap(pid);
 
   if (timed_out) {
-    throw ChildProcessFailure("did not finish within " + std::to_string((timeout.count() + 999) / 1000) + " s and was killed");
+    throw ChildProcessFailure("did not finish within " + std::to_string((timeout.count() + 999) / 1000) +
+                              " s and was killed");
   }
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);

@@ -1,10 +1,10 @@
 // Generic sequences: a folder of PCD, PLY or KITTI .bin point files paired in sorted order with a
 // TUM trajectory (timestamps from the file) or KITTI poses (times from a times file or a fixed period).
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
-#include "base/error.h"
 
 #include <string>
 
@@ -71,8 +71,8 @@ Sequence openGenericSequence(const SequenceSpec& spec) {
     throw InputError(where + ".pose_format: must be \"tum\" or \"kitti\", got \"" + pose_format + "\"");
   }
   if (poses.size() < scans.size()) {
-    throw InputError(scans[poses.size()].string() + ": frame " + std::to_string(poses.size()) + " has no pose: " +
-                     pose_file.string() + " has " + std::to_string(poses.size()) + " poses for " +
+    throw InputError(scans[poses.size()].string() + ": frame " + std::to_string(poses.size()) +
+                     " has no pose: " + pose_file.string() + " has " + std::to_string(poses.size()) + " poses for " +
                      std::to_string(scans.size()) + " point files");
   }
   if (poses.size() > scans.size()) {

@@ -4,9 +4,9 @@
 // the poses back as bytes.
 #include "lightloc/data/h5_poses.h"
 
+#include "base/error.h"
 #include "lightloc/data/child_process.h"
 #include "lightloc/data/pose_math.h"
-#include "base/error.h"
 
 #include <hdf5.h>
 
@@ -95,7 +95,8 @@ std::vector<T> readDataset(hid_t file_id, const std::filesystem::path& file, con
   }
   const hsize_t stored = H5Dget_storage_size(dataset.get()), needed = values.size() * element_bytes;
   if (layout != H5D_CHUNKED && stored < needed) {
-    throw InputError(where + ": stores " + std::to_string(stored) + " bytes, its shape needs " + std::to_string(needed));
+    throw InputError(where + ": stores " + std::to_string(stored) + " bytes, its shape needs " +
+                     std::to_string(needed));
   }
   if (!values.empty() && H5Dread(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0) {
     throw InputError(where + ": read failed");
@@ -133,7 +134,8 @@ H5Poses decodePoses(const std::string& bytes, const std::filesystem::path& file)
   uint64_t n = 0;
   if (bytes.size() >= sizeof n) std::memcpy(&n, bytes.data(), sizeof n);
   const uint64_t per_pose = sizeof(int64_t) + 16 * sizeof(double);
-  if (bytes.size() < sizeof n || (bytes.size() - sizeof n) / per_pose != n || (bytes.size() - sizeof n) % per_pose != 0) {
+  if (bytes.size() < sizeof n || (bytes.size() - sizeof n) / per_pose != n ||
+      (bytes.size() - sizeof n) % per_pose != 0) {
     throw Error(file.string() + ": the HDF5 reader process sent a reply of " + std::to_string(bytes.size()) + " bytes");
   }
   H5Poses out;
@@ -163,8 +165,8 @@ H5Poses readH5PosesLocked(const std::filesystem::path& file, H5PoseLayout layout
 
   hsize_t time_rows = 0, pose_rows = 0;
   H5Poses out;
-  out.timestamps_us = readDataset<int64_t>(file_id.get(), file, "valid_timestamps", H5T_NATIVE_INT64, H5T_INTEGER, 1,
-                                           1, max_rows, time_rows);
+  out.timestamps_us = readDataset<int64_t>(file_id.get(), file, "valid_timestamps", H5T_NATIVE_INT64, H5T_INTEGER, 1, 1,
+                                           max_rows, time_rows);
   // float32 (QEOxford) converts exactly to double on read.
   const auto values =
       readDataset<double>(file_id.get(), file, "poses", H5T_NATIVE_DOUBLE, H5T_FLOAT, 2, 12, max_rows, pose_rows);
@@ -175,8 +177,9 @@ H5Poses readH5PosesLocked(const std::filesystem::path& file, H5PoseLayout layout
   if (pose_rows == 0) throw InputError(file.string() + ": no poses");
   for (size_t i = 1; i < out.timestamps_us.size(); ++i) {
     if (out.timestamps_us[i] <= out.timestamps_us[i - 1]) {
-      throw InputError(file.string() + ": non-monotonic timestamps: valid_timestamps[" + std::to_string(i) + "] = " +
-                       std::to_string(out.timestamps_us[i]) + " is not after " + std::to_string(out.timestamps_us[i - 1]));
+      throw InputError(file.string() + ": non-monotonic timestamps: valid_timestamps[" + std::to_string(i) +
+                       "] = " + std::to_string(out.timestamps_us[i]) + " is not after " +
+                       std::to_string(out.timestamps_us[i - 1]));
     }
   }
   out.poses.reserve(pose_rows);

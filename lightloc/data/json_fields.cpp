@@ -1,8 +1,8 @@
 // Typed JSON field access: every failure names the file and the field.
 #include "lightloc/data/json_fields.h"
 
-#include "lightloc/data/text_lines.h"
 #include "base/error.h"
+#include "lightloc/data/text_lines.h"
 
 #include <cmath>
 #include <fstream>

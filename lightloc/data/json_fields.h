@@ -18,8 +18,7 @@ nlohmann::json readJsonFile(const std::filesystem::path& file);
 
 // Throws InputError if `object` is not a JSON object or has a key not listed in `allowed`
 // (a misspelt key would otherwise be silently ignored).
-void checkKnownKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed,
-                    const std::string& where);
+void checkKnownKeys(const nlohmann::json& object, std::initializer_list<const char*> allowed, const std::string& where);
 
 // The string at object[key]; throws InputError "<where>.<key>: missing" / "must be a string".
 std::string requireString(const nlohmann::json& object, const char* key, const std::string& where);

@@ -1,10 +1,10 @@
 // KITTI odometry layout: <seq>/velodyne/*.bin, poses (poses.txt or KITTI's ../../poses/<seq>.txt),
 // optional times.txt and calib.txt. Poses are sensor-to-world, or camera-0 poses converted with Tr.
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
-#include "base/error.h"
 
 #include <string>
 
@@ -37,8 +37,8 @@ Sequence openKittiSequence(const SequenceSpec& spec) {
   const auto pose_file = findPoseFile(spec);
   auto poses = readKittiPoses(pose_file);
   if (poses.size() < scans.size()) {
-    throw InputError(scans[poses.size()].string() + ": frame " + std::to_string(poses.size()) + " has no pose: " +
-                     pose_file.string() + " has " + std::to_string(poses.size()) + " poses for " +
+    throw InputError(scans[poses.size()].string() + ": frame " + std::to_string(poses.size()) +
+                     " has no pose: " + pose_file.string() + " has " + std::to_string(poses.size()) + " poses for " +
                      std::to_string(scans.size()) + " scans");
   }
   if (poses.size() > scans.size()) {

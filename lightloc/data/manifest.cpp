@@ -2,9 +2,9 @@
 #include "lightloc/data/manifest.h"
 
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/text_lines.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>

@@ -15,9 +15,9 @@ namespace lightloc::data {
 // One traversal to read: where it lives, which reader parses it and which frames to use.
 struct SequenceSpec {
   std::string name;
-  std::filesystem::path path;  // absolute once read by readManifest
-  std::string format;          // "kitti", "oxford", "qeoxford", "nclt", "nuscenes", "generic"
-  std::optional<size_t> first_frame, last_frame;  // inclusive frame range; absent = from start / to end
+  std::filesystem::path path;                         // absolute once read by readManifest
+  std::string format;                                 // "kitti", "oxford", "qeoxford", "nclt", "nuscenes", "generic"
+  std::optional<size_t> first_frame, last_frame;      // inclusive frame range; absent = from start / to end
   nlohmann::json options = nlohmann::json::object();  // reader-specific, e.g. {"pose_frame": "camera"}
 };
 

@@ -2,13 +2,13 @@
 // conversion), posed by velodyne_left_False.h5 or by groundtruth_<date>.csv (nearest sample, NaN rows
 // dropped). As in LightLoc, the poses are the body's; the Velodyne-to-body extrinsic is only applied
 // when options.sensor_to_body is given.
+#include "base/error.h"
 #include "lightloc/data/h5_poses.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <string>
@@ -23,7 +23,8 @@ std::filesystem::path groundTruthFile(const SequenceSpec& spec) {
   const std::string name = "groundtruth_" + spec.path.filename().string() + ".csv";
   if (std::filesystem::exists(spec.path / name)) return spec.path / name;
   if (std::filesystem::exists(spec.path.parent_path() / name)) return spec.path.parent_path() / name;
-  throw InputError(spec.path.string() + ": no ground-truth file " + name + " here or in the parent folder "
+  throw InputError(spec.path.string() + ": no ground-truth file " + name +
+                   " here or in the parent folder "
                    "(set options.groundtruth)");
 }
 
@@ -70,7 +71,8 @@ Sequence openNcltSequence(const SequenceSpec& spec) {
   if (source == "h5") {
     const auto h5 = spec.path / optionalString(spec.options, "h5", where, "velodyne_left_False.h5");
     if (!std::filesystem::exists(h5)) {
-      throw InputError(h5.string() + ": ground-truth file does not exist (set options.poses to \"groundtruth\" "
+      throw InputError(h5.string() +
+                       ": ground-truth file does not exist (set options.poses to \"groundtruth\" "
                        "to use groundtruth_<date>.csv instead)");
     }
     const H5Poses gt = readH5Poses(h5, H5PoseLayout::kRowMajor3x4);

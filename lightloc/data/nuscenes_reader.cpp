@@ -1,9 +1,9 @@
 // nuScenes: one scene's LIDAR_TOP sweeps (*.pcd.bin, float32 x5), posed by chaining
 // ego_pose (ego -> global) with calibrated_sensor (sensor -> ego) through sample_data.
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>
@@ -103,8 +103,8 @@ Sequence openNuscenesSequence(const SequenceSpec& spec) {
     const std::string calib = requireString(row, "calibrated_sensor_token", w);
     if (!sensor_to_ego.count(calib)) continue;
     if (key_frames_only && !optionalBool(row, "is_key_frame", w, false)) continue;
-    sweeps.push_back({requireTimestamp(row, w), requireString(row, "ego_pose_token", w), calib,
-                      requireString(row, "filename", w)});
+    sweeps.push_back(
+        {requireTimestamp(row, w), requireString(row, "ego_pose_token", w), calib, requireString(row, "filename", w)});
   }
   if (sweeps.empty()) {
     throw InputError((dir / "sample_data.json").string() + ": no " + channel + " data for scene " + scene_name);

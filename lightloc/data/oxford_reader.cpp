@@ -1,13 +1,13 @@
 // Oxford Radar RobotCar and QEOxford: velodyne_left/<unix us>.bin (planar float32) posed either by
 // the LightLoc/SGLoc .h5 ground truth or by gps/ins.csv interpolated at the scan times through the
 // SDK extrinsics chain (velodyne_left and ins, both given in the stereo-camera frame).
+#include "base/error.h"
 #include "lightloc/data/h5_poses.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/reader_support.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <array>
@@ -19,7 +19,8 @@ namespace lightloc::data {
 namespace {
 
 // robotcar-dataset-sdk extrinsics/*.txt: x y z roll pitch yaw of each sensor in the stereo-camera frame.
-constexpr std::array<double, 6> kVelodyneLeftExtrinsics = {-0.60072, -0.34077, -0.26837, -0.0053948, -0.041998, -3.1337};
+constexpr std::array<double, 6> kVelodyneLeftExtrinsics = {-0.60072,   -0.34077,  -0.26837,
+                                                           -0.0053948, -0.041998, -3.1337};
 constexpr std::array<double, 6> kInsExtrinsics = {-1.7132, 0.1181, 1.1948, -0.0125, 0.0400, 0.0050};
 
 Eigen::Isometry3d extrinsic(const SequenceSpec& spec, const char* key, const std::array<double, 6>& fallback) {
@@ -95,8 +96,8 @@ std::vector<FrameInfo> framesFromIns(const SequenceSpec& spec) {
     times.push_back(*t);
   }
   const PoseTrack track = readInsTrack(spec.path / optionalString(spec.options, "ins", where, "gps/ins.csv"));
-  const Eigen::Isometry3d ins_to_laser = extrinsic(spec, "ins", kInsExtrinsics).inverse() *
-                                         extrinsic(spec, "velodyne_left", kVelodyneLeftExtrinsics);
+  const Eigen::Isometry3d ins_to_laser =
+      extrinsic(spec, "ins", kInsExtrinsics).inverse() * extrinsic(spec, "velodyne_left", kVelodyneLeftExtrinsics);
   return poseScansFromTrack(scans, times, track, /*interpolate=*/true, unposedFramesPolicy(spec), ins_to_laser);
 }
 
@@ -115,7 +116,8 @@ Sequence openOxfordSequence(const SequenceSpec& spec) {
     if (source == "h5") {
       const auto h5 = spec.path / optionalString(spec.options, "h5", where, "velodyne_left_False.h5");
       if (!std::filesystem::exists(h5)) {
-        throw InputError(h5.string() + ": ground-truth file does not exist (set options.poses to \"ins\" to "
+        throw InputError(h5.string() +
+                         ": ground-truth file does not exist (set options.poses to \"ins\" to "
                          "interpolate gps/ins.csv instead)");
       }
       frames = framesFromH5(spec, h5, H5PoseLayout::kRowMajor3x4);

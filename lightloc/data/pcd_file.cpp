@@ -1,10 +1,10 @@
 // PCD v0.7 point files (PCL's format): header, then ascii lines or packed binary records.
 // binary_compressed needs LZF and is rejected with a clear message.
+#include "base/error.h"
 #include "lightloc/data/binary_file.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
 #include "lightloc/data/warnings.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <optional>
@@ -20,8 +20,8 @@ struct PcdField {
   std::string name;
   ScalarType type;
   size_t count = 1;
-  size_t offset = 0;        // byte offset in a binary record
-  size_t first_value = 0;   // index of the first value in an ascii line
+  size_t offset = 0;       // byte offset in a binary record
+  size_t first_value = 0;  // index of the first value in an ascii line
 };
 
 struct PcdHeader {
@@ -158,7 +158,9 @@ PointCloud readPcdScan(const std::filesystem::path& file) {
     }
     for (size_t i = 0; i < header.points; ++i) {
       const char* record = bytes.data() + header.data_start + i * header.record_bytes;
-      auto value = [record](const PcdField* f) { return static_cast<float>(decodeScalar(record + f->offset, f->type)); };
+      auto value = [record](const PcdField* f) {
+        return static_cast<float>(decodeScalar(record + f->offset, f->type));
+      };
       addPoint(cloud, value(fx), value(fy), value(fz), fi ? value(fi) : 0.0f);
     }
   } else {

@@ -1,8 +1,8 @@
 // PLY point files: the vertex element's x, y, z (and intensity if present); other elements are skipped.
+#include "base/error.h"
 #include "lightloc/data/binary_file.h"
 #include "lightloc/data/scan_files.h"
 #include "lightloc/data/text_lines.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <sstream>
@@ -27,11 +27,15 @@ struct PlyElement {
 };
 
 ScalarType plyType(const std::string& name, bool big_endian, const std::string& where) {
-  struct Entry { const char* name; char kind; size_t size; };
-  static const Entry kTypes[] = {{"char", 'I', 1},   {"int8", 'I', 1},    {"uchar", 'U', 1},   {"uint8", 'U', 1},
-                                 {"short", 'I', 2},  {"int16", 'I', 2},   {"ushort", 'U', 2},  {"uint16", 'U', 2},
-                                 {"int", 'I', 4},    {"int32", 'I', 4},   {"uint", 'U', 4},    {"uint32", 'U', 4},
-                                 {"float", 'F', 4},  {"float32", 'F', 4}, {"double", 'F', 8},  {"float64", 'F', 8}};
+  struct Entry {
+    const char* name;
+    char kind;
+    size_t size;
+  };
+  static const Entry kTypes[] = {{"char", 'I', 1},  {"int8", 'I', 1},    {"uchar", 'U', 1},  {"uint8", 'U', 1},
+                                 {"short", 'I', 2}, {"int16", 'I', 2},   {"ushort", 'U', 2}, {"uint16", 'U', 2},
+                                 {"int", 'I', 4},   {"int32", 'I', 4},   {"uint", 'U', 4},   {"uint32", 'U', 4},
+                                 {"float", 'F', 4}, {"float32", 'F', 4}, {"double", 'F', 8}, {"float64", 'F', 8}};
   for (const auto& t : kTypes) {
     if (name == t.name) return {t.kind, t.size, big_endian};
   }
@@ -62,8 +66,7 @@ PlyHeader parsePlyHeader(const std::string& bytes, const std::filesystem::path& 
       if (keyword != "ply") throw InputError(file.string() + ": not a PLY file (first line is not 'ply')");
     } else if (keyword == "format") {
       in >> header.format;
-      if (header.format != "ascii" && header.format != "binary_little_endian" &&
-          header.format != "binary_big_endian") {
+      if (header.format != "ascii" && header.format != "binary_little_endian" && header.format != "binary_big_endian") {
         throw InputError(where + ": unknown PLY format " + quoteForMessage(header.format));
       }
     } else if (keyword == "element") {
@@ -165,7 +168,8 @@ PointCloud readPlyScan(const std::filesystem::path& file) {
   std::vector<double> values;
   if (header.format == "ascii") {
     for (const auto& p : vertex.properties) {
-      if (p.is_list) throw InputError(file.string() + ": ascii PLY vertex with list property " + p.name + " is not supported");
+      if (p.is_list)
+        throw InputError(file.string() + ": ascii PLY vertex with list property " + p.name + " is not supported");
     }
     // Each record of each element is one line; records of elements before the vertices are skipped.
     std::istringstream in(bytes.substr(header.data_start));
@@ -173,7 +177,8 @@ PointCloud readPlyScan(const std::filesystem::path& file) {
     size_t line_no = 0;
     for (size_t e = 0; e <= vertex_index; ++e) {
       for (size_t r = 0; r < header.elements[e].count; ++r) {
-        if (!std::getline(in, line)) throw InputError(file.string() + ": PLY data ends inside " + header.elements[e].name);
+        if (!std::getline(in, line))
+          throw InputError(file.string() + ": PLY data ends inside " + header.elements[e].name);
         ++line_no;
         if (e != vertex_index) continue;
         const std::string where = file.string() + ": data line " + std::to_string(line_no);

@@ -1,8 +1,8 @@
 // The checks shared by every point-file reader.
 #include "lightloc/data/point_cloud.h"
 
-#include "lightloc/data/warnings.h"
 #include "base/error.h"
+#include "lightloc/data/warnings.h"
 
 #include <string>
 

@@ -2,9 +2,9 @@
 #include "lightloc/data/pose_io.h"
 
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/text_lines.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <string>

@@ -1,16 +1,15 @@
 // Pose lookup at arbitrary timestamps; integer microseconds keep the interpolation weight exact.
 #include "lightloc/data/pose_track.h"
 
-#include "lightloc/data/pose_math.h"
 #include "base/error.h"
+#include "lightloc/data/pose_math.h"
 
 #include <algorithm>
 #include <string>
 
 namespace lightloc::data {
 
-PoseTrack::PoseTrack(std::vector<int64_t> times_us, std::vector<Eigen::Isometry3d> poses,
-                     std::filesystem::path source)
+PoseTrack::PoseTrack(std::vector<int64_t> times_us, std::vector<Eigen::Isometry3d> poses, std::filesystem::path source)
     : times_(std::move(times_us)), poses_(std::move(poses)), source_(std::move(source)) {
   if (times_.empty()) throw InputError(source_.string() + ": no pose samples");
   if (times_.size() != poses_.size()) {

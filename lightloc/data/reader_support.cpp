@@ -1,9 +1,9 @@
 // Shared reader plumbing: scan listings, unposed-frame policy, pose lookup per scan.
 #include "lightloc/data/reader_support.h"
 
+#include "base/error.h"
 #include "lightloc/data/json_fields.h"
 #include "lightloc/data/warnings.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <charconv>
@@ -44,7 +44,8 @@ std::vector<std::filesystem::path> listScanFiles(const std::filesystem::path& di
          " that are not regular files");
   }
   if (files.empty()) throw InputError(dir.string() + ": no *" + suffix + " scan files");
-  const bool all_numeric = std::all_of(files.begin(), files.end(), [&](const auto& f) { return integerStem(f, suffix); });
+  const bool all_numeric =
+      std::all_of(files.begin(), files.end(), [&](const auto& f) { return integerStem(f, suffix); });
   if (all_numeric) {
     // Numeric order, not name order: timestamps of different lengths must not sort as text.
     std::sort(files.begin(), files.end(),
@@ -79,9 +80,10 @@ std::vector<FrameInfo> poseScansFromTrack(const std::vector<std::filesystem::pat
         ++dropped;
         continue;
       }
-      throw InputError(scans[i].string() + ": frame at t=" + std::to_string(t) + " us has no pose: outside the pose time range [" +
-                       std::to_string(track.firstTime()) + ", " + std::to_string(track.lastTime()) + "] us of " +
-                       track.source().string() + " (set options.unposed_frames to \"drop\" to skip such frames)");
+      throw InputError(scans[i].string() + ": frame at t=" + std::to_string(t) +
+                       " us has no pose: outside the pose time range [" + std::to_string(track.firstTime()) + ", " +
+                       std::to_string(track.lastTime()) + "] us of " + track.source().string() +
+                       " (set options.unposed_frames to \"drop\" to skip such frames)");
     }
     frames.push_back({static_cast<double>(t) * 1e-6, *pose * sensor_in_track_frame, scans[i]});
   }

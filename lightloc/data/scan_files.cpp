@@ -1,8 +1,8 @@
 // Fixed-record binary scan formats (KITTI, Oxford, NCLT, nuScenes) and extension dispatch.
 #include "lightloc/data/scan_files.h"
 
-#include "lightloc/data/binary_file.h"
 #include "base/error.h"
+#include "lightloc/data/binary_file.h"
 
 #include <cstdint>
 #include <cstring>

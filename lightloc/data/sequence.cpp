@@ -1,10 +1,10 @@
 // The Sequence container and the format dispatch of openSequence().
 #include "lightloc/data/sequence.h"
 
+#include "base/error.h"
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/pose_math.h"
 #include "lightloc/data/reader_support.h"
-#include "base/error.h"
 
 #include <string>
 

@@ -53,8 +53,8 @@ std::vector<double> parseNumbers(std::string_view text, const std::string& where
     double value = 0.0;
     const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
     if (ec != std::errc() || ptr != token.data() + token.size()) {
-      throw InputError(where + ": field " + std::to_string(numbers.size() + 1) + ": not a number: " +
-                       quoteForMessage(text.substr(begin, end - begin)));
+      throw InputError(where + ": field " + std::to_string(numbers.size() + 1) +
+                       ": not a number: " + quoteForMessage(text.substr(begin, end - begin)));
     }
     numbers.push_back(value);
     pos = end;

@@ -21,7 +21,7 @@ inline const std::string kTrainingMeanBaseline = "training_mean";
 
 // What the baselines predict from, built once from the model and its training poses.
 struct BaselineReference {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();              // training mean, world frame
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();               // training mean, world frame
   Eigen::Matrix3d mean_rotation = Eigen::Matrix3d::Identity();  // mean of all training orientations
   std::vector<Eigen::Vector3d> class_centres;                   // world frame, one per class
   std::vector<Eigen::Matrix3d> class_rotations;                 // mean orientation of each class

@@ -11,8 +11,8 @@ namespace {
 
 constexpr Rgb kGroundTruthGrey{120, 120, 120};
 // Distinct line colours for the CDF curves (matplotlib's tab10 order).
-constexpr std::array<Rgb, 6> kCurveColors{{{31, 119, 180}, {255, 127, 14}, {44, 160, 44},
-                                           {214, 39, 40}, {148, 103, 189}, {140, 86, 75}}};
+constexpr std::array<Rgb, 6> kCurveColors{
+    {{31, 119, 180}, {255, 127, 14}, {44, 160, 44}, {214, 39, 40}, {148, 103, 189}, {140, 86, 75}}};
 
 double errorValue(const FrameRecord& record, ErrorKind kind) {
   return kind == ErrorKind::kPosition ? record.error.position_m : record.error.orientation_deg;
@@ -64,8 +64,8 @@ void writeErrorCdfPlot(const std::filesystem::path& path,
     std::vector<double> errors;
     for (const FrameRecord& record : records) errors.push_back(errorValue(record, kind));
     std::sort(errors.begin(), errors.end());
-    PlotSeries curve{.name = name, .style = SeriesStyle::kLine,
-                     .color = kCurveColors[plot.series.size() % kCurveColors.size()]};
+    PlotSeries curve{
+        .name = name, .style = SeriesStyle::kLine, .color = kCurveColors[plot.series.size() % kCurveColors.size()]};
     // A step function: the share jumps to (i+1)/n at the i-th smallest error.
     double share = 0.0;
     for (std::size_t i = 0; i < errors.size(); ++i) {

@@ -1,8 +1,8 @@
 // Error statistics, runtime and figures of an evaluation run.
 #include "lightloc/localize/evaluation_report.h"
 
-#include "lightloc/localize/eval_plots.h"
 #include "base/error.h"
+#include "lightloc/localize/eval_plots.h"
 
 #include <cmath>
 #include <cstdio>
@@ -79,7 +79,8 @@ RuntimeStatistics summarizeRuntime(const std::vector<TrajectoryFrame>& frames) {
   return r;
 }
 
-EvaluationReport::EvaluationReport(MetricThresholds thresholds) : thresholds_(thresholds), metrics_(std::move(thresholds)) {}
+EvaluationReport::EvaluationReport(MetricThresholds thresholds)
+    : thresholds_(thresholds), metrics_(std::move(thresholds)) {}
 
 void EvaluationReport::addSequence(const std::string& name, std::vector<TrajectoryFrame>& frames,
                                    const std::vector<Eigen::Isometry3d>& ground_truth) {
@@ -166,14 +167,16 @@ std::string EvaluationReport::table() const {
     all_timed.insert(all_timed.end(), timed_.at(name).begin(), timed_.at(name).end());
   }
   if (counts_.size() > 1 || counts_.empty()) rows("overall", [](const MetricsSummary& s) { return s.overall; });
-  text += "mean and median over the frames with a pose; 'no pose' = failed or missing frames, counted as outside "
-          "every share\n";
+  text +=
+      "mean and median over the frames with a pose; 'no pose' = failed or missing frames, counted as outside "
+      "every share\n";
   if (!all_timed.empty()) {
     const RuntimeStatistics r = summarizeRuntime(all_timed);
-    text += format("runtime per frame (mean ms over %zu frames): voxelize %.2f  encoder %.2f  heads %.2f  "
-                   "solver %.2f  total %.2f (median %.2f); %.1f Vulkan submits per frame\n",
-                   r.frames, r.mean.voxelize_ms, r.mean.encoder_ms, r.mean.heads_ms, r.mean.solver_ms,
-                   r.mean.total(), r.median_total_ms, r.mean_submits);
+    text += format(
+        "runtime per frame (mean ms over %zu frames): voxelize %.2f  encoder %.2f  heads %.2f  "
+        "solver %.2f  total %.2f (median %.2f); %.1f Vulkan submits per frame\n",
+        r.frames, r.mean.voxelize_ms, r.mean.encoder_ms, r.mean.heads_ms, r.mean.solver_ms, r.mean.total(),
+        r.median_total_ms, r.mean_submits);
   }
   return text;
 }

@@ -1,16 +1,15 @@
 // One scan -> one pose: voxelize, encode, predict world coordinates, solve the rigid transform.
 #include "lightloc/localize/localizer.h"
 
-
+#include "base/error.h"
 #include "lightloc/model/frame_input.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "base/error.h"
 #include "runtime/stream.h"
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <vector>
 
 namespace lightloc::localize {
@@ -60,14 +59,10 @@ LocalizerOptions makeLocalizerOptions(std::string_view solver_name, uint64_t see
 
 std::string statusName(LocalizationStatus status) {
   switch (status) {
-    case LocalizationStatus::kOk:
-      return "ok";
-    case LocalizationStatus::kTooFewCorrespondences:
-      return "too_few_correspondences";
-    case LocalizationStatus::kSolverFailed:
-      return "solver_failed";
-    case LocalizationStatus::kUnreadable:
-      return "unreadable";
+    case LocalizationStatus::kOk: return "ok";
+    case LocalizationStatus::kTooFewCorrespondences: return "too_few_correspondences";
+    case LocalizationStatus::kSolverFailed: return "solver_failed";
+    case LocalizationStatus::kUnreadable: return "unreadable";
   }
   return "unknown";
 }
@@ -165,11 +160,10 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
   stream_->submitAndWait();
   // The heads' GPU time, from the marks, belongs to the heads stage, not to the encoder's submit.
   const std::vector<double>& marks = stream_->markMs();
-  const double heads_gpu_ms = heads_end > 0 && marks.size() > static_cast<size_t>(heads_end)
-                                  ? marks[heads_end] - marks[encoder_end]
-                                  : 0.0;
-  const Clock::time_point encoded_at =
-      Clock::now() - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(heads_gpu_ms));
+  const double heads_gpu_ms =
+      heads_end > 0 && marks.size() > static_cast<size_t>(heads_end) ? marks[heads_end] - marks[encoder_end] : 0.0;
+  const Clock::time_point encoded_at = Clock::now() - std::chrono::duration_cast<Clock::duration>(
+                                                          std::chrono::duration<double, std::milli>(heads_gpu_ms));
   const std::vector<float> logits = prediction.logits.download();
   std::vector<float> coordinates = prediction.coordinates.download();
   const std::vector<float> lidar = encoded.lidar_points.download();
@@ -246,8 +240,8 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
     result.inliers = estimate.inliers;
     result.inlier_ratio = estimate.inlier_ratio;
     if (estimate.ok && refiner_ && !truth) {
-      const Eigen::Matrix3Xd scan = PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m,
-                                                      options_.refine.max_points);
+      const Eigen::Matrix3Xd scan =
+          PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m, options_.refine.max_points);
       std::vector<Eigen::Isometry3d> runner_up_poses;
       for (const PoseCandidate& candidate : runners_up) runner_up_poses.push_back(candidate.pose);
       const VerifiedPose verified = refiner_->refineBest(scan, estimate.pose, runner_up_poses);

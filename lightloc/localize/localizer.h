@@ -2,9 +2,9 @@
 // the dataset's world frame. This is the API a robot program links (docs/localization.md).
 #pragma once
 
-#include "lightloc/localize/oracle.h"
 #include "lightloc/localize/map_pose_search.h"
 #include "lightloc/localize/memory_pose_search.h"
+#include "lightloc/localize/oracle.h"
 #include "lightloc/localize/pose_refinement.h"
 #include "lightloc/localize/pose_solver.h"
 #include "runtime/context.h"
@@ -48,8 +48,7 @@ struct LocalizerOptions {
 
 // Options for the solver named `solver_name` ("sc2pcr" or "ransac", InputError naming `field`
 // otherwise) with `seed` in both solvers' settings, the rest at their defaults.
-LocalizerOptions makeLocalizerOptions(std::string_view solver_name, uint64_t seed,
-                                      std::string_view field = "--solver");
+LocalizerOptions makeLocalizerOptions(std::string_view solver_name, uint64_t seed, std::string_view field = "--solver");
 
 // Why a frame has no usable pose.
 enum class LocalizationStatus {
@@ -71,14 +70,14 @@ struct StageTimes {
 // The outcome of localizing one scan. `sensor_to_world` is meaningful only when ok().
 struct LocalizationResult {
   LocalizationStatus status = LocalizationStatus::kSolverFailed;
-  std::string failure;  // why, when not ok
+  std::string failure;                                                // why, when not ok
   Eigen::Isometry3d sensor_to_world = Eigen::Isometry3d::Identity();  // world frame of the dataset
   double inlier_ratio = 0.0;
   std::size_t inliers = 0;
-  std::size_t correspondences = 0;  // stride-8 voxels: (LiDAR point, predicted world point) pairs
-  std::size_t input_voxels = 0;     // stride-1 voxels of the scan
-  uint32_t predicted_class = 0;     // the classifier's region
-  double confidence = 0.0;          // softmax probability of predicted_class
+  std::size_t correspondences = 0;         // stride-8 voxels: (LiDAR point, predicted world point) pairs
+  std::size_t input_voxels = 0;            // stride-1 voxels of the scan
+  uint32_t predicted_class = 0;            // the classifier's region
+  double confidence = 0.0;                 // softmax probability of predicted_class
   std::vector<float> class_probabilities;  // the classifier's softmax over all classes
   // Memory models: the share of the scan's stride-8 points the pose lays within map_radius_m of a
   // stored point (PointMap::overlap; -1 when not computed), a measure of how sure the pose is, and
@@ -106,8 +105,8 @@ struct LocalizationResult {
   Eigen::Vector3d class_centre = Eigen::Vector3d::Zero();  // that region's centre, world frame
   // Hierarchical models only (paper Sec. 3.2): the level-2 decision inside predicted_class.
   bool hierarchical = false;
-  uint32_t fine_class = 0;                 // predicted_class * k2 + level-2 class
-  double hierarchical_confidence = 0.0;    // p(level 1) * p(level 2): the Kalman filter's c
+  uint32_t fine_class = 0;                                // predicted_class * k2 + level-2 class
+  double hierarchical_confidence = 0.0;                   // p(level 1) * p(level 2): the Kalman filter's c
   Eigen::Vector3d fine_centre = Eigen::Vector3d::Zero();  // that fine cluster's centre, world frame
   StageTimes times;
   uint64_t submits = 0;  // Vulkan queue submits this scan cost (uploads, streams, downloads)
@@ -170,7 +169,7 @@ class Localizer {
   std::unique_ptr<MemoryPoseSearch> memory_search_;  // memory-regressor models only
   std::unique_ptr<PoseRefiner> refiner_;             // models with a scene map, refinement on
   std::unique_ptr<MapPoseSearch> map_search_;        // ... and the hypothesis check and the search on
-  std::unique_ptr<rt::Stream> stream_;  // reused: its command pool and descriptor pools persist
+  std::unique_ptr<rt::Stream> stream_;               // reused: its command pool and descriptor pools persist
   std::mutex mutex_;
 };
 

@@ -55,7 +55,8 @@ void validateMapSearchOptions(const MapSearchOptions& o) {
   }
   const double positions = M_PI * (o.radius_m / o.step_m) * (o.radius_m / o.step_m);
   if (positions * (360.0 / o.yaw_step_deg) > 1e8) {
-    throw InputError("map pose search: radius_m / step_m and yaw_step_deg give more than 1e8 candidates per hypothesis");
+    throw InputError(
+        "map pose search: radius_m / step_m and yaw_step_deg give more than 1e8 candidates per hypothesis");
   }
 }
 
@@ -138,7 +139,9 @@ MapSearchResult MapPoseSearch::search(const Eigen::Matrix3Xd& points,
     throw Error("map pose search: occupancy grid of " + std::to_string(cells) + " cells exceeds max_cells");
   }
   std::vector<uint8_t> occupied(cells, 0);
-  auto index = [&](int64_t ix, int64_t iy, int64_t iz) { return (uint64_t(iz) * uint64_t(ny) + uint64_t(iy)) * uint64_t(nx) + uint64_t(ix); };
+  auto index = [&](int64_t ix, int64_t iy, int64_t iz) {
+    return (uint64_t(iz) * uint64_t(ny) + uint64_t(iy)) * uint64_t(nx) + uint64_t(ix);
+  };
   for (Eigen::Index i = 0; i < map_.cols(); ++i) {
     const int64_t ix = static_cast<int64_t>(std::floor((map_(0, i) - lo[0]) / cell));
     const int64_t iy = static_cast<int64_t>(std::floor((map_(1, i) - lo[1]) / cell));

@@ -37,10 +37,10 @@ struct MapSearchOptions {
 void validateMapSearchOptions(const MapSearchOptions& options);
 
 struct MapSearchResult {
-  RefinedPose refined;               // the best refinement (accepted false when none was)
-  uint64_t candidates_scored = 0;    // (position, heading) pairs scored
+  RefinedPose refined;             // the best refinement (accepted false when none was)
+  uint64_t candidates_scored = 0;  // (position, heading) pairs scored
   uint32_t poses_refined = 0;
-  double best_score = 0.0;           // occupancy share of the best-scoring candidate
+  double best_score = 0.0;  // occupancy share of the best-scoring candidate
 };
 
 // Holds a copy of the map points; thread-compatible (const methods only). The refiner is borrowed

@@ -80,7 +80,8 @@ MemoryPose MemoryPoseSearch::solve(rt::Stream& stream, const std::vector<float>&
   // Every class, most probable first (ties: the lower class).
   std::vector<uint32_t> order(probabilities.size());
   for (uint32_t c = 0; c < order.size(); ++c) order[c] = c;
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return probabilities[a] > probabilities[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return probabilities[a] > probabilities[b]; });
   const std::size_t first = std::min<std::size_t>(order.size(), options_.classes);
 
   MemoryPose best;

@@ -26,11 +26,11 @@ namespace lightloc::localize {
 enum class MemorySearchPlace { kAuto, kHost, kDevice };
 
 struct MemoryPoseOptions {
-  uint32_t classes = 5;             // the most probable classes searched first (at least 1)
+  uint32_t classes = 5;  // the most probable classes searched first (at least 1)
   // When the best pose of those lays less than this share of the scan within map_radius_m of the
   // memory's points, every other class is searched as well; 0 = never.
   double fallback_overlap = 0.7;
-  double map_radius_m = 1.0;        // PointMap radius; 0 = choose by solver inliers, no fallback
+  double map_radius_m = 1.0;  // PointMap radius; 0 = choose by solver inliers, no fallback
   MemorySearchPlace place = MemorySearchPlace::kAuto;
 };
 

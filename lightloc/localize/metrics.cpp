@@ -42,7 +42,8 @@ void checkThresholdList(const std::vector<double>& list, const std::string& fiel
 
 nlohmann::json sharesJson(const std::vector<ShareWithin>& shares) {
   nlohmann::json list = nlohmann::json::array();
-  for (const ShareWithin& share : shares) list.push_back({{"threshold", share.threshold}, {"fraction", share.fraction}});
+  for (const ShareWithin& share : shares)
+    list.push_back({{"threshold", share.threshold}, {"fraction", share.fraction}});
   return list;
 }
 
@@ -122,9 +123,10 @@ nlohmann::json toJson(const ErrorStatistics& statistics) {
       {"orientation_deg", pair(statistics.mean_orientation_deg, statistics.median_orientation_deg)},
       {"within_position_m", sharesJson(statistics.position_within)},
       {"within_orientation_deg", sharesJson(statistics.orientation_within)},
-      {"within_joint", {{"position_m", statistics.joint_within.position_m},
-                        {"orientation_deg", statistics.joint_within.orientation_deg},
-                        {"fraction", statistics.joint_within.fraction}}},
+      {"within_joint",
+       {{"position_m", statistics.joint_within.position_m},
+        {"orientation_deg", statistics.joint_within.orientation_deg},
+        {"fraction", statistics.joint_within.fraction}}},
   };
 }
 

@@ -63,7 +63,7 @@ struct ErrorStatistics {
   double median_orientation_deg = 0.0;
   std::vector<ShareWithin> position_within;     // one per MetricThresholds::position_m entry
   std::vector<ShareWithin> orientation_within;  // one per MetricThresholds::orientation_deg entry
-  JointShareWithin joint_within;  // within MetricThresholds::joint_position_m and joint_orientation_deg
+  JointShareWithin joint_within;                // within MetricThresholds::joint_position_m and joint_orientation_deg
   std::size_t total() const { return frames + failures; }
 };
 

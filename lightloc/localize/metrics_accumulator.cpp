@@ -21,8 +21,8 @@ MetricsAccumulator::MetricsAccumulator(MetricThresholds thresholds) : thresholds
   validateThresholds(thresholds_);
 }
 
-PoseError MetricsAccumulator::add(const std::string& sequence, std::size_t frame,
-                                  const Eigen::Isometry3d& ground_truth, const Eigen::Isometry3d& predicted) {
+PoseError MetricsAccumulator::add(const std::string& sequence, std::size_t frame, const Eigen::Isometry3d& ground_truth,
+                                  const Eigen::Isometry3d& predicted) {
   FrameRecord record;
   record.frame = frame;
   record.ground_truth_position = ground_truth.translation();
@@ -67,10 +67,12 @@ nlohmann::json toJson(const MetricsSummary& summary) {
   nlohmann::json sequences = nlohmann::json::object();
   for (const auto& [name, statistics] : summary.sequences) sequences[name] = toJson(statistics);
   return {
-      {"thresholds", {{"position_m", summary.thresholds.position_m},
-                      {"orientation_deg", summary.thresholds.orientation_deg},
-                      {"joint", {{"position_m", summary.thresholds.joint_position_m},
-                                 {"orientation_deg", summary.thresholds.joint_orientation_deg}}}}},
+      {"thresholds",
+       {{"position_m", summary.thresholds.position_m},
+        {"orientation_deg", summary.thresholds.orientation_deg},
+        {"joint",
+         {{"position_m", summary.thresholds.joint_position_m},
+          {"orientation_deg", summary.thresholds.joint_orientation_deg}}}}},
       {"overall", toJson(summary.overall)},
       {"sequences", sequences},
   };

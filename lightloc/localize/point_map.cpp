@@ -46,7 +46,8 @@ double PointMap::overlap(const Eigen::Matrix3Xd& points, const Eigen::Isometry3d
   std::size_t near = 0;
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     const Eigen::Vector3d p = pose * Eigen::Vector3d(points.col(i));
-    if (p.allFinite() && std::abs(p.x()) < 1e9 && std::abs(p.y()) < 1e9 && std::abs(p.z()) < 1e9 && hasPointNear(p)) ++near;
+    if (p.allFinite() && std::abs(p.x()) < 1e9 && std::abs(p.y()) < 1e9 && std::abs(p.z()) < 1e9 && hasPointNear(p))
+      ++near;
   }
   return double(near) / double(points.cols());
 }

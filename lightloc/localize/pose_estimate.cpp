@@ -1,8 +1,8 @@
 // Input checks, residuals, inlier counting and robust refinement shared by the pose solvers.
 #include "lightloc/localize/pose_estimate.h"
 
-#include "lightloc/localize/rigid_fit.h"
 #include "base/error.h"
+#include "lightloc/localize/rigid_fit.h"
 
 #include <utility>
 #include <vector>
@@ -41,8 +41,8 @@ Eigen::VectorXd squaredResiduals(const Eigen::Matrix3Xd& source, const Eigen::Ma
   return (((pose.linear() * source).colwise() + pose.translation()) - target).colwise().squaredNorm().transpose();
 }
 
-std::size_t countInliers(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                         const Eigen::Isometry3d& pose, double threshold) {
+std::size_t countInliers(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const Eigen::Isometry3d& pose,
+                         double threshold) {
   return static_cast<std::size_t>((squaredResiduals(source, target, pose).array() < threshold * threshold).count());
 }
 
@@ -80,11 +80,11 @@ PoseEstimate scoreFinalPose(const Eigen::Matrix3Xd& source, const Eigen::Matrix3
     if (squared(i) < threshold * threshold) inliers.push_back(i);
   }
   estimate.inliers = inliers.size();
-  estimate.inlier_ratio = estimate.total ? static_cast<double>(estimate.inliers) / static_cast<double>(estimate.total)
-                                         : 0.0;
+  estimate.inlier_ratio =
+      estimate.total ? static_cast<double>(estimate.inliers) / static_cast<double>(estimate.total) : 0.0;
   if (estimate.inliers < min_inliers) {
-    estimate.failure = "only " + std::to_string(estimate.inliers) + " inliers (minimum " +
-                       std::to_string(min_inliers) + ")";
+    estimate.failure =
+        "only " + std::to_string(estimate.inliers) + " inliers (minimum " + std::to_string(min_inliers) + ")";
   } else if (!spansPlane(selectColumns(source, inliers))) {
     estimate.failure = "degenerate geometry: the inlier source points are collinear";
   } else {

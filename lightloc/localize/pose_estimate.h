@@ -36,8 +36,8 @@ Eigen::VectorXd squaredResiduals(const Eigen::Matrix3Xd& source, const Eigen::Ma
                                  const Eigen::Isometry3d& pose);
 
 // Number of correspondences whose residual is strictly below `threshold` metres.
-std::size_t countInliers(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
-                         const Eigen::Isometry3d& pose, double threshold);
+std::size_t countInliers(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const Eigen::Isometry3d& pose,
+                         double threshold);
 
 // Iteratively reweighted least squares on the inliers of `pose` (residual < threshold), with the
 // Cauchy-like weights 1 / (1 + (r / threshold)^2) of SC2-PCR's post-refinement; stops when the

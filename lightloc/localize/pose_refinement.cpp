@@ -55,7 +55,8 @@ void validateRefineOptions(const RefineOptions& o) {
     throw InputError("pose refinement: normal_radius_m must be positive and at most start_distance_m");
   }
   if (o.max_points < 3) throw InputError("pose refinement: max_points must be at least 3");
-  if (!(o.min_fitness >= 0.0 && o.min_fitness <= 1.0)) throw InputError("pose refinement: min_fitness must be in [0, 1]");
+  if (!(o.min_fitness >= 0.0 && o.min_fitness <= 1.0))
+    throw InputError("pose refinement: min_fitness must be in [0, 1]");
   if (!(o.verify_below_fitness >= 0.0 && o.verify_below_fitness <= 1.0)) {
     throw InputError("pose refinement: verify_below_fitness must be in [0, 1]");
   }

@@ -1,6 +1,6 @@
 // Pose refinement against the scene map (model::SceneMap): point-to-plane ICP of the thinned scan
-// onto the map's cell centroids (normals from each centroid's neighbours), the correspondence distance shrinking from start_distance_m to
-// end_distance_m. The solver's pose comes from stride-8 cells (2 m at 0.25 m voxels) whose means
+// onto the map's cell centroids (normals from each centroid's neighbours), the correspondence distance shrinking from
+// start_distance_m to end_distance_m. The solver's pose comes from stride-8 cells (2 m at 0.25 m voxels) whose means
 // depend on where the scan's points fell; the raw surfaces pin the pose far tighter. A refinement
 // that does not lay enough of the scan onto the map (fitness) is not accepted and the solver's
 // pose stands. Refinement does not fix a wrong place: it only sharpens a pose already within
@@ -31,7 +31,7 @@ struct RefineOptions {
   // reach this share replaces it (0 = never). A wrong
   // place or a pose turned about a symmetric scene still wins the solver's inlier vote but cannot
   // lay the raw scan onto the map's surfaces.
-  double verify_below_fitness = 0.75;  // chosen on balm-val (right poses refine to 0.79-0.95)
+  double verify_below_fitness = 0.75;   // chosen on balm-val (right poses refine to 0.79-0.95)
   uint32_t hypotheses = 16;             // most poses refined per scan, the solver's own included
   uint32_t alternatives_per_solve = 2;  // runner-up poses asked of each SC2-PCR solve for the check
 };
@@ -41,16 +41,16 @@ void validateRefineOptions(const RefineOptions& options);
 
 struct RefinedPose {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // the refined pose, or the initial one
-  bool accepted = false;   // false: `pose` is the initial pose
-  double fitness = 0.0;    // share of the thinned scan within end_distance_m of the map, refined pose
-  double rmse_m = 0.0;     // RMS distance of those points
+  bool accepted = false;                                   // false: `pose` is the initial pose
+  double fitness = 0.0;  // share of the thinned scan within end_distance_m of the map, refined pose
+  double rmse_m = 0.0;   // RMS distance of those points
   uint32_t iterations = 0;
 };
 
 // What PoseRefiner::refineBest chose.
 struct VerifiedPose {
-  RefinedPose refined;      // the refinement of the chosen pose
-  int64_t runner_up = -1;   // index of the runner-up chosen; -1: the first pose
+  RefinedPose refined;     // the refinement of the chosen pose
+  int64_t runner_up = -1;  // index of the runner-up chosen; -1: the first pose
   uint32_t poses_refined = 0;
 };
 

@@ -12,9 +12,7 @@ SolverKind parseSolverKind(std::string_view name, std::string_view field) {
                    "' (expected 'sc2pcr' or 'ransac')");
 }
 
-std::string solverName(SolverKind kind) {
-  return kind == SolverKind::kRansac ? "ransac" : "sc2pcr";
-}
+std::string solverName(SolverKind kind) { return kind == SolverKind::kRansac ? "ransac" : "sc2pcr"; }
 
 PoseEstimate solvePose(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const SolverConfig& config) {
   if (config.kind == SolverKind::kRansac) return solveRansac(source, target, config.ransac);

@@ -2,8 +2,8 @@
 // standard adaptive stopping rule.
 #include "lightloc/localize/ransac.h"
 
-#include "lightloc/localize/rigid_fit.h"
 #include "base/error.h"
+#include "lightloc/localize/rigid_fit.h"
 
 #include <algorithm>
 #include <array>
@@ -41,8 +41,10 @@ bool edgeLengthsAgree(const Eigen::Matrix3d& source, const Eigen::Matrix3d& targ
 std::array<Eigen::Index, 3> drawSample(std::mt19937_64& rng, Eigen::Index count) {
   std::uniform_int_distribution<Eigen::Index> pick(0, count - 1);
   std::array<Eigen::Index, 3> sample{pick(rng), 0, 0};
-  do sample[1] = pick(rng); while (sample[1] == sample[0]);
-  do sample[2] = pick(rng); while (sample[2] == sample[0] || sample[2] == sample[1]);
+  do sample[1] = pick(rng);
+  while (sample[1] == sample[0]);
+  do sample[2] = pick(rng);
+  while (sample[2] == sample[0] || sample[2] == sample[1]);
   return sample;
 }
 
@@ -68,7 +70,8 @@ PoseEstimate solveRansac(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   const Eigen::Index count = source.cols();
   const auto total = static_cast<std::size_t>(count);
   if (count < 3) return failedEstimate(total, "too few correspondences (" + std::to_string(count) + " < 3)");
-  if (!spansPlane(source)) return failedEstimate(total, "degenerate geometry: source points are collinear or coincident");
+  if (!spansPlane(source))
+    return failedEstimate(total, "degenerate geometry: source points are collinear or coincident");
 
   // Solve in a world frame shifted to the first target point so UTM offsets stay out of the fits.
   const Eigen::Vector3d offset = target.col(0);
@@ -106,7 +109,8 @@ PoseEstimate solveRansac(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
                                                         config.confidence, config.max_iterations));
   }
   if (best_inliers == 0) {
-    PoseEstimate failed = failedEstimate(total, "no sample passed the edge-length and collinearity checks with any inlier");
+    PoseEstimate failed =
+        failedEstimate(total, "no sample passed the edge-length and collinearity checks with any inlier");
     failed.hypotheses = static_cast<std::size_t>(iteration);
     return failed;
   }

@@ -14,13 +14,13 @@ namespace lightloc::localize {
 // not call) in utils/pose_util.py: 100,000 iterations, confidence 0.999, edge-length check 0.9,
 // 0.6 m threshold. Local optimisation and min_inliers are ours (docs/solvers.md).
 struct RansacConfig {
-  double inlier_threshold = 0.6;       // metres; residual strictly below counts as inlier
-  int max_iterations = 100000;         // upper bound on minimal samples drawn
-  double confidence = 0.999;           // stop once an all-inlier sample was drawn with this probability
-  double edge_length_similarity = 0.9; // prefilter: each edge ratio source/target in [s, 1/s]; 0 disables
-  int refinement_iterations = 10;      // IRLS rounds on each new best sample's inliers (local optimisation)
-  std::size_t min_inliers = 10;        // fewer inliers than this -> ok = false
-  std::uint64_t seed = 0;              // std::mt19937_64 seed; same seed, same pose
+  double inlier_threshold = 0.6;        // metres; residual strictly below counts as inlier
+  int max_iterations = 100000;          // upper bound on minimal samples drawn
+  double confidence = 0.999;            // stop once an all-inlier sample was drawn with this probability
+  double edge_length_similarity = 0.9;  // prefilter: each edge ratio source/target in [s, 1/s]; 0 disables
+  int refinement_iterations = 10;       // IRLS rounds on each new best sample's inliers (local optimisation)
+  std::size_t min_inliers = 10;         // fewer inliers than this -> ok = false
+  std::uint64_t seed = 0;               // std::mt19937_64 seed; same seed, same pose
 };
 
 // Robustly fits `target ~ pose * source` (one correspondence per column). Throws InputError for

@@ -37,8 +37,8 @@ bool spansPlane(const Eigen::Matrix3Xd& points, const Eigen::VectorXd& weights) 
   const Eigen::Vector3d centroid = weightedCentroid(points, w, weight_sum, points.col(0));
   const Eigen::Matrix3Xd centred = points.colwise() - centroid;
   const Eigen::Matrix3d scatter = centred * w.asDiagonal() * centred.transpose() / weight_sum;
-  const Eigen::Vector3d eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly)
-                                  .eigenvalues();  // ascending
+  const Eigen::Vector3d eig =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly).eigenvalues();  // ascending
   const double along_line = eig(2);
   const double across_line = std::max(eig(1), 0.0);
   if (!(along_line > 0.0)) return false;

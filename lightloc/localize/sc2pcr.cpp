@@ -3,8 +3,8 @@
 // SVD per seed, most-inliers hypothesis. The O(N^2) work is confined to the capped subset.
 #include "lightloc/localize/sc2pcr.h"
 
-#include "lightloc/localize/rigid_fit.h"
 #include "base/error.h"
+#include "lightloc/localize/rigid_fit.h"
 
 #include <algorithm>
 #include <bit>
@@ -24,7 +24,8 @@ class BitMatrix {
   explicit BitMatrix(Eigen::Index size)
       : words_((static_cast<std::size_t>(size) + 63) / 64), bits_(static_cast<std::size_t>(size) * words_, 0) {}
   void set(Eigen::Index row, Eigen::Index col) {
-    bits_[static_cast<std::size_t>(row) * words_ + static_cast<std::size_t>(col) / 64] |= std::uint64_t{1} << (col % 64);
+    bits_[static_cast<std::size_t>(row) * words_ + static_cast<std::size_t>(col) / 64] |= std::uint64_t{1}
+                                                                                          << (col % 64);
   }
   bool test(Eigen::Index row, Eigen::Index col) const {
     return (bits_[static_cast<std::size_t>(row) * words_ + static_cast<std::size_t>(col) / 64] >> (col % 64)) & 1u;
@@ -58,9 +59,11 @@ struct CompatibilityGraph {
   std::vector<std::vector<Eigen::Index>> nms_neighbours;
 };
 
-CompatibilityGraph buildGraph(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, const Sc2PcrConfig& config) {
+CompatibilityGraph buildGraph(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target,
+                              const Sc2PcrConfig& config) {
   const Eigen::Index n = source.cols();
-  CompatibilityGraph graph{Eigen::MatrixXd(n, n), BitMatrix(n), BitMatrix(n), std::vector<std::vector<Eigen::Index>>(n)};
+  CompatibilityGraph graph{Eigen::MatrixXd(n, n), BitMatrix(n), BitMatrix(n),
+                           std::vector<std::vector<Eigen::Index>>(n)};
   const double d = config.compatibility_threshold;
   for (Eigen::Index i = 0; i < n; ++i) {
     graph.soft_lower(i, i) = 1.0;  // X_ii = 0
@@ -115,15 +118,17 @@ std::vector<Eigen::Index> topK(const std::vector<double>& scores, std::size_t k)
   std::vector<Eigen::Index> order(scores.size());
   std::iota(order.begin(), order.end(), Eigen::Index{0});
   k = std::min(k, order.size());
-  std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
-                    [&](Eigen::Index a, Eigen::Index b) { return scores[a] > scores[b] || (scores[a] == scores[b] && a < b); });
+  std::partial_sort(
+      order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k), order.end(),
+      [&](Eigen::Index a, Eigen::Index b) { return scores[a] > scores[b] || (scores[a] == scores[b] && a < b); });
   order.resize(k);
   return order;
 }
 
 // Seeds: local maxima of the confidence within nms_radius (source frame), ranked by confidence;
 // like the reference, non-maxima (score 0) fill up the list when there are too few maxima.
-std::vector<Eigen::Index> pickSeeds(const Eigen::VectorXd& confidence, const CompatibilityGraph& graph, std::size_t count) {
+std::vector<Eigen::Index> pickSeeds(const Eigen::VectorXd& confidence, const CompatibilityGraph& graph,
+                                    std::size_t count) {
   std::vector<double> local_max_score(static_cast<std::size_t>(confidence.size()));
   for (Eigen::Index i = 0; i < confidence.size(); ++i) {
     const bool is_max = std::all_of(graph.nms_neighbours[i].begin(), graph.nms_neighbours[i].end(),
@@ -133,7 +138,8 @@ std::vector<Eigen::Index> pickSeeds(const Eigen::VectorXd& confidence, const Com
   return topK(local_max_score, count);
 }
 
-double lengthDifference(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, Eigen::Index a, Eigen::Index b) {
+double lengthDifference(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd& target, Eigen::Index a,
+                        Eigen::Index b) {
   return std::abs((source.col(a) - source.col(b)).norm() - (target.col(a) - target.col(b)).norm());
 }
 
@@ -208,8 +214,8 @@ bool separated(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, const Sc2
 }
 
 // The runners-up in inlier order (ties: seed order), each separated from `best` and the ones kept.
-std::vector<Eigen::Isometry3d> distinctRunnersUp(
-    std::vector<ScoredPose> scored, const Eigen::Isometry3d& best, const Sc2PcrConfig& config) {
+std::vector<Eigen::Isometry3d> distinctRunnersUp(std::vector<ScoredPose> scored, const Eigen::Isometry3d& best,
+                                                 const Sc2PcrConfig& config) {
   std::stable_sort(scored.begin(), scored.end(),
                    [](const ScoredPose& a, const ScoredPose& b) { return a.inliers > b.inliers; });
   std::vector<Eigen::Isometry3d> kept;
@@ -255,7 +261,8 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   validateCorrespondences(source, target, "solveSc2Pcr");
   const auto total = static_cast<std::size_t>(source.cols());
   if (total < 3) return failedEstimate(total, "too few correspondences (" + std::to_string(total) + " < 3)");
-  if (!spansPlane(source)) return failedEstimate(total, "degenerate geometry: source points are collinear or coincident");
+  if (!spansPlane(source))
+    return failedEstimate(total, "degenerate geometry: source points are collinear or coincident");
 
   // Solve in a world frame shifted to the first target point so UTM offsets stay out of the fits.
   const Eigen::Vector3d offset = target.col(0);
@@ -271,7 +278,8 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
   const CompatibilityGraph graph = buildGraph(subset_source, subset_target, config);
   const Eigen::VectorXd confidence =
       leadingEigenvector(graph.soft_lower.selfadjointView<Eigen::Lower>(), n, config.power_iterations);
-  const auto seed_count = std::max<std::size_t>(1, static_cast<std::size_t>(static_cast<double>(n) * config.seed_ratio));
+  const auto seed_count =
+      std::max<std::size_t>(1, static_cast<std::size_t>(static_cast<double>(n) * config.seed_ratio));
   const std::vector<Eigen::Index> seeds = pickSeeds(confidence, graph, seed_count);
   // The reference falls back to 4/4 when N < k1; we also never ask for more than N.
   const bool small = n < config.k1;
@@ -299,8 +307,8 @@ PoseEstimate solveSc2Pcr(const Eigen::Matrix3Xd& source, const Eigen::Matrix3Xd&
     return failed;
   }
   if (config.refinement_iterations > 0) {
-    best_pose = refineOnInliers(source, local_target, best_pose, config.refinement_threshold,
-                                config.refinement_iterations);
+    best_pose =
+        refineOnInliers(source, local_target, best_pose, config.refinement_threshold, config.refinement_iterations);
   }
   PoseEstimate estimate = scoreFinalPose(source, local_target, best_pose, config.inlier_threshold, config.min_inliers);
   estimate.hypotheses = seeds.size();

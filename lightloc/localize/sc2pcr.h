@@ -27,18 +27,18 @@ struct Sc2PcrConfig {
   double nms_radius = 0.1;               // metres in the source frame for seed non-maximum suppression
   std::size_t max_correspondences = 2000;
   CorrespondenceSubset subset = CorrespondenceSubset::kFirst;
-  int k1 = 40;                           // first-stage consensus set size
-  int k2 = 20;                           // second-stage consensus set size (weighted SVD)
-  int refinement_iterations = 0;         // IRLS rounds on the best pose over all correspondences; 0 = off
-  double refinement_threshold = 0.6;     // metres; inlier threshold of that refinement
-  std::size_t min_inliers = 10;          // fewer inliers than this -> ok = false
+  int k1 = 40;                        // first-stage consensus set size
+  int k2 = 20;                        // second-stage consensus set size (weighted SVD)
+  int refinement_iterations = 0;      // IRLS rounds on the best pose over all correspondences; 0 = off
+  double refinement_threshold = 0.6;  // metres; inlier threshold of that refinement
+  std::size_t min_inliers = 10;       // fewer inliers than this -> ok = false
   // Runner-up hypotheses returned in PoseEstimate::alternatives (0 = none, the reference): those
   // with at least min_inliers inliers, most first, each at least alternative_separation_m or
   // alternative_separation_deg away from the best pose and from every one kept before it.
   std::size_t alternatives = 0;
   double alternative_separation_m = 2.0;
   double alternative_separation_deg = 10.0;
-  std::uint64_t seed = 0;                // only used by CorrespondenceSubset::kRandom
+  std::uint64_t seed = 0;  // only used by CorrespondenceSubset::kRandom
 };
 
 // Robustly fits `target ~ pose * source` (one correspondence per column) with second-order

@@ -2,8 +2,8 @@
 // the code the command runs.
 #include "lightloc/localize/sequence_fusion.h"
 
-#include "lightloc/slam/icp_odometry.h"
 #include "base/error.h"
+#include "lightloc/slam/icp_odometry.h"
 
 #include <cmath>
 
@@ -26,7 +26,8 @@ double correlation(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 // `frames` with poses[i] as each frame's pose.
-std::vector<TrajectoryFrame> withPoses(std::vector<TrajectoryFrame> frames, const std::vector<Eigen::Isometry3d>& poses) {
+std::vector<TrajectoryFrame> withPoses(std::vector<TrajectoryFrame> frames,
+                                       const std::vector<Eigen::Isometry3d>& poses) {
   for (size_t i = 0; i < frames.size(); ++i) frames[i].sensor_to_world = poses[i];
   return frames;
 }

@@ -39,14 +39,14 @@ struct SequenceFusionOptions {
 
 // Everything the fusion of one sequence gives, one entry per frame in each vector.
 struct SequenceFusion {
-  std::vector<TrajectoryFrame> frames;       // the localizer's frames
-  std::vector<Eigen::Isometry3d> truth;      // ground truth of the sequence
-  std::vector<Eigen::Isometry3d> odometry;   // anchored at truth[0], drift added
+  std::vector<TrajectoryFrame> frames;      // the localizer's frames
+  std::vector<Eigen::Isometry3d> truth;     // ground truth of the sequence
+  std::vector<Eigen::Isometry3d> odometry;  // anchored at truth[0], drift added
   std::vector<Eigen::Isometry3d> fused;
   std::vector<slam::PositionMeasurement> measurements;
   std::vector<double> centre_error, odometry_error, fused_error;  // metres, against truth
   double odometry_mean_error_m = 0.0, fused_mean_error_m = 0.0;
-  std::size_t measurements_above_gate = 0;  // confidence >= the filter's min_confidence
+  std::size_t measurements_above_gate = 0;    // confidence >= the filter's min_confidence
   double error_confidence_correlation = 0.0;  // Pearson r of centre_error and confidence; NaN if undefined
 
   // `frames` with the fused (or the odometry) poses, for the trajectory writers and reports.

@@ -1,10 +1,10 @@
 // Sequence-level localization and trajectory scoring for the CLI.
 #include "lightloc/localize/sequence_localization.h"
 
+#include "base/error.h"
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/text_lines.h"
 #include "lightloc/model/lightloc_model.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <charconv>

@@ -51,8 +51,8 @@ using FrameProgress = std::function<void(std::size_t done, std::size_t total)>;
 // pose from the sequence (frame key = its index in the sequence). With `truth_fitness` (eval), each
 // frame also records Localizer::truthFitness at its ground-truth pose.
 std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const SelectedFrames& selected,
-                                              const FrameProgress& progress = {},
-                                              const OracleOptions* oracle = nullptr, bool truth_fitness = false);
+                                              const FrameProgress& progress = {}, const OracleOptions* oracle = nullptr,
+                                              bool truth_fitness = false);
 
 // Reads a KITTI (12 numbers a line, one line per frame of `selected`) or TUM (8 numbers a line,
 // matched to the frames by timestamp within 1 ms) trajectory; the format is told by the first

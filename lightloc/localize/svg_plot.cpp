@@ -110,8 +110,8 @@ void drawAxes(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
     const double x = f.px(t);
     svg << "<line x1=\"" << number(x) << "\" y1=\"" << number(f.top) << "\" x2=\"" << number(x) << "\" y2=\""
         << number(f.top + f.height) << "\" stroke=\"#e5e5e5\"/>\n";
-    svg << "<line x1=\"" << number(x) << "\" y1=\"" << number(f.top + f.height) << "\" x2=\"" << number(x)
-        << "\" y2=\"" << number(f.top + f.height + 5) << "\" stroke=\"#222\"/>\n";
+    svg << "<line x1=\"" << number(x) << "\" y1=\"" << number(f.top + f.height) << "\" x2=\"" << number(x) << "\" y2=\""
+        << number(f.top + f.height + 5) << "\" stroke=\"#222\"/>\n";
     svg << "<text x=\"" << number(x) << "\" y=\"" << number(f.top + f.height + 19) << "\" text-anchor=\"middle\">"
         << number(t, x_decimals) << "</text>\n";
   }
@@ -119,8 +119,8 @@ void drawAxes(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
     const double y = f.py(t);
     svg << "<line x1=\"" << number(f.left) << "\" y1=\"" << number(y) << "\" x2=\"" << number(f.left + f.width)
         << "\" y2=\"" << number(y) << "\" stroke=\"#e5e5e5\"/>\n";
-    svg << "<line x1=\"" << number(f.left - 5) << "\" y1=\"" << number(y) << "\" x2=\"" << number(f.left)
-        << "\" y2=\"" << number(y) << "\" stroke=\"#222\"/>\n";
+    svg << "<line x1=\"" << number(f.left - 5) << "\" y1=\"" << number(y) << "\" x2=\"" << number(f.left) << "\" y2=\""
+        << number(y) << "\" stroke=\"#222\"/>\n";
     svg << "<text x=\"" << number(f.left - 8) << "\" y=\"" << number(y + 4) << "\" text-anchor=\"end\">"
         << number(t, y_decimals) << "</text>\n";
   }
@@ -168,8 +168,9 @@ void drawLegend(std::ostringstream& svg, const Frame& f, const PlotSpec& plot) {
                                      [](const PlotSeries& series) { return !series.name.empty(); });
   if (entries == 0) return;
   // A translucent box keeps the entries readable where they overlap the data.
-  svg << "<rect x=\"" << number(f.left + f.width - 176) << "\" y=\"" << number(f.top + 4) << "\" width=\"170\" height=\""
-      << number(18.0 * static_cast<double>(entries) + 6) << "\" fill=\"white\" fill-opacity=\"0.8\" stroke=\"#ccc\"/>\n";
+  svg << "<rect x=\"" << number(f.left + f.width - 176) << "\" y=\"" << number(f.top + 4)
+      << "\" width=\"170\" height=\"" << number(18.0 * static_cast<double>(entries) + 6)
+      << "\" fill=\"white\" fill-opacity=\"0.8\" stroke=\"#ccc\"/>\n";
   double y = f.top + 18;
   for (const PlotSeries& series : plot.series) {
     if (series.name.empty()) continue;
@@ -217,9 +218,15 @@ void drawColorBar(std::ostringstream& svg, const Frame& f, const ColorBar& bar) 
 }  // namespace
 
 Rgb viridis(double t) {
-  static constexpr std::array<Rgb, 9> kAnchors{{{68, 1, 84},    {71, 45, 123},  {59, 82, 139},
-                                                {44, 114, 142}, {33, 145, 140}, {40, 174, 128},
-                                                {94, 201, 98},  {173, 220, 48}, {253, 231, 37}}};
+  static constexpr std::array<Rgb, 9> kAnchors{{{68, 1, 84},
+                                                {71, 45, 123},
+                                                {59, 82, 139},
+                                                {44, 114, 142},
+                                                {33, 145, 140},
+                                                {40, 174, 128},
+                                                {94, 201, 98},
+                                                {173, 220, 48},
+                                                {253, 231, 37}}};
   const double position = std::clamp(std::isfinite(t) ? t : 0.0, 0.0, 1.0) * (kAnchors.size() - 1);
   const auto index = std::min(static_cast<std::size_t>(position), kAnchors.size() - 2);
   const double u = position - static_cast<double>(index);
@@ -253,9 +260,12 @@ std::vector<double> niceTicks(double min, double max, int target) {
 std::string renderSvg(const PlotSpec& plot) {
   checkSeries(plot);
   const double right = kMarginRight + (plot.color_bar ? kColorBarSpace : 0.0);
-  Frame frame{kMarginLeft, kMarginTop, std::max(50.0, plot.width - kMarginLeft - right),
+  Frame frame{kMarginLeft,
+              kMarginTop,
+              std::max(50.0, plot.width - kMarginLeft - right),
               std::max(50.0, plot.height - kMarginTop - kMarginBottom),
-              plot.x_range.value_or(fittedRange(plot, 0)), plot.y_range.value_or(fittedRange(plot, 1))};
+              plot.x_range.value_or(fittedRange(plot, 0)),
+              plot.y_range.value_or(fittedRange(plot, 1))};
   if (plot.equal_aspect) equalizeAspect(frame);
 
   std::ostringstream svg;
@@ -273,8 +283,6 @@ std::string renderSvg(const PlotSpec& plot) {
   return svg.str();
 }
 
-void writeSvg(const std::filesystem::path& path, const PlotSpec& plot) {
-  writeFileAtomically(path, renderSvg(plot));
-}
+void writeSvg(const std::filesystem::path& path, const PlotSpec& plot) { writeFileAtomically(path, renderSvg(plot)); }
 
 }  // namespace lightloc::localize

@@ -1,10 +1,10 @@
 // Trajectory and per-frame table writers for `lightloc localize` and `lightloc eval`.
 #include "lightloc/localize/trajectory_output.h"
 
-#include "lightloc/data/pose_io.h"
-#include "lightloc/data/text_lines.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "lightloc/data/pose_io.h"
+#include "lightloc/data/text_lines.h"
 
 #include <Eigen/Geometry>
 
@@ -14,7 +14,9 @@ namespace {
 
 const char* kCsvHeader =
     "frame,timestamp,status,tx,ty,tz,qx,qy,qz,qw,inlier_ratio,inliers,correspondences,input_voxels,"
-    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,refined,refine_fitness,hypotheses_refined,hypothesis_switched,map_searched,map_search_switched,truth_fitness,voxelize_ms,encoder_ms,heads_ms,solver_ms,total_ms,position_error_m,"
+    "predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,refined,refine_"
+    "fitness,hypotheses_refined,hypothesis_switched,map_searched,map_search_switched,truth_fitness,voxelize_ms,encoder_"
+    "ms,heads_ms,solver_ms,total_ms,position_error_m,"
     "orientation_error_deg,failure\n";
 
 // RFC 4180 quoting: failure reasons are free text and may hold commas or quotes.
@@ -62,7 +64,8 @@ std::string csvRow(const TrajectoryFrame& f) {
     row += ',' + std::to_string(r.searched_class) + ',';
     if (f.true_class) {
       row += std::to_string(*f.true_class) + ',';
-      if (*f.true_class < r.class_probabilities.size()) row += std::to_string(classRank(r.class_probabilities, *f.true_class));
+      if (*f.true_class < r.class_probabilities.size())
+        row += std::to_string(classRank(r.class_probabilities, *f.true_class));
     } else {
       row += ',';
     }
@@ -75,8 +78,7 @@ std::string csvRow(const TrajectoryFrame& f) {
     row += ',' + std::to_string(r.hypotheses_refined) + ',' + (r.hypothesis_switched ? "1" : "0") + ',' +
            (r.map_searched ? "1" : "0") + ',' + (r.map_search_switched ? "1" : "0") + ',';
     if (r.truth_fitness >= 0) row += data::formatDouble(r.truth_fitness);
-    for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms,
-                     r.times.total()}) {
+    for (double v : {r.times.voxelize_ms, r.times.encoder_ms, r.times.heads_ms, r.times.solver_ms, r.times.total()}) {
       appendNumber(row, v);
     }
   } else {

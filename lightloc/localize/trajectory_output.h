@@ -18,8 +18,8 @@ namespace lightloc::localize {
 
 // One frame of a localized or scored sequence.
 struct TrajectoryFrame {
-  std::size_t frame = 0;    // index within the manifest's sequence (after its first_frame)
-  double timestamp = 0.0;   // seconds, from the sequence
+  std::size_t frame = 0;                             // index within the manifest's sequence (after its first_frame)
+  double timestamp = 0.0;                            // seconds, from the sequence
   std::optional<Eigen::Isometry3d> sensor_to_world;  // absent: failed (localizer) or missing (file)
   std::optional<LocalizationResult> localization;    // the localizer's result, when it ran
   std::optional<PoseError> error;                    // against the ground truth, when evaluated

@@ -15,9 +15,9 @@ struct ClassifierHeadConfig {
   uint64_t in_features = 512;
   uint64_t hidden1 = 512;
   uint64_t hidden2 = 256;
-  uint64_t classes = 25;   // k: 25 for (QE)Oxford, 100 for NCLT
+  uint64_t classes = 25;  // k: 25 for (QE)Oxford, 100 for NCLT
   float dropout = 0.5f;
-  uint64_t seed = 0;       // seeds PyTorch-style default initialisation
+  uint64_t seed = 0;  // seeds PyTorch-style default initialisation
 };
 
 class ClassifierHead : public ops::Module {

@@ -1,9 +1,9 @@
 // The encoder as a fixed sequence of sparse convolutions with two feature additions.
 #include "lightloc/model/encoder.h"
 
+#include "base/error.h"
 #include "ops/activation.h"
 #include "ops/elementwise.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <memory>
@@ -43,11 +43,16 @@ std::vector<EncoderLayer> encoderLayers(const EncoderConfig& config) {
   }
   // {in, out, kernel size, stride} as in the released layer table.
   return {
-      {"conv1", {config.in_channels, p[0], 3, 1}, true}, {"conv2", {p[0], p[1], 3, 2}, true},
-      {"conv3", {p[1], p[2], 3, 2}, true},               {"conv4", {p[2], p[3], 3, 2}, true},
-      {"res1_conv1", {p[3], p[4], 3, 1}, true},          {"res1_conv2", {p[4], p[5], 1, 1}, true},
-      {"res1_conv3", {p[5], p[6], 3, 1}, true},          {"res2_conv1", {p[6], p[7], 3, 1}, true},
-      {"res2_conv2", {p[7], p[8], 1, 1}, true},          {"res2_conv3", {p[8], p[8], 3, 1}, true},
+      {"conv1", {config.in_channels, p[0], 3, 1}, true},
+      {"conv2", {p[0], p[1], 3, 2}, true},
+      {"conv3", {p[1], p[2], 3, 2}, true},
+      {"conv4", {p[2], p[3], 3, 2}, true},
+      {"res1_conv1", {p[3], p[4], 3, 1}, true},
+      {"res1_conv2", {p[4], p[5], 1, 1}, true},
+      {"res1_conv3", {p[5], p[6], 3, 1}, true},
+      {"res2_conv1", {p[6], p[7], 3, 1}, true},
+      {"res2_conv2", {p[7], p[8], 1, 1}, true},
+      {"res2_conv3", {p[8], p[8], 3, 1}, true},
       {"res2_skip", {p[3], p[8], 1, 1}, false},
   };
 }

@@ -3,9 +3,9 @@
 // the tensor stride from 1 to 8, then two residual stages. Frozen by default: LightLoc's scene
 // heads never update it, so its parameters carry no gradient tensors; backbone pre-training
 // (lightloc/train/backbone_trainer.h) builds it with `trainable`, which allocates the gradients and
-// makes forward() keep the layer inputs and outputs that backwardSparse() reads. Parameter names and layouts are the released state
-// dict's: "<layer>.net.0.kernel" holds [27, Cin, Cout] (or [Cin, Cout] for 1x1 kernels) row-major
-// as a (27 Cin) x Cout tensor, "<layer>.net.0.bias" is 1 x Cout.
+// makes forward() keep the layer inputs and outputs that backwardSparse() reads. Parameter names and layouts are the
+// released state dict's: "<layer>.net.0.kernel" holds [27, Cin, Cout] (or [Cin, Cout] for 1x1 kernels) row-major as a
+// (27 Cin) x Cout tensor, "<layer>.net.0.bias" is 1 x Cout.
 #pragma once
 
 #include "ops/nn/module.h"

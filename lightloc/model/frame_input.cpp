@@ -2,13 +2,13 @@
 // and the 8^3 average pooling of the representative points.
 #include "lightloc/model/frame_input.h"
 
-#include "ops/sparse/sparse_pooling.h"
 #include "base/error.h"
+#include "ops/sparse/sparse_pooling.h"
 
 #include <array>
 #include <cmath>
-#include <memory>
 #include <map>
+#include <memory>
 #include <tuple>
 
 namespace lightloc::model {
@@ -22,12 +22,9 @@ EncoderInput parseEncoderInput(const std::string& name, const std::string& field
 
 std::string encoderInputName(EncoderInput input) {
   switch (input) {
-    case EncoderInput::kXyz:
-      return "xyz";
-    case EncoderInput::kOccupancy:
-      return "occupancy";
-    case EncoderInput::kHeight:
-      return "height";
+    case EncoderInput::kXyz: return "xyz";
+    case EncoderInput::kOccupancy: return "occupancy";
+    case EncoderInput::kHeight: return "height";
   }
   return "xyz";
 }

@@ -131,10 +131,9 @@ EncodedBatch encodeBatch(rt::Stream& stream, ops::sparse::CoordinateManager& man
 // voxels (first point per voxel), the mean of the representative points' 6 values (lidar, world),
 // in order of first occurrence of the cell. Returns rows x 6 and the cell coordinates (rows x 3).
 struct GroundTruthReference {
-  std::vector<double> values;   // rows x 6
-  std::vector<int32_t> cells;   // rows x 3, multiples of 8
+  std::vector<double> values;  // rows x 6
+  std::vector<int32_t> cells;  // rows x 3, multiples of 8
 };
-GroundTruthReference groundTruthReference(std::span<const float> lidar, std::span<const float> world,
-                                          float voxel_size);
+GroundTruthReference groundTruthReference(std::span<const float> lidar, std::span<const float> world, float voxel_size);
 
 }  // namespace lightloc::model

@@ -1,9 +1,9 @@
 // The level-2 head: hyper network -> FiLM -> MLP, and the host-side hierarchical decision.
 #include "lightloc/model/hierarchical_head.h"
 
+#include "base/error.h"
 #include "ops/concat.h"
 #include "ops/film.h"
-#include "base/error.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +13,8 @@ namespace lightloc::model {
 
 HierarchicalHead::HierarchicalHead(rt::Context& context, const HierarchicalHeadConfig& config) : config_(config) {
   if (!config.in_features || !config.level1_classes || !config.classes || !config.hyper_hidden || !config.hidden) {
-    throw InputError("hierarchical head: in_features, level1_classes, classes, hyper_hidden and hidden must be positive");
+    throw InputError(
+        "hierarchical head: in_features, level1_classes, classes, hyper_hidden and hidden must be positive");
   }
   std::mt19937_64 rng(config.seed);
   using namespace ops;
@@ -79,7 +80,8 @@ std::vector<float> softmaxRows(const std::vector<float>& logits, uint64_t frames
     const double top = *std::max_element(row, row + classes);
     double sum = 0.0;
     for (uint64_t c = 0; c < classes; ++c) sum += std::exp(double(row[c]) - top);
-    for (uint64_t c = 0; c < classes; ++c) out[f * classes + c] = static_cast<float>(std::exp(double(row[c]) - top) / sum);
+    for (uint64_t c = 0; c < classes; ++c)
+      out[f * classes + c] = static_cast<float>(std::exp(double(row[c]) - top) / sum);
   }
   return out;
 }

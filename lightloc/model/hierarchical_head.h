@@ -15,12 +15,12 @@
 namespace lightloc::model {
 
 struct HierarchicalHeadConfig {
-  uint64_t in_features = 512;     // C: the pooled encoder feature
-  uint64_t level1_classes = 25;   // k1: the conditioning probabilities
-  uint64_t classes = 100;         // k2: sub-regions per level-1 region
-  uint64_t hyper_hidden = 256;    // hyper network: k1 -> hyper_hidden -> 2C
-  uint64_t hidden = 256;          // MLP: C -> hidden (BatchNorm, ReLU) -> k2
-  uint64_t seed = 1;              // seeds the PyTorch-style default initialisation
+  uint64_t in_features = 512;    // C: the pooled encoder feature
+  uint64_t level1_classes = 25;  // k1: the conditioning probabilities
+  uint64_t classes = 100;        // k2: sub-regions per level-1 region
+  uint64_t hyper_hidden = 256;   // hyper network: k1 -> hyper_hidden -> 2C
+  uint64_t hidden = 256;         // MLP: C -> hidden (BatchNorm, ReLU) -> k2
+  uint64_t seed = 1;             // seeds the PyTorch-style default initialisation
 };
 
 // Input rows are [level-1 probabilities (k1) | pooled feature (C)], output rows k2 logits.
@@ -44,8 +44,7 @@ class HierarchicalHead : public ops::Module {
   HierarchicalHeadConfig config_;
   ops::Sequential hyper_;  // k1 -> 2C
   ops::Sequential mlp_;    // C -> k2
-  ops::Tensor probabilities_, features_, modulated_, grad_features_, grad_modulation_, grad_probabilities_,
-      input_grad_;
+  ops::Tensor probabilities_, features_, modulated_, grad_features_, grad_modulation_, grad_probabilities_, input_grad_;
   const ops::Tensor* modulation_ = nullptr;  // hyper_'s output of the last forward
 };
 
@@ -54,10 +53,10 @@ std::vector<float> softmaxRows(const std::vector<float>& logits, uint64_t frames
 
 // The hierarchical decision for one frame.
 struct HierarchicalClass {
-  uint32_t level1 = 0;       // argmax of the level-1 probabilities
-  uint32_t level2 = 0;       // argmax of the level-2 probabilities
-  uint32_t fine = 0;         // level1 * k2 + level2
-  double confidence = 0.0;   // p(level1) * p(level2): the paper's c
+  uint32_t level1 = 0;      // argmax of the level-1 probabilities
+  uint32_t level2 = 0;      // argmax of the level-2 probabilities
+  uint32_t fine = 0;        // level1 * k2 + level2
+  double confidence = 0.0;  // p(level1) * p(level2): the paper's c
 };
 
 // Decides every frame from the downloaded level-1 (frames x k1) and level-2 (frames x k2) logits.

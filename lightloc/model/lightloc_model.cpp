@@ -42,7 +42,8 @@ std::vector<Eigen::Vector3d> readCentres(const nlohmann::json& meta, const char*
   }
   std::vector<Eigen::Vector3d> out(count);
   for (size_t i = 0; i < values.size(); ++i) {
-    if (values[i].size() != 3 || !std::all_of(values[i].begin(), values[i].end(), [](double v) { return std::isfinite(v); })) {
+    if (values[i].size() != 3 ||
+        !std::all_of(values[i].begin(), values[i].end(), [](double v) { return std::isfinite(v); })) {
       throw InputError(source + ": " + key + "[" + std::to_string(i) + "] must hold 3 finite numbers");
     }
     out[i] = Eigen::Vector3d(values[i][0], values[i][1], values[i][2]);
@@ -84,7 +85,8 @@ EncoderConfig encoderConfigFromJson(const nlohmann::json& j, const std::string& 
                      " widths");
   }
   for (size_t i = 0; i < planes.size(); ++i) {
-    config.conv_planes[i] = jsonWholeNumber<uint32_t>(planes[i], source + ": encoder.conv_planes[" + std::to_string(i) + "]");
+    config.conv_planes[i] =
+        jsonWholeNumber<uint32_t>(planes[i], source + ": encoder.conv_planes[" + std::to_string(i) + "]");
   }
   config.in_channels = field<uint32_t>(j, "in_channels", source + " encoder");
   encoderLayers(config);  // validates the widths
@@ -103,8 +105,8 @@ ModelConfig ModelConfig::released(const EncoderConfig& encoder, uint64_t classes
 void ModelConfig::validate(const std::string& what) const {
   const uint64_t c = encoder.conv_planes[8];
   if (classifier.in_features != c) {
-    throw InputError(what + ": classifier input " + std::to_string(classifier.in_features) +
-                     " != encoder output " + std::to_string(c));
+    throw InputError(what + ": classifier input " + std::to_string(classifier.in_features) + " != encoder output " +
+                     std::to_string(c));
   }
   if (regressor.channels != c + classifier.classes) {
     throw InputError(what + ": regressor channels " + std::to_string(regressor.channels) + " != classes + encoder " +
@@ -124,20 +126,21 @@ void ModelConfig::validate(const std::string& what) const {
 }
 
 nlohmann::json ModelConfig::toJson() const {
-  nlohmann::json j = {{"encoder", encoderConfigToJson(encoder)},
-          {"classifier",
-           {{"in_features", classifier.in_features},
-            {"hidden1", classifier.hidden1},
-            {"hidden2", classifier.hidden2},
-            {"classes", classifier.classes},
-            {"dropout", classifier.dropout}}},
-          {"regressor",
-           {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
-          {"voxels", voxelsJson(voxels)},
-          {"pooling", poolingName(pooling)},
-          {"class_guidance", class_guidance},
-          {"coordinate_scale", coordinate_scale},
-          {"regressor_kind", regressor_kind == RegressorKind::kMemory ? "memory" : "mlp"}};
+  nlohmann::json j = {
+      {"encoder", encoderConfigToJson(encoder)},
+      {"classifier",
+       {{"in_features", classifier.in_features},
+        {"hidden1", classifier.hidden1},
+        {"hidden2", classifier.hidden2},
+        {"classes", classifier.classes},
+        {"dropout", classifier.dropout}}},
+      {"regressor",
+       {{"channels", regressor.channels}, {"hidden", regressor.hidden}, {"head_blocks", regressor.head_blocks}}},
+      {"voxels", voxelsJson(voxels)},
+      {"pooling", poolingName(pooling)},
+      {"class_guidance", class_guidance},
+      {"coordinate_scale", coordinate_scale},
+      {"regressor_kind", regressor_kind == RegressorKind::kMemory ? "memory" : "mlp"}};
   if (hierarchy) {
     j["hierarchy"] = {{"in_features", hierarchy->in_features},
                       {"level1_classes", hierarchy->level1_classes},
@@ -270,8 +273,8 @@ std::unique_ptr<LightLocModel> LightLocModel::load(rt::Context& context, const s
   ops::loadModuleTensors(file, *model->classifier_, "cls_heads.", source);
   ops::loadModuleTensors(file, *model->regressor_, "reg_heads.", source);
   if (model->config_.regressor_kind == RegressorKind::kMemory) {
-    model->memory = SceneMemory::read(file, source, model->encoder_->outChannels(),
-                                      static_cast<uint32_t>(model->classes()));
+    model->memory =
+        SceneMemory::read(file, source, model->encoder_->outChannels(), static_cast<uint32_t>(model->classes()));
   }
   model->map = SceneMap::read(file, source);
   if (model->fine_classifier_) {
@@ -340,7 +343,8 @@ Prediction predict(rt::Stream& stream, LightLocModel& model, const EncodedBatch&
   }  // else: zero class channels (tensors start zeroed)
   std::vector<int32_t> row_frame(batch.descriptors.rows());
   for (uint64_t f = 0; f < frames; ++f)
-    for (uint64_t r = batch.frame_offsets[f]; r < batch.frame_offsets[f + 1]; ++r) row_frame[r] = static_cast<int32_t>(f);
+    for (uint64_t r = batch.frame_offsets[f]; r < batch.frame_offsets[f + 1]; ++r)
+      row_frame[r] = static_cast<int32_t>(f);
   const ops::GatherIndex index = ops::GatherIndex::build(context, "predict.row_frames", row_frame, frames);
   ops::Tensor gathered(context, "predict.row_class", row_frame.size(), model.classes());
   ops::Tensor input(context, "predict.regressor_input", row_frame.size(), model.config().regressor.channels);
@@ -360,8 +364,8 @@ const ops::Tensor& predictFine(rt::Stream& stream, LightLocModel& model, const o
                                const std::vector<float>& level1_probabilities) {
   HierarchicalHead& head = model.fineClassifier();
   rt::Context& context = stream.context();
-  const ops::Tensor probabilities =
-      ops::Tensor::fromHost(context, "predict.level1_probabilities", pooled.rows(), model.classes(), level1_probabilities);
+  const ops::Tensor probabilities = ops::Tensor::fromHost(context, "predict.level1_probabilities", pooled.rows(),
+                                                          model.classes(), level1_probabilities);
   ops::Tensor input(context, "predict.fine_input", pooled.rows(), head.inputWidth());
   ops::concatColumns(stream, probabilities, pooled, input);
   return head.forward(stream, input, {false, nullptr});

@@ -121,10 +121,10 @@ void loadEncoderWeights(const std::filesystem::path& path, Encoder& encoder);
 
 // The per-frame and per-voxel outputs of the heads on an encoded batch (inference).
 struct Prediction {
-  ops::Tensor pooled;        // frames x encoder channels: the global feature
-  ops::Tensor logits;        // frames x k
-  ops::Tensor class_feature; // frames x k: L2-normalised logits (the regressor's class input)
-  ops::Tensor coordinates;   // rows x 3: predicted world coordinates, mean-centred
+  ops::Tensor pooled;         // frames x encoder channels: the global feature
+  ops::Tensor logits;         // frames x k
+  ops::Tensor class_feature;  // frames x k: L2-normalised logits (the regressor's class input)
+  ops::Tensor coordinates;    // rows x 3: predicted world coordinates, mean-centred
 };
 
 // Records the classifier and the regressor in inference mode on `batch`; valid after submit. For a

@@ -1,9 +1,9 @@
 // Device search of the scene memory: a GEMM of scores, then a segment max, per class (see the header).
 #include "lightloc/model/memory_search.h"
 
+#include "base/error.h"
 #include "ops/gemm.h"
 #include "ops/segment_pool.h"
-#include "base/error.h"
 
 #include <limits>
 
@@ -78,7 +78,8 @@ MemoryMatches MemorySearch::match(rt::Stream& stream, std::span<const float> que
 }
 
 std::vector<float> matchedCoordinates(const SceneMemory& memory, const MemoryMatches& matches, uint32_t c) {
-  if (c >= matches.classes) throw Error("memory search: class " + std::to_string(c) + " of " + std::to_string(matches.classes));
+  if (c >= matches.classes)
+    throw Error("memory search: class " + std::to_string(c) + " of " + std::to_string(matches.classes));
   std::vector<float> out(3 * matches.queries, std::numeric_limits<float>::quiet_NaN());
   for (uint64_t q = 0; q < matches.queries; ++q) {
     const int32_t row = matches.rows[c * matches.queries + q];

@@ -44,9 +44,9 @@ class MemorySearch {
   uint64_t dims_ = 0;           // of the stored rows
   Eigen::MatrixXf projection_;  // SceneMemory::projection()
   uint32_t classes_ = 0;
-  std::vector<uint64_t> first_row_;     // per class: its first stored row
-  std::vector<ops::Tensor> memory_;     // per class: rows x (dims + 1), augmented; undefined if empty
-  std::vector<ops::Tensor> segments_;   // per class: I32 {0, rows}, the one segment of its scores
+  std::vector<uint64_t> first_row_;    // per class: its first stored row
+  std::vector<ops::Tensor> memory_;    // per class: rows x (dims + 1), augmented; undefined if empty
+  std::vector<ops::Tensor> segments_;  // per class: I32 {0, rows}, the one segment of its scores
 };
 
 // The world coordinates (queries x 3, mean-centred metres) of class `c`'s matches (NaN where

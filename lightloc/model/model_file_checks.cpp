@@ -56,8 +56,10 @@ void checkStored(uint64_t needed, const ops::TensorFile& file, const std::string
 
 void checkModelConfigKeys(const nlohmann::json& config, const std::string& source) {
   const std::string where = source + ": config";
-  onlyKeys(config, {"encoder", "classifier", "regressor", "voxels", "pooling", "class_guidance", "coordinate_scale",
-                    "regressor_kind", "hierarchy"}, where);
+  onlyKeys(config,
+           {"encoder", "classifier", "regressor", "voxels", "pooling", "class_guidance", "coordinate_scale",
+            "regressor_kind", "hierarchy"},
+           where);
   if (!config.is_object()) return;
   if (config.contains("encoder")) onlyKeys(config["encoder"], {"conv_planes", "in_channels"}, where + ".encoder");
   if (config.contains("classifier")) {
@@ -103,8 +105,8 @@ void checkModelSizes(const ModelConfig& config, const ops::TensorFile& file, con
     checkRange(config.hierarchy->hidden, 1, kMaxModelWidth, where + ".hierarchy.hidden");
   }
   // Within the limits the products fit in 64 bits; each module's weight matrices alone must be stored.
-  checkStored(cls.in_features * cls.hidden1 + cls.hidden1 * cls.hidden2 + cls.hidden2 * cls.classes, file,
-              "cls_heads.", "config.classifier", source);
+  checkStored(cls.in_features * cls.hidden1 + cls.hidden1 * cls.hidden2 + cls.hidden2 * cls.classes, file, "cls_heads.",
+              "config.classifier", source);
   const uint64_t c = reg.channels, h = reg.hidden;
   checkStored((1 + reg.head_blocks) * (c * c + 2 * c * h) + c * c + c * h + h * 3, file, "reg_heads.",
               "config.regressor (head_blocks " + std::to_string(reg.head_blocks) + ")", source);

@@ -24,8 +24,8 @@ RegressorHead::RegressorHead(rt::Context& context, const RegressorHeadConfig& co
       context, std::array<std::string, 3>{"res3_conv1", "res3_conv2", "res3_conv3"}, c, h, rng));
   for (uint64_t b = 0; b < config.head_blocks; ++b) {
     const std::string p = std::to_string(b);
-    layers_.add(std::make_unique<ResidualBlock>(context, std::array<std::string, 3>{p + "c0", p + "c1", p + "c2"}, c,
-                                                h, rng));
+    layers_.add(
+        std::make_unique<ResidualBlock>(context, std::array<std::string, 3>{p + "c0", p + "c1", p + "c2"}, c, h, rng));
   }
   LinearLayer& fc1 = layers_.add(std::make_unique<LinearLayer>(context, "fc1", c, c, true, rng));
   LinearLayer& fc2 = layers_.add(std::make_unique<LinearLayer>(context, "fc2", c, h, true, rng));

@@ -14,10 +14,10 @@ namespace lightloc::model {
 
 // Widths of the regression head. fromClasses() gives the released widths; tests use small ones.
 struct RegressorHeadConfig {
-  uint64_t channels = 537;  // C = encoder features + classes
-  uint64_t hidden = 1074;   // H = int(mlp_ratio * C), mlp_ratio 2
-  uint64_t head_blocks = 2; // residual blocks after res3 ("0c*", "1c*", ...)
-  uint64_t seed = 0;        // seeds PyTorch-style default initialisation
+  uint64_t channels = 537;   // C = encoder features + classes
+  uint64_t hidden = 1074;    // H = int(mlp_ratio * C), mlp_ratio 2
+  uint64_t head_blocks = 2;  // residual blocks after res3 ("0c*", "1c*", ...)
+  uint64_t seed = 0;         // seeds PyTorch-style default initialisation
 
   // The released widths for k classes and `encoder_features` (512) encoder channels.
   static RegressorHeadConfig fromClasses(uint64_t classes, uint64_t encoder_features = 512);

@@ -29,8 +29,8 @@ SceneMap::SceneMap(Eigen::Matrix3Xf points, double voxel_m) : points_(std::move(
 
 void SceneMap::appendTo(ops::TensorFile& file) const {
   if (empty()) return;
-  file.tensors.push_back(
-      ops::makeNamedTensor("map.points", {size(), 3}, std::vector<float>(points_.data(), points_.data() + points_.size())));
+  file.tensors.push_back(ops::makeNamedTensor("map.points", {size(), 3},
+                                              std::vector<float>(points_.data(), points_.data() + points_.size())));
   file.metadata["map"] = {{"points", size()}, {"voxel_m", voxel_m_}};
 }
 
@@ -53,7 +53,8 @@ SceneMap SceneMap::read(const ops::TensorFile& file, const std::string& source) 
   if (!(voxel > 0.0) || !std::isfinite(voxel)) throw InputError(source + ": field 'map.voxel_m' must be positive");
   const ops::NamedTensor& t = file.get("map.points", source);
   if (t.shape != std::vector<uint64_t>{points, 3} || t.dtype != ops::DType::F32) {
-    throw InputError(source + ": tensor 'map.points' must be " + std::to_string(points) + " x 3 floats (field 'map.points')");
+    throw InputError(source + ": tensor 'map.points' must be " + std::to_string(points) +
+                     " x 3 floats (field 'map.points')");
   }
   const std::vector<float> values = t.floats();
   Eigen::Matrix3Xf p = Eigen::Map<const Eigen::Matrix3Xf>(values.data(), 3, static_cast<Eigen::Index>(points));

@@ -1,8 +1,8 @@
 // Nearest-descriptor lookup of the scene memory, on the host (Eigen blocks).
 #include "lightloc/model/scene_memory.h"
 
-#include "lightloc/model/model_file_checks.h"
 #include "base/error.h"
+#include "lightloc/model/model_file_checks.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -42,8 +42,7 @@ Eigen::MatrixXf principalAxes(const Eigen::MatrixXf& descriptors, uint64_t dims)
 }  // namespace
 
 SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<const float> descriptors,
-                               std::span<const float> coordinates, std::span<const uint32_t> row_class,
-                               uint64_t dims) {
+                               std::span<const float> coordinates, std::span<const uint32_t> row_class, uint64_t dims) {
   const uint64_t rows = row_class.size();
   if (channels == 0 || classes == 0) throw InputError("scene memory: channels and classes must be positive");
   if (descriptors.size() != rows * channels || coordinates.size() != rows * 3) {
@@ -67,7 +66,8 @@ SceneMemory SceneMemory::build(uint64_t channels, uint32_t classes, std::span<co
   m.coordinates_.resize(3, static_cast<Eigen::Index>(rows));
   for (uint64_t r = 0; r < rows; ++r) {
     const auto at = static_cast<Eigen::Index>(next[row_class[r]]++);
-    for (uint64_t k = 0; k < channels; ++k) m.descriptors_(static_cast<Eigen::Index>(k), at) = descriptors[r * channels + k];
+    for (uint64_t k = 0; k < channels; ++k)
+      m.descriptors_(static_cast<Eigen::Index>(k), at) = descriptors[r * channels + k];
     for (int k = 0; k < 3; ++k) m.coordinates_(k, at) = coordinates[3 * r + static_cast<uint64_t>(k)];
   }
   if (!m.descriptors_.allFinite() || !m.coordinates_.allFinite()) {
@@ -117,8 +117,9 @@ std::vector<float> SceneMemory::lookup(std::span<const float> descriptors, uint6
     for (Eigen::Index j = 0; j < n; ++j) {
       Eigen::Index best = 0;
       d.col(j).minCoeff(&best);  // the first minimum: the lowest row wins ties
-      for (int k = 0; k < 3; ++k) out[3 * static_cast<uint64_t>(b + j) + static_cast<uint64_t>(k)] =
-          coordinates_(k, static_cast<Eigen::Index>(first) + best);
+      for (int k = 0; k < 3; ++k)
+        out[3 * static_cast<uint64_t>(b + j) + static_cast<uint64_t>(k)] =
+            coordinates_(k, static_cast<Eigen::Index>(first) + best);
     }
   }
   return out;
@@ -150,16 +151,16 @@ SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& so
   // Checked conversions: get<uint64_t>() of a float such as 1e30 is undefined behaviour.
   std::vector<uint64_t> offsets;
   for (const nlohmann::json& offset : fields["class_offsets"]) {
-    offsets.push_back(jsonWholeNumber<uint64_t>(offset, source + ": memory.class_offsets[" +
-                                                            std::to_string(offsets.size()) + "]"));
+    offsets.push_back(
+        jsonWholeNumber<uint64_t>(offset, source + ": memory.class_offsets[" + std::to_string(offsets.size()) + "]"));
   }
   const uint64_t rows = jsonWholeNumber<uint64_t>(fields["rows"], source + ": memory.rows");
   uint64_t dims = channels;
   if (fields.contains("dims")) {
     dims = jsonWholeNumber<uint64_t>(fields["dims"], source + ": memory.dims");
     if (dims == 0 || dims > channels) {
-      throw InputError(source + ": field 'memory.dims' is " + std::to_string(dims) + "; it must be 1 to the encoder's " +
-                       std::to_string(channels) + " channels");
+      throw InputError(source + ": field 'memory.dims' is " + std::to_string(dims) +
+                       "; it must be 1 to the encoder's " + std::to_string(channels) + " channels");
     }
   }
   const ops::NamedTensor& d = file.get("memory.descriptors", source);
@@ -172,11 +173,13 @@ SceneMemory SceneMemory::read(const ops::TensorFile& file, const std::string& so
   if (dims < channels) {
     const ops::NamedTensor& p = file.get("memory.projection", source);
     if (p.shape != std::vector<uint64_t>{channels, dims}) {
-      throw InputError(source + ": memory.projection must be " + std::to_string(channels) + " x " + std::to_string(dims));
+      throw InputError(source + ": memory.projection must be " + std::to_string(channels) + " x " +
+                       std::to_string(dims));
     }
     const std::vector<float> values = p.floats();
     projection = Eigen::Map<const Eigen::MatrixXf>(values.data(), static_cast<Eigen::Index>(dims),
-                                                   static_cast<Eigen::Index>(channels)).transpose();
+                                                   static_cast<Eigen::Index>(channels))
+                     .transpose();
     if (!projection.allFinite()) throw InputError(source + ": memory.projection has a non-finite value");
   }
   bool ordered = offsets.size() == classes + 1 && offsets.front() == 0 && offsets.back() == rows;

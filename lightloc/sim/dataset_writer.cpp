@@ -3,9 +3,9 @@
 #include "lightloc/sim/dataset_writer.h"
 
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/pose_io.h"
-#include "base/error.h"
 
 #include <nlohmann/json.hpp>
 

@@ -63,7 +63,8 @@ std::vector<Pass> tracePasses(const DriveConfig& config, const ArcPath& path, co
         if (passes[k].endSample() != sample) continue;  // already took a candidate of this sample
         const double ds = candidate.s - passes[k].matches.back().on_reference.s;
         if (ds < -kStationSlackM || ds > 2.0 * config.frame_spacing_m + kStationSlackM) continue;
-        if (std::abs(ds - config.frame_spacing_m) < best_gap) best_gap = std::abs(ds - config.frame_spacing_m), best = k;
+        if (std::abs(ds - config.frame_spacing_m) < best_gap)
+          best_gap = std::abs(ds - config.frame_spacing_m), best = k;
       }
       if (best == passes.size()) passes.push_back({sample, {}});
       passes[best].matches.push_back({u, candidate});

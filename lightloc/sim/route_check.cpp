@@ -46,8 +46,8 @@ std::string upAxisWarning(const RouteSource& source, const RouteExtent& extent, 
   if (!steep && !short_ground) return {};
   char numbers[256];
   std::snprintf(numbers, sizeof(numbers),
-                "heights span %.0f m over %.0f m of ground path, which is %.0f %% of the %.0f m 3-D path", extent.height_range_m,
-                extent.ground_m, 100.0 * extent.ground_m / extent.path_m, extent.path_m);
+                "heights span %.0f m over %.0f m of ground path, which is %.0f %% of the %.0f m 3-D path",
+                extent.height_range_m, extent.ground_m, 100.0 * extent.ground_m / extent.path_m, extent.path_m);
   const std::string fix = source.up_axis == "z"
                               ? "KITTI odometry poses are in the camera frame (x right, y down, z forward): set "
                                 "\"up_axis\": \"-y\""

@@ -95,9 +95,10 @@ void Simulation::checkDrives(const std::string& where) {
                  stations + ")");
     }
     if (drive.config.role == "test" && drive.frames.size() < kMinTestFrames && options_.max_frames >= kMinTestFrames) {
-      throw InputError(field + ": test drive \"" + drive.config.name + "\" has only " + stations +
-                       "; a test split needs at least " + std::to_string(kMinTestFrames) +
-                       " frames (check its route, frame_spacing_m and lateral_offset_m, or ask for fewer with --frames)");
+      throw InputError(
+          field + ": test drive \"" + drive.config.name + "\" has only " + stations + "; a test split needs at least " +
+          std::to_string(kMinTestFrames) +
+          " frames (check its route, frame_spacing_m and lateral_offset_m, or ask for fewer with --frames)");
     }
   }
 }

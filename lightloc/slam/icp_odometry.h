@@ -13,9 +13,9 @@
 namespace lightloc::slam {
 
 struct IcpConfig {
-  double max_range = 100.0;   // Points farther than this from the sensor are dropped [m]; also the map radius.
-  double min_range = 0.0;     // Points nearer than this (the vehicle itself) are dropped [m].
-  double voxel_size = 1.0;    // Map voxel [m]; KISS-ICP uses max_range / 100.
+  double max_range = 100.0;  // Points farther than this from the sensor are dropped [m]; also the map radius.
+  double min_range = 0.0;    // Points nearer than this (the vehicle itself) are dropped [m].
+  double voxel_size = 1.0;   // Map voxel [m]; KISS-ICP uses max_range / 100.
   int max_points_per_voxel = 20;
   double initial_threshold = 2.0;  // Correspondence threshold [m] until the motion model has samples.
   double min_motion = 0.1;         // Model deviations below this [m] do not update the threshold.

@@ -60,9 +60,8 @@ NormalEquations buildSystem(const std::vector<Eigen::Vector3d>& points, const Vo
   {
     std::vector<std::jthread> pool;
     for (int w = 1; w < workers; ++w) {
-      pool.emplace_back([&, w] {
-        partial[w] = accumulate(points, n * w / workers, n * (w + 1) / workers, map, max_d2, kernel);
-      });
+      pool.emplace_back(
+          [&, w] { partial[w] = accumulate(points, n * w / workers, n * (w + 1) / workers, map, max_d2, kernel); });
     }
     partial[0] = accumulate(points, 0, n / workers, map, max_d2, kernel);
   }

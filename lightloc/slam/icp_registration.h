@@ -11,7 +11,7 @@
 namespace lightloc::slam {
 
 struct IcpSolverOptions {
-  int max_iterations = 500;            // Gauss-Newton iterations at most.
+  int max_iterations = 500;             // Gauss-Newton iterations at most.
   double convergence_criterion = 1e-4;  // Stop when the norm of the 6-D increment falls below it.
   int num_threads = 1;                  // Threads for the correspondence search and the normal equations.
 };

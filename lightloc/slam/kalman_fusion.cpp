@@ -105,8 +105,8 @@ UpdateResult KalmanFusion::updateOrientation(const Eigen::Quaterniond& measured,
   if (orientation_.angularDistance(q) > options_.max_orientation_innovation_rad) {
     return UpdateResult::kInnovationTooLarge;
   }
-  const double v = std::max(options_.orientation_measurement_variance_scale * (1.0 - confidence),
-                            options_.min_measurement_variance);
+  const double v =
+      std::max(options_.orientation_measurement_variance_scale * (1.0 - confidence), options_.min_measurement_variance);
   const double gain = orientation_variance_ / (orientation_variance_ + v);
   orientation_ = orientation_.slerp(gain, q).normalized();
   orientation_variance_ *= 1.0 - gain;

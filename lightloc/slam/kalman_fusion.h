@@ -13,7 +13,7 @@
 namespace lightloc::slam {
 
 struct KalmanOptions {
-  double initial_variance = 1.0;          // P_0 per axis [m^2] around the initial position.
+  double initial_variance = 1.0;             // P_0 per axis [m^2] around the initial position.
   double process_variance_per_metre = 0.05;  // W_t per axis [m^2] added per metre of odometry motion.
   double process_variance_per_step = 0.0;    // W_t per axis [m^2] added at every prediction.
   // V_t = I * max(measurement_variance_scale * (1 - c), min_measurement_variance); the paper
@@ -89,8 +89,8 @@ struct FusionOptions {
 };
 
 // Runs the filter over a whole sequence: predict with each odometry increment, then update with
-// that frame's measurement if valid (and its orientation, if it has one and the position passed). Returns one fused pose per odometry pose; throws InputError
-// when the sizes differ.
+// that frame's measurement if valid (and its orientation, if it has one and the position passed). Returns one fused
+// pose per odometry pose; throws InputError when the sizes differ.
 std::vector<Eigen::Isometry3d> fuseTrajectory(const std::vector<Eigen::Isometry3d>& odometry,
                                               const std::vector<PositionMeasurement>& measurements,
                                               const FusionOptions& options = {});

@@ -40,8 +40,8 @@ std::vector<Eigen::Isometry3d> addDrift(const std::vector<Eigen::Isometry3d>& gr
     const double angle = rotation_vector.norm();
     if (angle > 0.0) drifted.linear() = Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
     drifted.linear() = drifted.linear() * delta.linear();
-    drifted.translation() = (1.0 + options.scale_error) * delta.translation() +
-                            options.translation_noise_per_metre * step * noise_t;
+    drifted.translation() =
+        (1.0 + options.scale_error) * delta.translation() + options.translation_noise_per_metre * step * noise_t;
     odometry.push_back(odometry.back() * drifted);
   }
   return odometry;

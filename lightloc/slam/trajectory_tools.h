@@ -10,11 +10,11 @@
 namespace lightloc::slam {
 
 struct DriftOptions {
-  double yaw_bias_per_metre = 0.0;        // Heading error [rad] added per metre travelled.
-  double scale_error = 0.0;               // Relative translation error (0.01: every step 1 % too long).
+  double yaw_bias_per_metre = 0.0;           // Heading error [rad] added per metre travelled.
+  double scale_error = 0.0;                  // Relative translation error (0.01: every step 1 % too long).
   double translation_noise_per_metre = 0.0;  // Std. dev. [m] of per-axis step noise, per metre of step.
-  double rotation_noise_per_step = 0.0;   // Std. dev. [rad] of per-axis rotation noise at every step.
-  std::uint64_t seed = 0;                 // Seeds the std::mt19937_64 drawing the noise.
+  double rotation_noise_per_step = 0.0;      // Std. dev. [rad] of per-axis rotation noise at every step.
+  std::uint64_t seed = 0;                    // Seeds the std::mt19937_64 drawing the noise.
 };
 
 // Turns a ground-truth trajectory into a drifting odometry one: every relative motion is scaled,

@@ -40,8 +40,9 @@ void BackboneTrainer::saveCheckpoint(const std::filesystem::path& path) {
   nlohmann::json scenes = nlohmann::json::array(), history = nlohmann::json::array();
   for (const BackboneScene& s : scenes_) scenes.push_back(s.name);
   for (const BackboneEpochLog& e : history_) history.push_back(e.toJson());
-  file.metadata = {{"kind", kCheckpointKind}, {"version", kCheckpointVersion}, {"config", config_.toJson()},
-                   {"scenes", scenes},        {"steps_done", steps_done_},     {"history", history},
+  file.metadata = {{"kind", kCheckpointKind},      {"version", kCheckpointVersion},
+                   {"config", config_.toJson()},   {"scenes", scenes},
+                   {"steps_done", steps_done_},    {"history", history},
                    {"data", dataOfScenes(scenes_)}};
   ops::appendModuleTensors(file, *encoder_, "encoder.");
   for (size_t s = 0; s < heads_.size(); ++s) ops::appendModuleTensors(file, *heads_[s], headPrefix(s));

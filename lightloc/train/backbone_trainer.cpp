@@ -75,24 +75,28 @@ void BackboneConfig::validate() const {
 }
 
 nlohmann::json BackboneConfig::toJson() const {
-  nlohmann::json j = {{"conv_planes", encoder.conv_planes},
-          {"in_channels", encoder.in_channels},
-          {"encoder_seed", encoder.seed},
-          {"voxel_size", voxels.voxel_size},
-          {"flip_z", voxels.flip_z},
-          {"augment", {{"enabled", augment.enabled}, {"yaw_deg", augment.yaw_deg},
-                       {"yaw_probability", augment.yaw_probability}, {"shift_m", augment.shift_m},
-                       {"shift_probability", augment.shift_probability}}},
-          {"head_blocks", head_blocks},
-          {"frames_per_step", frames_per_step},
-          {"voxels_per_frame", voxels_per_frame},
-          {"epochs", epochs},
-          {"steps_per_epoch", steps_per_epoch},
-          {"max_grad_norm", max_grad_norm},
-          {"adamw", {{"beta1", adamw.beta1}, {"beta2", adamw.beta2}, {"eps", adamw.eps},
-                     {"weight_decay", adamw.weight_decay}}},
-          {"max_lr", max_lr},
-          {"seed", seed}};
+  nlohmann::json j = {
+      {"conv_planes", encoder.conv_planes},
+      {"in_channels", encoder.in_channels},
+      {"encoder_seed", encoder.seed},
+      {"voxel_size", voxels.voxel_size},
+      {"flip_z", voxels.flip_z},
+      {"augment",
+       {{"enabled", augment.enabled},
+        {"yaw_deg", augment.yaw_deg},
+        {"yaw_probability", augment.yaw_probability},
+        {"shift_m", augment.shift_m},
+        {"shift_probability", augment.shift_probability}}},
+      {"head_blocks", head_blocks},
+      {"frames_per_step", frames_per_step},
+      {"voxels_per_frame", voxels_per_frame},
+      {"epochs", epochs},
+      {"steps_per_epoch", steps_per_epoch},
+      {"max_grad_norm", max_grad_norm},
+      {"adamw",
+       {{"beta1", adamw.beta1}, {"beta2", adamw.beta2}, {"eps", adamw.eps}, {"weight_decay", adamw.weight_decay}}},
+      {"max_lr", max_lr},
+      {"seed", seed}};
   // Only a non-default initialisation is recorded, so checkpoints written before the option resume.
   if (encoder.init == model::EncoderInit::kHeNormal) j["encoder_init"] = "he";
   return j;

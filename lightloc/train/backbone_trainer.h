@@ -65,9 +65,9 @@ struct BackboneConfig {
   model::EncoderConfig encoder;  // `trainable` is forced on
   model::VoxelConfig voxels;
   model::AugmentConfig augment;
-  uint64_t head_blocks = 2;        // residual blocks of each head after res3 (released: 2)
-  uint32_t frames_per_step = 4;    // frames per scene and step (the paper: 32)
-  uint32_t voxels_per_frame = 256; // sampled stride-8 voxels per frame
+  uint64_t head_blocks = 2;         // residual blocks of each head after res3 (released: 2)
+  uint32_t frames_per_step = 4;     // frames per scene and step (the paper: 32)
+  uint32_t voxels_per_frame = 256;  // sampled stride-8 voxels per frame
   uint32_t epochs = 10;
   // Steps per epoch; 0: the largest scene's frames / frames_per_step (every frame once per epoch).
   uint32_t steps_per_epoch = 0;
@@ -91,16 +91,16 @@ struct BackboneParallel {
 
 // What one step did (passed to the progress callback).
 struct BackboneStepReport {
-  uint32_t epoch = 0;             // 0-based
-  uint64_t step_in_epoch = 0;     // 0-based
+  uint32_t epoch = 0;          // 0-based
+  uint64_t step_in_epoch = 0;  // 0-based
   uint64_t steps_per_epoch = 0;
-  uint64_t global_step = 0;       // 0-based
+  uint64_t global_step = 0;  // 0-based
   uint64_t total_steps = 0;
   std::vector<double> scene_losses;  // mean L1 per scene, before the update
   double lr = 0.0;
-  double grad_norm = 0.0;         // global norm before clipping
-  double seconds = 0.0;           // wall time of the step
-  double frames_per_second = 0.0; // frames of all scenes / seconds
+  double grad_norm = 0.0;          // global norm before clipping
+  double seconds = 0.0;            // wall time of the step
+  double frames_per_second = 0.0;  // frames of all scenes / seconds
   // Parts of `seconds` on this rank: forward/backward on the device (frame loads included),
   // gradient download and upload, and the exchanges (count allreduces, gradient allreduce or
   // ordered fold, waiting for slower ranks included). The update is the rest.
@@ -203,7 +203,7 @@ class BackboneTrainer {
   std::vector<ops::Tensor> values_, grads_;  // encoder then heads, in parameter order
   std::unique_ptr<ops::GradientClipper> clipper_;
   std::unique_ptr<ops::AdamW> optimizer_;
-  std::vector<ops::Tensor> scene_loss_;      // 1 x 1 per scene
+  std::vector<ops::Tensor> scene_loss_;  // 1 x 1 per scene
   uint64_t steps_done_ = 0;
   std::vector<BackboneEpochLog> history_;
   std::unique_ptr<parallel::Communicator> own_comm_;

@@ -1,23 +1,23 @@
 // Ridge probes from the regressor's inputs to its targets, in double precision on the host.
 #include "lightloc/train/descriptor_probe.h"
 
-#include "lightloc/model/frame_input.h"
-#include "lightloc/train/kmeans.h"
-#include "lightloc/model/lightloc_model.h"
-#include "ops/sparse/coordinate_manager.h"
 #include "base/error.h"
+#include "lightloc/model/frame_input.h"
+#include "lightloc/model/lightloc_model.h"
+#include "lightloc/train/kmeans.h"
+#include "ops/sparse/coordinate_manager.h"
 #include "runtime/stream.h"
 
 #include <Eigen/Cholesky>
 
 #include <algorithm>
 #include <array>
-#include <map>
-#include <set>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <random>
+#include <set>
 
 namespace lightloc::train {
 
@@ -257,20 +257,23 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
   rt::Stream stream(context);
   std::mt19937_64 rng(seed);
   Eigen::MatrixX3d centres(static_cast<Eigen::Index>(model.centres.size()), 3);
-  for (std::size_t c = 0; c < model.centres.size(); ++c) centres.row(static_cast<Eigen::Index>(c)) = model.centres[c].transpose();
+  for (std::size_t c = 0; c < model.centres.size(); ++c)
+    centres.row(static_cast<Eigen::Index>(c)) = model.centres[c].transpose();
   for (std::size_t f = 0; f < poses.size(); ++f) {
     const std::vector<Eigen::Vector4f> points = load(f);
     model::FrameBatch batch;
     batch.add(points, &poses[f], model.mean, {}, model.config().voxels, "probe frame " + std::to_string(f), scale);
     ops::sparse::CoordinateManager manager(context);
-    const model::EncodedBatch encoded = model::encodeBatch(stream, manager, model.encoder(), batch, model.config().voxels);
+    const model::EncodedBatch encoded =
+        model::encodeBatch(stream, manager, model.encoder(), batch, model.config().voxels);
     stream.submitAndWait();
     const model::Prediction prediction = model::predict(stream, model, encoded);
     stream.submitAndWait();
     const std::vector<float> descriptors = encoded.descriptors.features.download();
     const std::vector<float> lidar = encoded.lidar_points.download();
     const std::vector<float> world = encoded.world_points.download();
-    const uint32_t predicted_class = model::classConfidence(prediction.logits.download(), 1, model.classes()).at(0).first;
+    const uint32_t predicted_class =
+        model::classConfidence(prediction.logits.download(), 1, model.classes()).at(0).first;
     const std::vector<float> predicted = model.config().regressor_kind == model::RegressorKind::kMemory
                                              ? model::memoryCoordinates(model, descriptors, predicted_class)
                                              : prediction.coordinates.download();
@@ -342,8 +345,8 @@ std::vector<ProbeResult> runProbes(const ProbeRows& train, const ProbeRows& test
                        scorePredictions(nearestDescriptor(train_context, train_context, classes, true), train.target),
                        scorePredictions(nearestDescriptor(train_context, test_context, classes, false), test.target)});
   }
-  results.push_back({"trained regressor (the model)", "the model's SCR training", scorePredictions(train.model, train.target),
-                     scorePredictions(test.model, test.target)});
+  results.push_back({"trained regressor (the model)", "the model's SCR training",
+                     scorePredictions(train.model, train.target), scorePredictions(test.model, test.target)});
   return results;
 }
 

@@ -37,7 +37,7 @@ struct ProbeRows {
   // stride-1 voxels in each of the 5 x 5 x 3 stride-8 cells around it (sensor frame). It tells
   // whether the local geometry itself identifies places (the upper bound an encoder could reach
   // at this scale) apart from what the frozen encoder makes of it.
-  std::vector<float> context;             // rows x kContextChannels
+  std::vector<float> context;  // rows x kContextChannels
   static constexpr uint64_t kContextChannels = 75;
   std::size_t rows() const { return frame.size(); }
 };
@@ -53,16 +53,16 @@ ProbeRows collectProbeRows(rt::Context& context, model::LightLocModel& model, co
 
 // How well one predictor does on a set of rows.
 struct ProbeScore {
-  double l1 = 0.0;              // mean |dx| + |dy| + |dz|, metres (the SCR loss)
-  double median_error = 0.0;    // median Euclidean error, metres
-  double within_2m = 0.0;       // share of rows within 2 m (the solver's inlier threshold)
+  double l1 = 0.0;            // mean |dx| + |dy| + |dz|, metres (the SCR loss)
+  double median_error = 0.0;  // median Euclidean error, metres
+  double within_2m = 0.0;     // share of rows within 2 m (the solver's inlier threshold)
 };
 
 struct ProbeResult {
-  std::string name;   // e.g. "class x (1, descriptor)"
-  std::string fit;    // what it is fitted on
-  ProbeScore train;   // on the training rows it was fitted on
-  ProbeScore test;    // on the test rows
+  std::string name;  // e.g. "class x (1, descriptor)"
+  std::string fit;   // what it is fitted on
+  ProbeScore train;  // on the training rows it was fitted on
+  ProbeScore test;   // on the test rows
 };
 
 // Runs every probe: per-frame constant (an oracle: each frame's own mean target), per-class

@@ -1,8 +1,8 @@
 // The level-2 head's conditioning pass over the SCG buffer and its training loop.
 #include "lightloc/train/fine_classification.h"
 
-#include "ops/concat.h"
 #include "base/error.h"
+#include "ops/concat.h"
 
 #include <algorithm>
 #include <chrono>
@@ -17,7 +17,8 @@ constexpr uint64_t kConditionRows = 2048;
 
 }  // namespace
 
-std::unique_ptr<RowStore> conditionedBuffer(rt::Context& context, model::ClassifierHead& level1, const RowStore& pooled) {
+std::unique_ptr<RowStore> conditionedBuffer(rt::Context& context, model::ClassifierHead& level1,
+                                            const RowStore& pooled) {
   const uint64_t k1 = level1.config().classes;
   auto out = std::make_unique<RowStore>(context, "fine.conditioned", k1 + pooled.cols());
   const uint64_t step = std::min(kConditionRows, out->rowsPerChunk());
@@ -56,8 +57,12 @@ FineTrainingResult trainFineClassifier(rt::Context& context, model::ClassifierHe
     const ScgEpoch r = trainer.runEpoch(e, [&](uint64_t done, uint64_t total, double loss) {
       if (step_done) step_done(e * per_epoch + done, config.epochs * total, loss);
     });
-    result.epochs.push_back({{"epoch", e}, {"loss", r.loss}, {"accuracy", r.accuracy}, {"steps", r.steps},
-                             {"lr", r.lr_end}, {"seconds", r.seconds}});
+    result.epochs.push_back({{"epoch", e},
+                             {"loss", r.loss},
+                             {"accuracy", r.accuracy},
+                             {"steps", r.steps},
+                             {"lr", r.lr_end},
+                             {"seconds", r.seconds}});
     result.final_accuracy = r.accuracy;
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -21,7 +21,8 @@ namespace lightloc::train {
 
 // Runs `level1` in inference mode over every row of `pooled` and returns a new store whose rows
 // are [softmax probabilities (k1) | pooled row (C)], the level-2 head's input, in the same order.
-std::unique_ptr<RowStore> conditionedBuffer(rt::Context& context, model::ClassifierHead& level1, const RowStore& pooled);
+std::unique_ptr<RowStore> conditionedBuffer(rt::Context& context, model::ClassifierHead& level1,
+                                            const RowStore& pooled);
 
 // What Part 2 training did: one JSON line per epoch (as SCG's) and the wall time of the stage
 // (conditioning pass included).

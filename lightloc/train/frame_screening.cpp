@@ -1,9 +1,9 @@
 // Screening of the training frames: one load per frame (the next one read ahead on another thread).
 #include "lightloc/train/frame_screening.h"
 
+#include "base/error.h"
 #include "lightloc/data/warnings.h"
 #include "ops/sparse/hash_table.h"
-#include "base/error.h"
 
 #include <cmath>
 #include <cstdio>
@@ -23,7 +23,8 @@ std::string unusableReason(const data::PointCloud& cloud, const FrameScreeningLi
   }
   double reach = 0.0;
   for (const Eigen::Vector4f& p : cloud.points) {
-    reach = std::max({reach, std::hypot(double(p.x()), double(p.y())) + limits.augment_shift_m, std::abs(double(p.z()))});
+    reach =
+        std::max({reach, std::hypot(double(p.x()), double(p.y())) + limits.augment_shift_m, std::abs(double(p.z()))});
   }
   // Voxel coordinates are floor(x / voxel_size) in [kAxisMin, kAxisMax].
   const double packable_m = double(ops::sparse::kAxisMax) * double(limits.voxel_size);
@@ -68,25 +69,27 @@ std::vector<SkippedFrame> screenTrainingFrames(const std::vector<data::Sequence>
     data::warn(what + ": skipping " + bad.frame + " (" + bad.file.string() + "): " + reason);
     skipped.push_back(std::move(bad));
   }
-  if (!skipped.empty() &&
-      (skipped.size() == frames.size() || double(skipped.size()) > limits.max_skipped_fraction * double(frames.size()))) {
+  if (!skipped.empty() && (skipped.size() == frames.size() ||
+                           double(skipped.size()) > limits.max_skipped_fraction * double(frames.size()))) {
     std::string first;
     for (size_t k = 0; k < std::min<size_t>(3, skipped.size()); ++k) {
       first += (k ? "; " : "") + skipped[k].frame + " (" + skipped[k].file.string() + "): " + skipped[k].reason;
     }
     char share[32];
     std::snprintf(share, sizeof share, "%.0f %%", 100.0 * limits.max_skipped_fraction);
-    throw InputError(what + ": " + std::to_string(skipped.size()) + " of " + std::to_string(frames.size()) +
-                     " training frames cannot be used (" +
-                     (skipped.size() == frames.size() ? std::string("all of them") : "more than " + std::string(share)) +
-                     "), e.g. " + first);
+    throw InputError(
+        what + ": " + std::to_string(skipped.size()) + " of " + std::to_string(frames.size()) +
+        " training frames cannot be used (" +
+        (skipped.size() == frames.size() ? std::string("all of them") : "more than " + std::string(share)) +
+        "), e.g. " + first);
   }
   return skipped;
 }
 
 nlohmann::json skippedFramesJson(const std::vector<SkippedFrame>& skipped) {
   nlohmann::json out = nlohmann::json::array();
-  for (const SkippedFrame& f : skipped) out.push_back({{"frame", f.frame}, {"file", f.file.string()}, {"reason", f.reason}});
+  for (const SkippedFrame& f : skipped)
+    out.push_back({{"frame", f.frame}, {"file", f.file.string()}, {"reason", f.reason}});
   return out;
 }
 

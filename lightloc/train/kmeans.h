@@ -17,10 +17,10 @@ namespace lightloc::train {
 enum class LabelMetric { kXY, kXYZ };
 
 struct KMeansOptions {
-  int max_iter = 300;        // Lloyd iterations per restart.
-  double tol = 1e-4;         // Relative: stop when the total squared centre shift <= tol * mean per-axis variance.
-  int n_init = 10;           // k-means++ restarts; the one with the lowest inertia is kept.
-  std::uint64_t seed = 0;    // Seeds the std::mt19937_64 that draws every restart.
+  int max_iter = 300;      // Lloyd iterations per restart.
+  double tol = 1e-4;       // Relative: stop when the total squared centre shift <= tol * mean per-axis variance.
+  int n_init = 10;         // k-means++ restarts; the one with the lowest inertia is kept.
+  std::uint64_t seed = 0;  // Seeds the std::mt19937_64 that draws every restart.
   LabelMetric label_metric = LabelMetric::kXY;
   std::string what = "positions";  // Names the input in error messages (e.g. the pose file).
 };

@@ -1,8 +1,8 @@
 // Chunked device row storage: appends by buffer copies, gathers through one GatherIndex per chunk.
 #include "lightloc/train/row_store.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 
 #include <algorithm>
 
@@ -48,7 +48,8 @@ RowGather RowStore::plan(std::span<const uint64_t> rows) const {
     size_t end = begin;
     std::vector<int32_t> local;
     while (end < rows.size() && chunkOf(rows[end]) == chunk) {
-      if (rows[end] >= rows_) throw Error("row store '" + name_ + "': row " + std::to_string(rows[end]) + " of " + std::to_string(rows_));
+      if (rows[end] >= rows_)
+        throw Error("row store '" + name_ + "': row " + std::to_string(rows[end]) + " of " + std::to_string(rows_));
       local.push_back(static_cast<int32_t>(rows[end] % rows_per_chunk_));
       ++end;
     }

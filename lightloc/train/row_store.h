@@ -20,7 +20,7 @@ namespace lightloc::train {
 struct RowGather {
   struct Part {
     uint32_t chunk = 0;
-    uint64_t first_out = 0;          // first output row of this part
+    uint64_t first_out = 0;                   // first output row of this part
     std::shared_ptr<ops::GatherIndex> index;  // rows inside the chunk
   };
   std::vector<Part> parts;

@@ -18,7 +18,8 @@ model::SceneMap buildSceneMap(const TrainingSet& set, const model::VoxelConfig& 
     model::FrameBatch batch;
     batch.add(cloud.points, &set.frames[f].sensor_to_world, set.mean, model::Augmentation{}, voxels, set.describe(f));
     const std::vector<float>& w = batch.world();
-    builder.add(Eigen::Map<const Eigen::Matrix3Xf>(w.data(), 3, static_cast<Eigen::Index>(w.size() / 3)).cast<double>());
+    builder.add(
+        Eigen::Map<const Eigen::Matrix3Xf>(w.data(), 3, static_cast<Eigen::Index>(w.size() / 3)).cast<double>());
     if (progress) progress(f + 1, n);
   }
   return builder.finish();

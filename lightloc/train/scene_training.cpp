@@ -31,8 +31,12 @@ std::filesystem::path withSuffix(const std::filesystem::path& p, const std::stri
 }
 
 nlohmann::json rsdJson(const RsdConfig& c) {
-  return {{"enabled", c.enabled},          {"prune_ratio", c.prune_ratio}, {"start_ratio", c.start_ratio},
-          {"window_ratio", c.window_ratio}, {"stop_ratio", c.stop_ratio},   {"reweight", c.reweight},
+  return {{"enabled", c.enabled},
+          {"prune_ratio", c.prune_ratio},
+          {"start_ratio", c.start_ratio},
+          {"window_ratio", c.window_ratio},
+          {"stop_ratio", c.stop_ratio},
+          {"reweight", c.reweight},
           {"second_stage", c.second_stage == RsdSecondStage::kReleased ? "released" : "intended"}};
 }
 
@@ -42,9 +46,9 @@ void prepareOutputs(SceneTrainingConfig& config, bool root, const std::function<
   if (config.output.empty()) throw InputError("train: no output model file given");
   if (config.checkpoint.empty()) config.checkpoint = withSuffix(config.output, ".ckpt");
   if (config.log.empty()) config.log = withSuffix(config.output, ".log.json");
-  for (const auto& [file, what] : {std::pair{config.output, "train: --out"},
-                                   std::pair{config.checkpoint, "train: checkpoint"},
-                                   std::pair{config.log, "train: log"}}) {
+  for (const auto& [file, what] :
+       {std::pair{config.output, "train: --out"}, std::pair{config.checkpoint, "train: checkpoint"},
+        std::pair{config.log, "train: log"}}) {
     data::checkOutputFile(file, what);
     if (!root) continue;  // one rank clears: the others' files are its files
     for (const auto& stale : data::removeStaleTemporaries(file)) {
@@ -118,35 +122,36 @@ bool runScrEpochs(ScrTrainer& scr, uint32_t epochs, EpochLoop& loop,
 }  // namespace
 
 nlohmann::json SceneTrainingConfig::fingerprint() const {
-  nlohmann::json j = {{"encoder_file", encoder_file.string()},
-          {"encoder", model::encoderConfigToJson(encoder_config)},
-          {"encoder_init", encoder_config.init == model::EncoderInit::kHeNormal ? "he" : "minkowski"},
-          {"calibration_frames", calibration_frames},
-          {"classes", classes},
-          {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
-          {"flip_z", flip_z},
-          {"encoder_input", model::encoderInputName(encoder_input)},
-          {"class_guidance", class_guidance},
-          {"regressor", regressor == model::RegressorKind::kMemory ? "memory" : "mlp"},
-          {"coordinate_scale", coordinate_scale ? nlohmann::json(*coordinate_scale) : nlohmann::json()},
-          {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
-          {"features",
-           {{"passes", features.passes},
-            {"scr_passes", features.scr_passes},
-            {"frames_per_batch", features.frames_per_batch},
-            {"max_voxels_per_frame", features.max_voxels_per_frame},
-            {"augment", features.augment.enabled},
-            {"seed", features.seed}}},
-          {"scg", {{"epochs", scg.epochs}, {"batch", scg.batch}, {"max_lr", scg.max_lr}, {"seed", scg.seed}}},
-          {"scr",
-           {{"epochs", scr.epochs},
-            {"frames_per_step", scr.frames_per_step},
-            {"voxels_per_frame", scr.voxels_per_frame},
-            {"noise_sigma", scr.noise_sigma},
-            {"max_lr", scr.max_lr},
-            {"max_grad_norm", scr.max_grad_norm},
-            {"rsd", rsdJson(scr.rsd)},
-            {"seed", scr.seed}}}};
+  nlohmann::json j = {
+      {"encoder_file", encoder_file.string()},
+      {"encoder", model::encoderConfigToJson(encoder_config)},
+      {"encoder_init", encoder_config.init == model::EncoderInit::kHeNormal ? "he" : "minkowski"},
+      {"calibration_frames", calibration_frames},
+      {"classes", classes},
+      {"voxel_size", voxel_size ? nlohmann::json(*voxel_size) : nlohmann::json()},
+      {"flip_z", flip_z},
+      {"encoder_input", model::encoderInputName(encoder_input)},
+      {"class_guidance", class_guidance},
+      {"regressor", regressor == model::RegressorKind::kMemory ? "memory" : "mlp"},
+      {"coordinate_scale", coordinate_scale ? nlohmann::json(*coordinate_scale) : nlohmann::json()},
+      {"pooling", pooling == ops::sparse::GlobalPoolMode::Max ? "max" : "average"},
+      {"features",
+       {{"passes", features.passes},
+        {"scr_passes", features.scr_passes},
+        {"frames_per_batch", features.frames_per_batch},
+        {"max_voxels_per_frame", features.max_voxels_per_frame},
+        {"augment", features.augment.enabled},
+        {"seed", features.seed}}},
+      {"scg", {{"epochs", scg.epochs}, {"batch", scg.batch}, {"max_lr", scg.max_lr}, {"seed", scg.seed}}},
+      {"scr",
+       {{"epochs", scr.epochs},
+        {"frames_per_step", scr.frames_per_step},
+        {"voxels_per_frame", scr.voxels_per_frame},
+        {"noise_sigma", scr.noise_sigma},
+        {"max_lr", scr.max_lr},
+        {"max_grad_norm", scr.max_grad_norm},
+        {"rsd", rsdJson(scr.rsd)},
+        {"seed", scr.seed}}}};
   // Non-default augmentation only, so checkpoints made before these keys existed still resume.
   const model::AugmentConfig released;
   if (features.augment.yaw_deg != released.yaw_deg) j["features"]["augment_yaw_deg"] = features.augment.yaw_deg;
@@ -155,12 +160,9 @@ nlohmann::json SceneTrainingConfig::fingerprint() const {
   if (memory_dims > 0) j["memory_dims"] = memory_dims;  // absent by default: older checkpoints still resume
   // Only hierarchical runs carry the key, so checkpoints of flat runs keep their fingerprint.
   if (hierarchical_k2 > 0) {
-    j["hierarchy"] = {{"k2", hierarchical_k2},
-                      {"hyper_hidden", fine_hyper_hidden},
-                      {"hidden", fine_hidden},
-                      {"epochs", fine.epochs},
-                      {"batch", fine.batch},
-                      {"max_lr", fine.max_lr},
+    j["hierarchy"] = {{"k2", hierarchical_k2}, {"hyper_hidden", fine_hyper_hidden},
+                      {"hidden", fine_hidden}, {"epochs", fine.epochs},
+                      {"batch", fine.batch},   {"max_lr", fine.max_lr},
                       {"seed", fine.seed}};
   }
   return j;
@@ -217,10 +219,11 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   config.features.pooling = config.pooling;
   say("Encoding " + std::to_string(set.frames.size()) + " frames x " + std::to_string(config.features.passes) +
       " augmented passes");
-  TrainingFeatures features = encodeTrainingFeatures(
-      context, model.encoder(), set, voxels, config.features, [&](uint64_t done, uint64_t total) {
-        if (events.progress) events.progress("encode", done, total, std::nan(""));
-      });
+  TrainingFeatures features = encodeTrainingFeatures(context, model.encoder(), set, voxels, config.features,
+                                                     [&](uint64_t done, uint64_t total) {
+                                                       if (events.progress)
+                                                         events.progress("encode", done, total, std::nan(""));
+                                                     });
   std::vector<int32_t> buffer_labels(features.pooled_frame.size());
   for (size_t i = 0; i < buffer_labels.size(); ++i) buffer_labels[i] = clusters.labels[features.pooled_frame[i]];
   const std::vector<int32_t> frame_labels(clusters.labels.begin(), clusters.labels.end());
@@ -277,11 +280,11 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
   if (hierarchical && !log.contains("fine")) {
     std::vector<int32_t> level2(features.pooled_frame.size());
     for (size_t i = 0; i < level2.size(); ++i) level2[i] = labels.fine.level2_labels[features.pooled_frame[i]];
-    const FineTrainingResult r = trainFineClassifier(
-        context, model.classifier(), model.fineClassifier(), *features.pooled, std::move(level2), config.fine,
-        [&](uint64_t done, uint64_t total, double loss) {
-          if (events.progress) events.progress("fine", done, total, loss);
-        });
+    const FineTrainingResult r =
+        trainFineClassifier(context, model.classifier(), model.fineClassifier(), *features.pooled, std::move(level2),
+                            config.fine, [&](uint64_t done, uint64_t total, double loss) {
+                              if (events.progress) events.progress("fine", done, total, loss);
+                            });
     log["fine"] = {{"epochs", r.epochs}, {"seconds", r.seconds}, {"accuracy", r.final_accuracy}};
     say("Level-2 classifier: " + std::to_string(config.fine.epochs) + " epochs in " + std::to_string(r.seconds) +
         " s, accuracy " + std::to_string(r.final_accuracy));
@@ -296,7 +299,8 @@ SceneTrainingSummary trainScene(rt::Context& context, const data::Manifest& mani
 
   if (config.regressor == model::RegressorKind::kMemory) {
     // The scene memory: the cached descriptors with their targets (in metres) and frames' classes.
-    log["memory"] = buildSceneMemory(model, features, cachedRowClasses(features, labels, config.class_guidance), config);
+    log["memory"] =
+        buildSceneMemory(model, features, cachedRowClasses(features, labels, config.class_guidance), config);
     say("Scene memory: " + std::to_string(model.memory.rows()) + " voxels of " + std::to_string(set.frames.size()) +
         " frames x " + std::to_string(config.features.scr_passes) + " passes, " + std::to_string(model.memory.dims()) +
         " dims");

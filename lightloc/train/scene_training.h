@@ -27,11 +27,11 @@ struct SceneTrainingConfig {
   // descriptor's RMS L2 norm is 1: the norm of the L2-normalised logits beside it in the
   // regressor's input, so neither part swamps the other. Encoders from files keep their scale.
   uint32_t calibration_frames = 0;
-  uint32_t classes = 25;                 // k1 K-means clusters
-  std::optional<float> voxel_size;       // default: the manifest's
+  uint32_t classes = 25;            // k1 K-means clusters
+  std::optional<float> voxel_size;  // default: the manifest's
   bool flip_z = false;
   model::EncoderInput encoder_input = model::EncoderInput::kXyz;  // what the encoder reads per voxel
-  bool class_guidance = true;            // false: the "w/o SCG" ablation
+  bool class_guidance = true;                                     // false: the "w/o SCG" ablation
   // The regressor: the released MLP trained by SCR (+ RSD), or the scene memory built from the SCR
   // descriptor cache (no SCR steps; docs/training.md, "The scene memory").
   model::RegressorKind regressor = model::RegressorKind::kMlp;
@@ -50,14 +50,14 @@ struct SceneTrainingConfig {
   // level-2 head after SCG; 0 = off (the released model). When on, the level-1 labels are the
   // hierarchical clustering's (flat fine label / k2) and the model stores the k1 * k2 centres.
   uint32_t hierarchical_k2 = 0;
-  uint64_t fine_hyper_hidden = 256;      // widths of the level-2 head (model::HierarchicalHeadConfig)
+  uint64_t fine_hyper_hidden = 256;  // widths of the level-2 head (model::HierarchicalHeadConfig)
   uint64_t fine_hidden = 256;
-  ScgConfig fine;                        // its training recipe (the SCG one by default)
+  ScgConfig fine;  // its training recipe (the SCG one by default)
   ScrConfig scr;
-  std::filesystem::path output;          // the model file
-  std::filesystem::path checkpoint;      // default: output + ".ckpt"
-  std::filesystem::path log;             // default: output + ".log.json"
-  bool resume = true;                    // continue from the checkpoint when one exists
+  std::filesystem::path output;      // the model file
+  std::filesystem::path checkpoint;  // default: output + ".ckpt"
+  std::filesystem::path log;         // default: output + ".log.json"
+  bool resume = true;                // continue from the checkpoint when one exists
   // The job SCR is split over (docs/scale-out.md; not in the fingerprint: any number of ranks may
   // resume a checkpoint). Every rank runs the other phases; rank 0 alone writes files.
   ScrParallel parallel;
@@ -77,9 +77,9 @@ struct TrainingEvents {
 
 // How training went; also the "training" block of the model file's metadata.
 struct SceneTrainingSummary {
-  bool finished = false;     // false when epoch_done stopped it
-  double seconds = 0.0;      // this run's wall time
-  nlohmann::json log;        // the JSON log (also written to config.log)
+  bool finished = false;  // false when epoch_done stopped it
+  double seconds = 0.0;   // this run's wall time
+  nlohmann::json log;     // the JSON log (also written to config.log)
 };
 
 // Trains a scene. InputError for bad input (manifest, encoder file, a checkpoint made with other

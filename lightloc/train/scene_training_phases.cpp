@@ -10,7 +10,8 @@
 
 namespace lightloc::train {
 
-SceneClusters clusterTrainingFrames(const TrainingSet& set, const SceneTrainingConfig& config, const std::string& what) {
+SceneClusters clusterTrainingFrames(const TrainingSet& set, const SceneTrainingConfig& config,
+                                    const std::string& what) {
   if (set.frames.size() < config.classes) {
     throw InputError(what + ": " + std::to_string(set.frames.size()) + " training frames for " +
                      std::to_string(config.classes) + " classes; use fewer classes (--classes)");

@@ -25,7 +25,7 @@ struct SceneClusters {
   Clustering clusters;
   HierarchicalClustering fine;  // empty unless hierarchical
   bool hierarchical = false;
-  std::string summary;          // one line for the user ("K-means: 25 clusters of 450 training frames")
+  std::string summary;  // one line for the user ("K-means: 25 clusters of 450 training frames")
 };
 
 // Clusters the set's mean-centred positions (seed 0); `what` names the data in errors. InputError
@@ -50,8 +50,7 @@ model::ModelConfig sceneModelConfig(const SceneTrainingConfig& config, const mod
 // scales a fresh encoder's output to descriptors of RMS norm 1 over config.calibration_frames
 // frames; sets the training mean and the class centres. Returns a line for the user (or empty).
 std::string initialiseSceneModel(rt::Context& context, model::LightLocModel& model, const SceneTrainingConfig& config,
-                                 const TrainingSet& set, const model::VoxelConfig& voxels,
-                                 const SceneClusters& labels);
+                                 const TrainingSet& set, const model::VoxelConfig& voxels, const SceneClusters& labels);
 
 // The class of every row of the SCR descriptor cache (its frame's label; 0 for all without class
 // guidance), in cache row order.

@@ -86,7 +86,8 @@ ScgEpoch ScgTrainer::runEpoch(uint32_t epoch, const std::function<void(uint64_t,
   }
   result.steps = steps_per_epoch_;
   result.loss /= static_cast<double>(std::max<uint64_t>(1, steps_per_epoch_));
-  result.accuracy = static_cast<double>(correct) / static_cast<double>(std::max<uint64_t>(1, steps_per_epoch_ * batch_));
+  result.accuracy =
+      static_cast<double>(correct) / static_cast<double>(std::max<uint64_t>(1, steps_per_epoch_ * batch_));
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -17,10 +17,10 @@ namespace lightloc::train {
 
 struct ScgConfig {
   uint32_t epochs = 50;
-  uint32_t batch = 512;          // clamped to the buffer size for small buffers
+  uint32_t batch = 512;  // clamped to the buffer size for small buffers
   double max_lr = 5e-3;
   float label_smoothing = 0.1f;
-  ops::AdamWConfig adamw;        // weight decay 0.01
+  ops::AdamWConfig adamw;  // weight decay 0.01
   uint64_t seed = 2089 + 1023;
 };
 
@@ -28,8 +28,8 @@ struct ScgConfig {
 struct ScgEpoch {
   uint32_t epoch = 0;
   uint64_t steps = 0;
-  double loss = 0.0;        // mean over the epoch's steps
-  double accuracy = 0.0;    // share of correctly classified buffer rows seen in the epoch
+  double loss = 0.0;      // mean over the epoch's steps
+  double accuracy = 0.0;  // share of correctly classified buffer rows seen in the epoch
   double lr_end = 0.0;
   double seconds = 0.0;
 };

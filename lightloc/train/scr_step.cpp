@@ -20,8 +20,8 @@ ScrTrainStep::ScrTrainStep(rt::Context& context, model::RegressorHead& head, con
   // The regression head is built of Linear layers only, which read Parameter::value/grad at each
   // use, so it may be packed (no BatchNorm: see ops/nn/parameter_arena.h).
   arena_ = std::make_unique<ops::ParameterArena>(context, ops::parameters(head), "scr.params");
-  clipper_ = std::make_unique<ops::GradientClipper>(context, std::vector<ops::Tensor>{arena_->grads()},
-                                                    config.max_grad_norm);
+  clipper_ =
+      std::make_unique<ops::GradientClipper>(context, std::vector<ops::Tensor>{arena_->grads()}, config.max_grad_norm);
   optimizer_ = std::make_unique<ops::AdamW>(context, std::vector<ops::Tensor>{arena_->values()},
                                             std::vector<ops::Tensor>{arena_->grads()}, config.adamw);
   mean_loss_ = ops::Tensor(context, "scr.mean_loss", 1, 1);

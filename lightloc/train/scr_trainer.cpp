@@ -48,8 +48,8 @@ ScrTrainer::ScrTrainer(rt::Context& context, model::LightLocModel& model, const 
   nominal_steps_ = (frames + config.frames_per_step - 1) / config.frames_per_step;
   RsdConfig rsd = config.rsd;
   rsd.epochs = config.epochs;
-  rsd_ = std::make_unique<RsdSampler>(rsd, std::vector<int>(frame_labels.begin(), frame_labels.end()),
-                                      config.seed + 8191);
+  rsd_ =
+      std::make_unique<RsdSampler>(rsd, std::vector<int>(frame_labels.begin(), frame_labels.end()), config.seed + 8191);
   ScrStepConfig step;
   step.max_grad_norm = config.max_grad_norm;
   step.adamw = config.adamw;

@@ -28,7 +28,7 @@ struct ScrConfig {
   double max_lr = 5e-3;
   float max_grad_norm = 1.0f;
   ops::AdamWConfig adamw;
-  RsdConfig rsd;            // epochs are taken from `epochs`
+  RsdConfig rsd;  // epochs are taken from `epochs`
   uint64_t seed = 2089 + 4095;
 };
 
@@ -52,12 +52,12 @@ struct ScrParallel {
 struct ScrEpoch {
   uint32_t epoch = 0;
   uint64_t steps = 0;
-  uint64_t frames = 0;        // frames trained on (RSD may prune)
-  uint64_t rows = 0;          // voxel samples
-  double loss = 0.0;          // mean L1 in metres over the epoch's samples
+  uint64_t frames = 0;  // frames trained on (RSD may prune)
+  uint64_t rows = 0;    // voxel samples
+  double loss = 0.0;    // mean L1 in metres over the epoch's samples
   double lr_end = 0.0;
   double seconds = 0.0;
-  std::string rsd_message;    // non-empty when RSD changed the frame set at this epoch
+  std::string rsd_message;  // non-empty when RSD changed the frame set at this epoch
   // Parts of `seconds` on this rank in a job of several ranks (0 alone): gradient download and
   // upload, and the exchanges (waiting for slower ranks included).
   double staging_seconds = 0.0, reduce_seconds = 0.0;

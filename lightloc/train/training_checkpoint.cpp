@@ -66,12 +66,14 @@ std::optional<CheckedCheckpoint> openTrainingCheckpoint(const std::filesystem::p
     throw InputError(source + ": not a LightLoc training checkpoint of version " + std::to_string(kVersion));
   }
   // A key this version never writes means another writer: refuse rather than half-understand it.
-  model::refuseUnknownKeys(meta, {"kind", "version", "fingerprint", "data", "scg_next_epoch", "scr_next_epoch",
-                                  "scg_steps", "scr_steps", "rsd_state", "log"},
+  model::refuseUnknownKeys(meta,
+                           {"kind", "version", "fingerprint", "data", "scg_next_epoch", "scr_next_epoch", "scg_steps",
+                            "scr_steps", "rsd_state", "log"},
                            source + ": checkpoint metadata");
   if (meta.value("fingerprint", nlohmann::json()) != fingerprint) {
-    throw InputError(source + ": the checkpoint was made with other training settings; remove it or train with "
-                              "--restart to start over");
+    throw InputError(source +
+                     ": the checkpoint was made with other training settings; remove it or train with "
+                     "--restart to start over");
   }
   if (meta.contains("data")) {
     const std::string change = describeDataChange(meta.at("data"), data);

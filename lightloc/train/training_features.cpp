@@ -1,8 +1,8 @@
 // Encoder passes over the training frames, filling the SCG buffer and the SCR cache.
 #include "lightloc/train/training_features.h"
 
-#include "ops/gather.h"
 #include "base/error.h"
+#include "ops/gather.h"
 
 #include <algorithm>
 #include <chrono>
@@ -71,10 +71,12 @@ TrainingFeatures encodeTrainingFeatures(rt::Context& context, model::Encoder& en
     std::vector<std::vector<uint32_t>> batches;
     for (uint64_t first = 0; first < n; first += config.frames_per_batch) {
       std::vector<uint32_t> b;
-      for (uint64_t f = first; f < std::min<uint64_t>(n, first + config.frames_per_batch); ++f) b.push_back(static_cast<uint32_t>(f));
+      for (uint64_t f = first; f < std::min<uint64_t>(n, first + config.frames_per_batch); ++f)
+        b.push_back(static_cast<uint32_t>(f));
       batches.push_back(std::move(b));
     }
-    std::future<std::vector<data::PointCloud>> next = std::async(std::launch::async, loadBatch, std::cref(set), batches[0]);
+    std::future<std::vector<data::PointCloud>> next =
+        std::async(std::launch::async, loadBatch, std::cref(set), batches[0]);
     for (size_t bi = 0; bi < batches.size(); ++bi) {
       const std::vector<uint32_t>& frames = batches[bi];
       std::vector<data::PointCloud> clouds = next.get();

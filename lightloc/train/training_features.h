@@ -20,31 +20,31 @@
 namespace lightloc::train {
 
 struct FeatureConfig {
-  uint32_t passes = 2;              // augmented encoder passes over the training frames (SCG buffer)
-  uint32_t scr_passes = 2;          // of those, how many also fill the SCR descriptor cache
-  uint32_t frames_per_batch = 8;    // frames voxelized and encoded together
+  uint32_t passes = 2;                   // augmented encoder passes over the training frames (SCG buffer)
+  uint32_t scr_passes = 2;               // of those, how many also fill the SCR descriptor cache
+  uint32_t frames_per_batch = 8;         // frames voxelized and encoded together
   uint32_t max_voxels_per_frame = 1024;  // cached stride-8 voxels per frame and pass (random subset)
   model::AugmentConfig augment;
   ops::sparse::GlobalPoolMode pooling = ops::sparse::GlobalPoolMode::Average;
   uint64_t seed = 2089;
-  uint64_t rows_per_chunk = 0;      // 0 = one storage binding; tests force small chunks
-  double coordinate_scale = 1.0;    // targets are (world - mean) / coordinate_scale (the model's)
+  uint64_t rows_per_chunk = 0;    // 0 = one storage binding; tests force small chunks
+  double coordinate_scale = 1.0;  // targets are (world - mean) / coordinate_scale (the model's)
 };
 
 // One cached (frame, pass): where its voxels are in the descriptor and target stores.
 struct CachedFrame {
-  uint32_t frame = 0;        // index into TrainingSet::frames
-  uint32_t pooled_row = 0;   // its row in the SCG buffer
-  uint64_t first_row = 0;    // first row in descriptors / targets
+  uint32_t frame = 0;       // index into TrainingSet::frames
+  uint32_t pooled_row = 0;  // its row in the SCG buffer
+  uint64_t first_row = 0;   // first row in descriptors / targets
   uint32_t rows = 0;
 };
 
 struct TrainingFeatures {
-  std::unique_ptr<RowStore> pooled;       // SCG buffer: passes * frames rows
-  std::vector<uint32_t> pooled_frame;     // training frame of each pooled row
-  std::unique_ptr<RowStore> descriptors;  // SCR cache: descriptors
-  std::unique_ptr<RowStore> targets;      // SCR cache: mean-centred world xyz (same rows and chunks)
-  std::vector<CachedFrame> cached;        // SCR cache entries
+  std::unique_ptr<RowStore> pooled;                 // SCG buffer: passes * frames rows
+  std::vector<uint32_t> pooled_frame;               // training frame of each pooled row
+  std::unique_ptr<RowStore> descriptors;            // SCR cache: descriptors
+  std::unique_ptr<RowStore> targets;                // SCR cache: mean-centred world xyz (same rows and chunks)
+  std::vector<CachedFrame> cached;                  // SCR cache entries
   std::vector<std::vector<uint32_t>> frame_cached;  // per training frame: its entries in `cached`
   uint64_t encoded_frames = 0;
   double seconds = 0.0;

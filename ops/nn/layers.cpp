@@ -136,7 +136,8 @@ void BatchNormLayer::collectBuffers(std::vector<ModuleBuffer>& out) {
 
 DropoutLayer::DropoutLayer(rt::Context& context, std::string name, float p, uint32_t random_stream)
     : context_(context), name_(std::move(name)), p_(p), random_stream_(random_stream) {
-  if (!(p >= 0.0f && p < 1.0f)) throw InputError(name_ + ": dropout probability " + std::to_string(p) + " is outside [0, 1)");
+  if (!(p >= 0.0f && p < 1.0f))
+    throw InputError(name_ + ": dropout probability " + std::to_string(p) + " is outside [0, 1)");
 }
 
 const Tensor& DropoutLayer::forward(rt::Stream& stream, const Tensor& x, const ForwardContext& context) {

@@ -85,9 +85,7 @@ std::vector<SavedTensor> savedTensors(Module& module) {
   return out;
 }
 
-const char* dtypeName(DType dtype) {
-  return dtype == DType::F32 ? "f32" : dtype == DType::I32 ? "i32" : "u32";
-}
+const char* dtypeName(DType dtype) { return dtype == DType::F32 ? "f32" : dtype == DType::I32 ? "i32" : "u32"; }
 
 std::string shapeText(const std::vector<uint64_t>& shape) {
   std::string text = "[";

@@ -1,9 +1,9 @@
 // Packing of a module's parameters into one flat value tensor and one flat gradient tensor.
 #include "ops/nn/parameter_arena.h"
 
+#include "base/error.h"
 #include "ops/shape_check.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "runtime/stream.h"
 
 #include <set>

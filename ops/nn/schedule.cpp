@@ -34,8 +34,8 @@ void validateOneCycle(const OneCycleConfig& c) {
 double oneCycleLr(const OneCycleConfig& c, uint64_t step) {
   validateOneCycle(c);
   if (step >= c.total_steps) {
-    throw InputError("one-cycle schedule: 'step' " + std::to_string(step) + " is outside [0, total_steps = " +
-                     std::to_string(c.total_steps) + ")");
+    throw InputError("one-cycle schedule: 'step' " + std::to_string(step) +
+                     " is outside [0, total_steps = " + std::to_string(c.total_steps) + ")");
   }
   const double initial_lr = c.max_lr / c.div_factor;
   const double min_lr = initial_lr / c.final_div_factor;

@@ -11,9 +11,9 @@ namespace lightloc::ops {
 struct OneCycleConfig {
   double max_lr = 5e-3;
   uint64_t total_steps = 0;
-  double pct_start = 0.3;           // fraction of steps spent warming up
-  double div_factor = 25.0;         // initial lr = max_lr / div_factor
-  double final_div_factor = 1e4;    // final lr = initial lr / final_div_factor
+  double pct_start = 0.3;         // fraction of steps spent warming up
+  double div_factor = 25.0;       // initial lr = max_lr / div_factor
+  double final_div_factor = 1e4;  // final lr = initial lr / final_div_factor
 };
 
 // Throws InputError naming the field when `config` cannot describe a schedule (PyTorch's checks).

@@ -1,8 +1,8 @@
 // Map ownership and caches.
 #include "ops/sparse/coordinate_manager.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 
 namespace lightloc::ops::sparse {
 

@@ -75,8 +75,8 @@ class CoordinateManager {
                                                int32_t factor);
   // The kernel map of a kernel_size^3 convolution with `stride` (1 or 2) on `in`, with its
   // mask-ordered copy (kernel size 3); cached. Submits the stream on first use.
-  const KernelMap& kernelMap(rt::Stream& stream, const std::shared_ptr<const CoordinateMap>& in,
-                             int32_t kernel_size, int32_t stride);
+  const KernelMap& kernelMap(rt::Stream& stream, const std::shared_ptr<const CoordinateMap>& in, int32_t kernel_size,
+                             int32_t stride);
   // The transposed table of a strided kernel map and its mask-ordered copy (cached in `map`;
   // submits on first use); stride-1 maps need none.
   const Tensor& transposed(rt::Stream& stream, const KernelMap& map);

@@ -3,12 +3,12 @@
 // scatter coordinates and turn slot values into output rows.
 #include "ops/sparse/coordinate_map.h"
 
-#include "ops/sparse/prefix_sum.h"
-#include "runtime/context.h"
 #include "base/error.h"
+#include "ops/sparse/prefix_sum.h"
+#include "ops/workgroup.h"
+#include "runtime/context.h"
 #include "runtime/pipeline.h"
 #include "runtime/transfer.h"
-#include "ops/workgroup.h"
 
 #include <algorithm>
 #include <cmath>
@@ -33,7 +33,6 @@ struct CompactParams {
   uint32_t count, limited;
 };
 static_assert(sizeof(CompactParams) == 8, "must match shaders/sparse_compact.comp");
-
 
 using K = rt::BindingKind;
 
@@ -89,9 +88,10 @@ void MapBuilder::recordPoints(rt::Stream& stream, const Tensor& points, std::spa
                               float voxel_size) {
   if (points.rows() != n_) throw Error(what_ + ": the builder was sized for another point count");
   recordClear(stream);
-  const rt::Pipeline& insert = context_.pipelines().get(
-      {"sparse_insert_points", {K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage}, sizeof(InsertParams),
-       {kWorkgroup}});
+  const rt::Pipeline& insert = context_.pipelines().get({"sparse_insert_points",
+                                                         {K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage},
+                                                         sizeof(InsertParams),
+                                                         {kWorkgroup}});
   uint64_t first = 0;
   for (size_t b = 0; b < frame_sizes.size(); ++b) {
     const uint64_t count = frame_sizes[b];
@@ -104,10 +104,10 @@ void MapBuilder::recordPoints(rt::Stream& stream, const Tensor& points, std::spa
     p.stride4 = static_cast<uint32_t>(points.stride() / 4);
     p.batch = static_cast<uint32_t>(b);
     p.voxel_size = voxel_size;
-    stream.dispatchLinear(insert,
-                          {points.rowView(first, count), table_.keys(), table_.values(), whole(scratch_->slots),
-                           whole(scratch_->status)},
-                          &p, (count + kWorkgroup - 1) / kWorkgroup, "sparse_insert_points");
+    stream.dispatchLinear(
+        insert,
+        {points.rowView(first, count), table_.keys(), table_.values(), whole(scratch_->slots), whole(scratch_->status)},
+        &p, (count + kWorkgroup - 1) / kWorkgroup, "sparse_insert_points");
     first += count;
   }
   recordCount(stream, nullptr);
@@ -119,9 +119,11 @@ void MapBuilder::recordCoordinates(rt::Stream& stream, const Tensor& coords, int
   if (rows_of && rows_of->n_ != n_) throw Error(what_ + ": the source map has another capacity");
   recordClear(stream);
   if (n_ > 0) {
-    const rt::Pipeline& insert = context_.pipelines().get(
-        {"sparse_insert_coords", {K::TexelUvec4, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage},
-         sizeof(InsertParams), {kWorkgroup}});
+    const rt::Pipeline& insert =
+        context_.pipelines().get({"sparse_insert_coords",
+                                  {K::TexelUvec4, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage},
+                                  sizeof(InsertParams),
+                                  {kWorkgroup}});
     InsertParams p{};
     p.slot_mask = table_.slotMask();
     p.start_mask = table_.startMask();
@@ -130,10 +132,9 @@ void MapBuilder::recordCoordinates(rt::Stream& stream, const Tensor& coords, int
     p.divisor = divisor;
     p.limited = rows_of ? 1u : 0u;
     const rt::BufferView limit = rows_of ? whole(rows_of->scratch_->total) : whole(scratch_->status);
-    stream.dispatchLinear(insert,
-                          {coords.view(), table_.keys(), table_.values(), whole(scratch_->slots),
-                           whole(scratch_->status), limit},
-                          &p, (n_ + kWorkgroup - 1) / kWorkgroup, "sparse_insert_coords");
+    stream.dispatchLinear(
+        insert, {coords.view(), table_.keys(), table_.values(), whole(scratch_->slots), whole(scratch_->status), limit},
+        &p, (n_ + kWorkgroup - 1) / kWorkgroup, "sparse_insert_coords");
   }
   recordCount(stream, rows_of);
 }
@@ -165,9 +166,11 @@ uint64_t MapBuilder::rowsBefore(uint64_t source_row) const {
 
 void MapBuilder::recordScatterInto(rt::Stream& stream, const Tensor& coords, const Tensor& sources) const {
   if (n_ == 0) return;
-  const rt::Pipeline& scatter = context_.pipelines().get(
-      {"sparse_scatter", {K::Storage, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage},
-       sizeof(CompactParams), {kWorkgroup}});
+  const rt::Pipeline& scatter =
+      context_.pipelines().get({"sparse_scatter",
+                                {K::Storage, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage, K::Storage},
+                                sizeof(CompactParams),
+                                {kWorkgroup}});
   CompactParams params{static_cast<uint32_t>(n_), 0u};
   stream.dispatchLinear(scatter,
                         {whole(scratch_->slots), table_.values(), whole(scratch_->flags), whole(scratch_->rows),
@@ -261,8 +264,8 @@ MapBuild finishAlone(rt::Stream& stream, MapBuilder& builder, uint64_t id, int32
 
 }  // namespace
 
-MapBuild buildCoordinateMap(rt::Stream& stream, uint64_t id, const Tensor& coords, int32_t divisor,
-                            int32_t out_stride, const HashTableOptions& options, const std::string& what) {
+MapBuild buildCoordinateMap(rt::Stream& stream, uint64_t id, const Tensor& coords, int32_t divisor, int32_t out_stride,
+                            const HashTableOptions& options, const std::string& what) {
   if (!coords.defined() || coords.dtype() != DType::I32 || coords.cols() != 4) {
     throw InputError(what + ": coordinates must be an int32 tensor with 4 columns (batch, x, y, z)");
   }

@@ -79,8 +79,7 @@ class MapBuilder {
 
   // Records the first half for float points (voxels floor(p / voxel_size), frame b batch b;
   // checked by checkPoints).
-  void recordPoints(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,
-                    float voxel_size);
+  void recordPoints(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes, float voxel_size);
   // Records the first half for integer coordinates (rows x 4 int32, cells floor(c / divisor) *
   // divisor). With `rows_of`, `coords` is that builder's scatter target recorded earlier on the
   // same stream: only its first (device-counted) rows are read, the rest is capacity.
@@ -115,7 +114,7 @@ void checkPoints(const Tensor& points, std::span<const uint64_t> frame_sizes, fl
 
 // Builds the map of the cells floor(c / divisor) * divisor of integer coordinates `coords`
 // (rows x 4 int32), in order of first occurrence, with tensor stride `out_stride`.
-MapBuild buildCoordinateMap(rt::Stream& stream, uint64_t id, const Tensor& coords, int32_t divisor,
-                            int32_t out_stride, const HashTableOptions& options, const std::string& what);
+MapBuild buildCoordinateMap(rt::Stream& stream, uint64_t id, const Tensor& coords, int32_t divisor, int32_t out_stride,
+                            const HashTableOptions& options, const std::string& what);
 
 }  // namespace lightloc::ops::sparse

@@ -1,8 +1,8 @@
 // Hash table storage and sizing.
 #include "ops/sparse/hash_table.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 
 #include <bit>
 
@@ -16,14 +16,12 @@ void requireInt64Atomics(const rt::Context& context, const char* op) {
   }
 }
 
-HashTable::HashTable(rt::Context& context, const std::string& name, uint64_t max_keys,
-                     const HashTableOptions& options)
+HashTable::HashTable(rt::Context& context, const std::string& name, uint64_t max_keys, const HashTableOptions& options)
     : start_mask_(options.start_mask) {
   requireInt64Atomics(context, "sparse hash table");
   if (options.capacity) {
     if (!std::has_single_bit(options.capacity)) {
-      throw Error("hash table '" + name + "': capacity " + std::to_string(options.capacity) +
-                  " is not a power of two");
+      throw Error("hash table '" + name + "': capacity " + std::to_string(options.capacity) + " is not a power of two");
     }
     capacity_ = options.capacity;
   } else {

@@ -26,7 +26,7 @@ constexpr uint32_t kStatusOutOfRange = 1;
 constexpr uint32_t kStatusTableFull = 2;
 
 struct HashTableOptions {
-  uint64_t capacity = 0;           // slots (a power of two); 0: the smallest with load <= 50 %
+  uint64_t capacity = 0;             // slots (a power of two); 0: the smallest with load <= 50 %
   uint32_t start_mask = 0xFFFFFFFF;  // test hook: masks the first probe slot to force collisions
 };
 

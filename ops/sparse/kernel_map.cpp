@@ -1,10 +1,10 @@
 // Neighbour tables: one invocation per table element does one hash lookup.
 #include "ops/sparse/kernel_map.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
-#include "runtime/pipeline.h"
 #include "ops/workgroup.h"
+#include "runtime/context.h"
+#include "runtime/pipeline.h"
 
 #include <algorithm>
 #include <numeric>
@@ -33,7 +33,6 @@ struct PermuteParams {
 };
 static_assert(sizeof(PermuteParams) == 8, "must match shaders/sparse_permute_rows.comp");
 
-
 }  // namespace
 
 std::array<int32_t, 3> kernelOffset(int32_t kernel_size, int32_t k) {
@@ -54,19 +53,20 @@ Tensor buildNeighbourTable(rt::Stream& stream, const CoordinateMap& query, const
   using K = rt::BindingKind;
   const rt::Pipeline& p = ctx.pipelines().get({"sparse_kernel_map",
                                                {K::TexelUvec4, K::TexelUvec4, K::TexelUint, K::Storage},
-                                               sizeof(KernelMapParams), {kWorkgroup}});
+                                               sizeof(KernelMapParams),
+                                               {kWorkgroup}});
   // Rows per dispatch so that the table binding stays within the storage limit.
   const uint64_t row_bytes = nbr.stride() * 4;
   const uint64_t step_rows = std::max<uint64_t>(ctx.limits().max_storage_buffer_range / row_bytes, 1);
   for (uint64_t r0 = 0; r0 < query.rows(); r0 += step_rows) {
     const uint64_t rows = std::min(step_rows, query.rows() - r0);
-    KernelMapParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(nbr.stride()),
-                           static_cast<uint32_t>(kernel_size), step, table.table().slotMask(),
-                           table.table().startMask()};
+    KernelMapParams params{static_cast<uint32_t>(rows),        static_cast<uint32_t>(nbr.stride()),
+                           static_cast<uint32_t>(kernel_size), step,
+                           table.table().slotMask(),           table.table().startMask()};
     const uint64_t elements = rows * nbr.stride();
-    stream.dispatchLinear(p, {query.coordinates().rowView(r0, rows), table.table().keys(), table.table().values(),
-                              nbr.rowView(r0, rows)},
-                          &params, (elements + kWorkgroup - 1) / kWorkgroup, "sparse_kernel_map");
+    stream.dispatchLinear(
+        p, {query.coordinates().rowView(r0, rows), table.table().keys(), table.table().values(), nbr.rowView(r0, rows)},
+        &params, (elements + kWorkgroup - 1) / kWorkgroup, "sparse_kernel_map");
   }
   return nbr;
 }
@@ -84,8 +84,8 @@ Tensor recordNeighbourMasks(rt::Stream& stream, const Tensor& nbr, const std::st
   const uint64_t step_rows = std::max<uint64_t>(ctx.limits().max_storage_buffer_range / row_bytes, 1);
   for (uint64_t r0 = 0; r0 < rows; r0 += step_rows) {
     const uint64_t count = std::min(step_rows, rows - r0);
-    MaskParams params{static_cast<uint32_t>(count), static_cast<uint32_t>(nbr.stride()),
-                      static_cast<uint32_t>(volume), static_cast<uint32_t>(r0)};
+    MaskParams params{static_cast<uint32_t>(count), static_cast<uint32_t>(nbr.stride()), static_cast<uint32_t>(volume),
+                      static_cast<uint32_t>(r0)};
     stream.dispatchLinear(p, {nbr.rowView(r0, count), masks.view()}, &params, (count + kWorkgroup - 1) / kWorkgroup,
                           "sparse_neighbour_mask");
   }
@@ -123,21 +123,22 @@ TiledTable tileOnHost(const Tensor& nbr, const std::string& name) {
   std::vector<int32_t> sorted(rows * volume);
   for (uint64_t q = 0; q < rows; ++q) std::copy_n(&table[uint64_t(order[q]) * volume], volume, &sorted[q * volume]);
   rt::Context& ctx = nbr.context();
-  TiledTable t{Tensor(ctx, name + ".order", rows, 1, DType::I32), Tensor(ctx, name + ".tiled", rows, volume, DType::I32)};
+  TiledTable t{Tensor(ctx, name + ".order", rows, 1, DType::I32),
+               Tensor(ctx, name + ".tiled", rows, volume, DType::I32)};
   t.order.uploadInts(order);
   t.nbr.uploadInts(sorted);
   return t;
 }
 
-TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const int32_t> masks,
-                       const std::string& name) {
+TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const int32_t> masks, const std::string& name) {
   const uint64_t rows = nbr.rows(), volume = nbr.cols();
   if (masks.size() != rows) {
     throw Error(name + ": " + std::to_string(masks.size()) + " masks for " + std::to_string(rows) + " rows");
   }
   const std::vector<int32_t> order = maskOrder(masks);
   rt::Context& ctx = nbr.context();
-  TiledTable t{Tensor(ctx, name + ".order", rows, 1, DType::I32), Tensor(ctx, name + ".tiled", rows, volume, DType::I32)};
+  TiledTable t{Tensor(ctx, name + ".order", rows, 1, DType::I32),
+               Tensor(ctx, name + ".tiled", rows, volume, DType::I32)};
   t.order.uploadInts(order);
   if (rows == 0) return t;
   using K = rt::BindingKind;

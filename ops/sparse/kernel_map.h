@@ -61,8 +61,7 @@ bool tilesOnHost(const Tensor& nbr);
 TiledTable tileOnHost(const Tensor& nbr, const std::string& name);
 // Sorts the rows of `nbr` by `masks` (downloaded from recordNeighbourMasks) on the host, uploads
 // the order and records the permutation of the table on the device: valid after the next submit.
-TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const int32_t> masks,
-                       const std::string& name);
+TiledTable tileByMasks(rt::Stream& stream, const Tensor& nbr, std::span<const int32_t> masks, const std::string& name);
 
 // One kernel map tiled on its own (tileOnHost or tileByMasks after a submit).
 TiledTable tileByNeighbourMask(rt::Stream& stream, const Tensor& nbr, const std::string& name);

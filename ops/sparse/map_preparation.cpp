@@ -2,8 +2,8 @@
 // maps whole, then the neighbour tables on their exact row counts), instead of one or two per map.
 #include "ops/sparse/coordinate_manager.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 
 #include <algorithm>
 #include <map>
@@ -33,9 +33,8 @@ std::vector<uint64_t> trimmed(std::vector<uint64_t> offsets) {
 
 }  // namespace
 
-Voxelization CoordinateManager::prepare(rt::Stream& stream, const Tensor& points,
-                                        std::span<const uint64_t> frame_sizes, float voxel_size,
-                                        const MapPlan& plan) {
+Voxelization CoordinateManager::prepare(rt::Stream& stream, const Tensor& points, std::span<const uint64_t> frame_sizes,
+                                        float voxel_size, const MapPlan& plan) {
   const std::string what = "voxelize '" + points.name() + "'";
   checkPoints(points, frame_sizes, voxel_size, what);
   std::set<int32_t> stride_set{1};

@@ -3,9 +3,9 @@
 
 #include "base/error.h"
 #include "ops/sparse/prefix_sum.h"
+#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
-#include "ops/workgroup.h"
 
 #include <limits>
 
@@ -18,7 +18,6 @@ struct PairListParams {
   uint32_t rows, ldn, volume;
 };
 static_assert(sizeof(PairListParams) == 12, "must match shaders/sparse_pair_list.comp");
-
 
 }  // namespace
 

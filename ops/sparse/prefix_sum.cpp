@@ -1,10 +1,10 @@
 // Three-pass scan: block sums, a single-invocation scan of the block sums, per-block scans.
 #include "ops/sparse/prefix_sum.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
-#include "runtime/pipeline.h"
 #include "ops/workgroup.h"
+#include "runtime/context.h"
+#include "runtime/pipeline.h"
 
 #include <memory>
 

@@ -4,12 +4,12 @@
 // accumulated in a fixed order.
 #include "ops/sparse/sparse_conv.h"
 
+#include "base/error.h"
 #include "ops/reduce.h"
 #include "ops/shape_check.h"
-#include "runtime/context.h"
-#include "base/error.h"
-#include "runtime/pipeline.h"
 #include "ops/workgroup.h"
+#include "runtime/context.h"
+#include "runtime/pipeline.h"
 
 #include <algorithm>
 #include <memory>
@@ -57,7 +57,8 @@ struct Limits {
 
 Limits bindingLimits(const rt::Context& ctx, uint64_t override_bytes) {
   const uint64_t texels = ctx.limits().max_texel_buffer_elements;
-  Limits l{ctx.limits().max_storage_buffer_range, texels * rt::texelBytes(K::TexelVec4), texels * rt::texelBytes(K::TexelInt)};
+  Limits l{ctx.limits().max_storage_buffer_range, texels * rt::texelBytes(K::TexelVec4),
+           texels * rt::texelBytes(K::TexelInt)};
   if (override_bytes) {
     l.storage = std::min(l.storage, override_bytes);
     l.texel = std::min(l.texel, override_bytes);
@@ -144,8 +145,8 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   requireDefined(op, out, "output");
   const uint64_t cin = in.cols(), cout = out.cols();
   if (cin == 0 || weights.rows() % cin != 0 || weights.cols() != cout) {
-    throw Error(std::string(op) + ": weights " + describe(weights) + " must be (K x " + std::to_string(cin) +
-                ") x " + std::to_string(cout) + " for input " + describe(in) + " and output " + describe(out));
+    throw Error(std::string(op) + ": weights " + describe(weights) + " must be (K x " + std::to_string(cin) + ") x " +
+                std::to_string(cout) + " for input " + describe(in) + " and output " + describe(out));
   }
   const uint32_t volume = static_cast<uint32_t>(weights.rows() / cin);
   checkMap(op, nbr, out.rows(), volume);
@@ -168,10 +169,9 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
   const Tensor& bias = epilogue.bias ? *epilogue.bias : weights;  // any valid binding when unused
   if (order) checkMap(op, *order, out.rows(), 1);
   // Permuted rows scatter over the whole output, so the ordered path binds it whole.
-  const uint64_t out_step =
-      order ? out.rows()
-            : std::min(rowsPerChunk(std::min(lim.storage, lim.texel), out.stride() * 4, tm),
-                       rowsPerChunk(lim.texel32, nbr.stride() * 4, tm));
+  const uint64_t out_step = order ? out.rows()
+                                  : std::min(rowsPerChunk(std::min(lim.storage, lim.texel), out.stride() * 4, tm),
+                                             rowsPerChunk(lim.texel32, nbr.stride() * 4, tm));
   const uint64_t in_step = rowsPerChunk(lim.texel, in.stride() * 4, 1);
   const uint64_t in_rows = std::max<uint64_t>(in.rows(), 1);  // an empty input still binds (all -1)
   const uint64_t groups_x = ((cout + 3) / 4 + kernel.cols4 - 1) / kernel.cols4;
@@ -184,10 +184,17 @@ void implicitGemmConv(rt::Stream& stream, const Tensor& nbr, bool mirror, const 
       if (first && epilogue.bias) flags |= kFlagBias;
       if (!first || epilogue.accumulate) flags |= kFlagAccumulate;
       if (last && epilogue.relu) flags |= kFlagRelu;
-      SparseConvParams params{static_cast<uint32_t>(rows), static_cast<uint32_t>(cout), static_cast<uint32_t>(cin),
-                              static_cast<uint32_t>(in.stride()), static_cast<uint32_t>(weights.stride()),
-                              static_cast<uint32_t>(out.stride()), static_cast<uint32_t>(nbr.stride()), volume,
-                              static_cast<uint32_t>(i0), static_cast<uint32_t>(in.rows() ? window : 0), flags};
+      SparseConvParams params{static_cast<uint32_t>(rows),
+                              static_cast<uint32_t>(cout),
+                              static_cast<uint32_t>(cin),
+                              static_cast<uint32_t>(in.stride()),
+                              static_cast<uint32_t>(weights.stride()),
+                              static_cast<uint32_t>(out.stride()),
+                              static_cast<uint32_t>(nbr.stride()),
+                              volume,
+                              static_cast<uint32_t>(i0),
+                              static_cast<uint32_t>(in.rows() ? window : 0),
+                              flags};
       const rt::BufferView in_view = in.rows() ? in.rowView(i0, window) : in.view();
       const rt::BufferView order_view = order ? order->view() : nbr.rowView(o0, rows);
       stream.dispatch(p,
@@ -252,8 +259,9 @@ void recordWeightGradient(rt::Stream& stream, const WgradSource& source, uint32_
   if (splits > 1) {
     target = Tensor(ctx, grad_weights.name() + ".slabs", splits * grad_weights.rows(), cout);
   }
-  const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad", {K::TexelVec4, K::TexelVec4, K::TexelInt,
-                                               K::Storage, K::TexelInt}, sizeof(SparseWgradParams),
+  const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_wgrad",
+                                               {K::TexelVec4, K::TexelVec4, K::TexelInt, K::Storage, K::TexelInt},
+                                               sizeof(SparseWgradParams),
                                                {sg, tc}});
   // A map is chunked by output rows together with dY; a pair list binds whole and windows dY.
   const bool listed = source.list != nullptr;
@@ -302,8 +310,8 @@ void recordWeightGradient(rt::Stream& stream, const WgradSource& source, uint32_
     }
   }
   if (splits > 1) {
-    const rt::Pipeline& sum = ctx.pipelines().get({"sparse_sum_slabs", {K::TexelVec4, K::Storage},
-                                                   sizeof(SumSlabsParams), {kWorkgroup}});
+    const rt::Pipeline& sum =
+        ctx.pipelines().get({"sparse_sum_slabs", {K::TexelVec4, K::Storage}, sizeof(SumSlabsParams), {kWorkgroup}});
     SumSlabsParams params{static_cast<uint32_t>(grad_weights.bytes() / 16), static_cast<uint32_t>(splits)};
     stream.dispatchLinear(sum, {target.view(), grad_weights.view()}, &params,
                           (params.count4 + kWorkgroup - 1) / kWorkgroup, "sparse_sum_slabs");
@@ -445,8 +453,8 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   const Tensor* transposed = km && spec.stride != 1 ? &manager.transposed(stream, *km) : nullptr;
   const uint64_t out_rows = km ? km->out->rows() : in.rows();
   if (grad_out.rows() != out_rows || grad_out.cols() != spec.out_channels) {
-    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " +
-                std::to_string(out_rows) + " x " + std::to_string(spec.out_channels));
+    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
+                " x " + std::to_string(spec.out_channels));
   }
   SparseConvGradients g{Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels),
                         Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),

@@ -1,12 +1,12 @@
 // Launchers of shaders/sparse_avg_pool.comp, sparse_global_pool.comp and sparse_gather.comp.
 #include "ops/sparse/sparse_pooling.h"
 
-#include "ops/sparse/kernel_map.h"
-#include "ops/shape_check.h"
-#include "runtime/context.h"
 #include "base/error.h"
-#include "runtime/pipeline.h"
+#include "ops/shape_check.h"
+#include "ops/sparse/kernel_map.h"
 #include "ops/workgroup.h"
+#include "runtime/context.h"
+#include "runtime/pipeline.h"
 
 #include <algorithm>
 #include <memory>
@@ -50,21 +50,26 @@ void requireFeatures(const char* op, const SparseTensor& t) {
 
 SparseTensor averagePool(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in, int32_t factor) {
   requireFeatures("averagePool", in);
-  if (factor < 2 || factor > 16) throw InputError("averagePool: kernel = stride = " + std::to_string(factor) +
-                                                  " must lie in [2, 16]");
+  if (factor < 2 || factor > 16)
+    throw InputError("averagePool: kernel = stride = " + std::to_string(factor) + " must lie in [2, 16]");
   auto out_map = manager.strided(stream, in.map, factor);
   rt::Context& ctx = manager.context();
   Tensor out(ctx, "average pool output", out_map->rows(), in.channels());
   if (out.rows() == 0 || in.channels() == 0) return {out_map, std::move(out)};
-  const rt::Pipeline& p = ctx.pipelines().get(
-      {"sparse_avg_pool", {K::TexelUvec4, K::TexelUvec4, K::TexelUint, K::TexelVec4, K::Storage},
-       sizeof(AvgPoolParams), {kWorkgroup}});
+  const rt::Pipeline& p = ctx.pipelines().get({"sparse_avg_pool",
+                                               {K::TexelUvec4, K::TexelUvec4, K::TexelUint, K::TexelVec4, K::Storage},
+                                               sizeof(AvgPoolParams),
+                                               {kWorkgroup}});
   const HashTable& table = in.map->table();
-  AvgPoolParams params{static_cast<uint32_t>(out.rows()), static_cast<uint32_t>(out.stride() / 4),
-                       static_cast<uint32_t>(factor), in.tensorStride(), table.slotMask(), table.startMask()};
+  AvgPoolParams params{static_cast<uint32_t>(out.rows()),
+                       static_cast<uint32_t>(out.stride() / 4),
+                       static_cast<uint32_t>(factor),
+                       in.tensorStride(),
+                       table.slotMask(),
+                       table.startMask()};
   const uint64_t texels = out.rows() * params.stride4;
-  stream.dispatchLinear(p, {out_map->coordinates().view(), table.keys(), table.values(), in.features.view(),
-                            out.view()},
+  stream.dispatchLinear(p,
+                        {out_map->coordinates().view(), table.keys(), table.values(), in.features.view(), out.view()},
                         &params, (texels + kWorkgroup - 1) / kWorkgroup, "sparse_avg_pool");
   return {out_map, std::move(out)};
 }
@@ -82,10 +87,11 @@ Tensor globalPool(rt::Stream& stream, const SparseTensor& in, GlobalPoolMode mod
   Tensor offsets_tensor(ctx, "global pool offsets", 1, offsets.size(), DType::U32);
   std::vector<int32_t> host(offsets.begin(), offsets.end());
   offsets_tensor.uploadInts(host);
-  const rt::Pipeline& p = ctx.pipelines().get({mode == GlobalPoolMode::Max ? "sparse_global_pool_max"
-                                                                            : "sparse_global_pool_avg",
-                                               {K::TexelVec4, K::TexelUint, K::Storage}, sizeof(GlobalPoolParams),
-                                               {kWorkgroup}});
+  const rt::Pipeline& p =
+      ctx.pipelines().get({mode == GlobalPoolMode::Max ? "sparse_global_pool_max" : "sparse_global_pool_avg",
+                           {K::TexelVec4, K::TexelUint, K::Storage},
+                           sizeof(GlobalPoolParams),
+                           {kWorkgroup}});
   GlobalPoolParams params{batches, static_cast<uint32_t>(out.stride() / 4), static_cast<uint32_t>(out.cols())};
   const uint64_t texels = uint64_t(batches) * params.stride4;
   stream.dispatchLinear(p, {in.features.view(), offsets_tensor.view(), out.view()}, &params,

@@ -82,9 +82,9 @@ std::vector<int32_t> neighbourTableReference(const std::vector<int32_t>& query, 
   return nbr;
 }
 
-std::vector<float> convForwardReference(const std::vector<int32_t>& nbr, uint64_t volume,
-                                        const std::vector<float>& in, uint64_t cin, const std::vector<float>& weights,
-                                        uint64_t cout, const std::vector<float>& bias) {
+std::vector<float> convForwardReference(const std::vector<int32_t>& nbr, uint64_t volume, const std::vector<float>& in,
+                                        uint64_t cin, const std::vector<float>& weights, uint64_t cout,
+                                        const std::vector<float>& bias) {
   const uint64_t rows = nbr.size() / volume;
   std::vector<float> out(rows * cout);
   std::vector<double> acc(cout);

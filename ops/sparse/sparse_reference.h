@@ -25,9 +25,9 @@ std::vector<int32_t> neighbourTableReference(const std::vector<int32_t>& query, 
                                              int32_t kernel_size, int32_t step);
 
 // out[o] = bias + sum_k in[nbr[o][k]] W[k]; W is (K cin) x cout, bias may be empty.
-std::vector<float> convForwardReference(const std::vector<int32_t>& nbr, uint64_t volume,
-                                        const std::vector<float>& in, uint64_t cin, const std::vector<float>& weights,
-                                        uint64_t cout, const std::vector<float>& bias);
+std::vector<float> convForwardReference(const std::vector<int32_t>& nbr, uint64_t volume, const std::vector<float>& in,
+                                        uint64_t cin, const std::vector<float>& weights, uint64_t cout,
+                                        const std::vector<float>& bias);
 
 // dX (in_rows x cin) and dW ((K cin) x cout) of convForwardReference for dY = grad_out.
 void convBackwardReference(const std::vector<int32_t>& nbr, uint64_t volume, const std::vector<float>& in,

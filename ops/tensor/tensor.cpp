@@ -1,8 +1,8 @@
 // Tensor allocation and padded host transfers.
 #include "ops/tensor/tensor.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 #include "runtime/transfer.h"
 
 #include <cstring>
@@ -12,7 +12,7 @@ namespace lightloc::ops {
 namespace {
 // 2^40 elements: anything beyond is a corrupted shape, not a real request.
 constexpr uint64_t kAbsurdElements = 1ull << 40;
-}
+}  // namespace
 
 Tensor::Tensor(rt::Context& context, std::string name, uint64_t rows, uint64_t cols, DType dtype)
     : rows_(rows), cols_(cols), stride_(paddedStride(cols)), dtype_(dtype) {
@@ -120,9 +120,7 @@ void Tensor::upload(std::span<const float> data) {
 void Tensor::uploadInts(std::span<const int32_t> data) {
   uploadPadded<int32_t>(*buffer_, offset_, rows_, cols_, stride_, data);
 }
-std::vector<float> Tensor::download() const {
-  return downloadPadded<float>(*buffer_, offset_, rows_, cols_, stride_);
-}
+std::vector<float> Tensor::download() const { return downloadPadded<float>(*buffer_, offset_, rows_, cols_, stride_); }
 std::vector<int32_t> Tensor::downloadInts() const {
   return downloadPadded<int32_t>(*buffer_, offset_, rows_, cols_, stride_);
 }

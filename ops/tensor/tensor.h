@@ -41,7 +41,7 @@ class Tensor {
   bool defined() const { return buffer_ != nullptr; }
   uint64_t rows() const { return rows_; }
   uint64_t cols() const { return cols_; }
-  uint64_t stride() const { return stride_; }   // elements per padded row
+  uint64_t stride() const { return stride_; }  // elements per padded row
   uint64_t numel() const { return rows_ * cols_; }
   uint64_t bytes() const { return rows_ * stride_ * 4; }
   DType dtype() const { return dtype_; }

@@ -10,11 +10,11 @@
 
 #include <zlib.h>
 
+#include <unistd.h>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
-#include <unistd.h>
 
 namespace lightloc::ops {
 
@@ -53,8 +53,7 @@ class Reader {
   const uint8_t* take(uint64_t n, const char* field) {
     if (n > bytes_.size() - pos_) {
       throw InputError(path_ + ": truncated file: field '" + field + "' needs " + std::to_string(n) +
-                       " bytes at offset " + std::to_string(pos_) + ", the file has " +
-                       std::to_string(bytes_.size()));
+                       " bytes at offset " + std::to_string(pos_) + ", the file has " + std::to_string(bytes_.size()));
     }
     const uint8_t* p = bytes_.data() + pos_;
     pos_ += n;
@@ -152,10 +151,12 @@ TensorFile readTensorFile(const std::filesystem::path& path) {
     const uint8_t* name = r.take(name_bytes, "tensor name");
     t.name.assign(reinterpret_cast<const char*>(name), name_bytes);
     const uint32_t dtype = r.get<uint32_t>("dtype");
-    if (dtype > static_cast<uint32_t>(DType::U32)) throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": unknown dtype");
+    if (dtype > static_cast<uint32_t>(DType::U32))
+      throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": unknown dtype");
     t.dtype = static_cast<DType>(dtype);
     const uint32_t ndim = r.get<uint32_t>("ndim");
-    if (ndim > 8) throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": absurd rank " + std::to_string(ndim));
+    if (ndim > 8)
+      throw InputError(p + ": tensor " + quoteForMessage(t.name, 60) + ": absurd rank " + std::to_string(ndim));
     uint64_t numel = 1;
     for (uint32_t d = 0; d < ndim; ++d) {
       t.shape.push_back(r.get<uint64_t>("shape"));
@@ -197,12 +198,13 @@ NamedTensor toHost(const Tensor& tensor, const std::string& name) {
 void toDevice(const NamedTensor& host, Tensor& tensor, const std::string& source) {
   const uint64_t rows = host.shape.size() == 2 ? host.shape[0] : 1;
   const uint64_t cols = host.shape.empty() ? 1 : host.shape.back();
-  if (host.numel() != tensor.numel() || rows != tensor.rows() || cols != tensor.cols() || host.dtype != tensor.dtype()) {
+  if (host.numel() != tensor.numel() || rows != tensor.rows() || cols != tensor.cols() ||
+      host.dtype != tensor.dtype()) {
     std::string shape;
     for (uint64_t d : host.shape) shape += (shape.empty() ? "" : " x ") + std::to_string(d);
     throw InputError(source + ": tensor " + quoteForMessage(host.name, 60) + " has shape " + shape + ", expected " +
-                     std::to_string(tensor.rows()) + " x " + std::to_string(tensor.cols()) + " for '" +
-                     tensor.name() + "'");
+                     std::to_string(tensor.rows()) + " x " + std::to_string(tensor.cols()) + " for '" + tensor.name() +
+                     "'");
   }
   if (host.dtype == DType::F32) {
     tensor.upload(host.floats());

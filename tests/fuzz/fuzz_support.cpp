@@ -3,10 +3,10 @@
 
 #include "lightloc/data/warnings.h"
 
+#include <unistd.h>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <unistd.h>
 
 namespace lightloc::fuzz {
 
@@ -16,7 +16,10 @@ const std::filesystem::path& scratchDir() {
     std::filesystem::remove_all(d);
     std::filesystem::create_directories(d);
     data::setWarningHandler([](const std::string&) {});
-    std::atexit([] { std::error_code ec; std::filesystem::remove_all(scratchDir(), ec); });
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(scratchDir(), ec);
+    });
     return d;
   }();
   return dir;

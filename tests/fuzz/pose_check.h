@@ -13,7 +13,8 @@ namespace lightloc::fuzz {
 // Aborts unless `pose` has a rotation (orthonormal, det +1) and a finite translation within kMaxPoseCoordinate.
 inline void checkPose(const Eigen::Isometry3d& pose, const std::string& reader) {
   const Eigen::Matrix3d r = pose.linear();
-  const bool rotation = r.allFinite() && (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
+  const bool rotation = r.allFinite() &&
+                        (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6 &&
                         r.determinant() > 0.0;
   const Eigen::Vector3d t = pose.translation();
   if (!rotation) fail(reader + ": returned a pose whose rotation is not one");

@@ -42,8 +42,8 @@ Model makeModel(rt::Context& ctx, const std::vector<Shape>& shapes, uint64_t see
 
 std::vector<float> toFloat(const std::vector<double>& d) { return std::vector<float>(d.begin(), d.end()); }
 
-const std::vector<Shape> kAdamShapes = {{0, 4}, {1, 1}, {7, 5}, {1, 537}, {300, 13}, {3, 3},
-                                    {64, 2}, {5, 1}, {1, 100}, {33, 9}, {2, 1074}};  // 11 tensors
+const std::vector<Shape> kAdamShapes = {{0, 4},  {1, 1}, {7, 5},   {1, 537}, {300, 13}, {3, 3},
+                                        {64, 2}, {5, 1}, {1, 100}, {33, 9},  {2, 1074}};  // 11 tensors
 
 TEST_F(AdamWTest, TenStepsMatchPyTorchFormulas) {
   auto& ctx = context();

@@ -190,8 +190,8 @@ TEST_F(BatchNormTest, FoldingIntoLinearMatchesLinearThenBatchNorm) {
     foldBatchNorm(s, bn, w, with_bias ? &b : nullptr, w_folded, b_folded);
     linearForward(s, x, w_folded, &b_folded, y_folded, true);
     s.submitAndWait();
-    const auto reference = batchNormInferReference(
-        linearReference(hx, hw, with_bias ? &hb : nullptr, rows, in, out), rows, out, host, true);
+    const auto reference = batchNormInferReference(linearReference(hx, hw, with_bias ? &hb : nullptr, rows, in, out),
+                                                   rows, out, host, true);
     test::expectClose(y_folded.download(), y_bn.download(), 1e-4, 1e-5, "folded vs BN after Linear");
     test::expectClose(y_folded.download(), reference, 1e-4, 1e-5, "folded vs reference");
   }

@@ -22,8 +22,8 @@ TEST_F(ConcatTest, JoinAndSplitMatchReferenceOnAwkwardWidths) {
   struct Case {
     uint64_t rows, a_cols, b_cols;
   };
-  for (const Case& c : {Case{0, 3, 4}, Case{1, 1, 1}, Case{9, 25, 512}, Case{7, 3, 5}, Case{4, 0, 6},
-                        Case{5, 6, 0}, Case{3, 4, 4}}) {
+  for (const Case& c :
+       {Case{0, 3, 4}, Case{1, 1, 1}, Case{9, 25, 512}, Case{7, 3, 5}, Case{4, 0, 6}, Case{5, 6, 0}, Case{3, 4, 4}}) {
     SCOPED_TRACE(std::to_string(c.rows) + " x [" + std::to_string(c.a_cols) + " | " + std::to_string(c.b_cols) + "]");
     const auto ha = test::randomFloats(c.rows * c.a_cols, 1), hb = test::randomFloats(c.rows * c.b_cols, 2);
     Tensor a = Tensor::fromHost(ctx, "a", c.rows, c.a_cols, ha), b = Tensor::fromHost(ctx, "b", c.rows, c.b_cols, hb);

@@ -27,7 +27,8 @@ TEST_F(FilmTest, ForwardAndBackwardMatchReferenceOnAwkwardShapes) {
     SCOPED_TRACE(std::to_string(c.rows) + " x " + std::to_string(c.cols));
     const auto hx = test::randomFloats(c.rows * c.cols, 1), hgb = test::randomFloats(c.rows * 2 * c.cols, 2);
     const auto hdy = test::randomFloats(c.rows * c.cols, 3);
-    Tensor x = Tensor::fromHost(ctx, "x", c.rows, c.cols, hx), gb = Tensor::fromHost(ctx, "gb", c.rows, 2 * c.cols, hgb);
+    Tensor x = Tensor::fromHost(ctx, "x", c.rows, c.cols, hx),
+           gb = Tensor::fromHost(ctx, "gb", c.rows, 2 * c.cols, hgb);
     Tensor dy = Tensor::fromHost(ctx, "dy", c.rows, c.cols, hdy);
     Tensor y(ctx, "y", c.rows, c.cols), dx(ctx, "dx", c.rows, c.cols), dgb(ctx, "dgb", c.rows, 2 * c.cols);
     rt::Stream s(ctx);

@@ -23,9 +23,9 @@ TEST_F(GatherTest, GatherAndScatterWithRepeatedIndicesMatchReferences) {
     uint64_t source_rows, cols;
     std::vector<int32_t> index;
   };
-  const std::vector<Case> cases = {{4, 3, {2, 2, 0, 2, 3, 0}},    // row 1 is never gathered
+  const std::vector<Case> cases = {{4, 3, {2, 2, 0, 2, 3, 0}},  // row 1 is never gathered
                                    {1, 1, {0, 0, 0}},
-                                   {5, 7, {}},                    // nothing gathered: dX = 0
+                                   {5, 7, {}},  // nothing gathered: dX = 0
                                    {3, 513, {1, 0, 1, 2, 1}},
                                    {0, 4, {}}};
   for (const Case& c : cases) {

@@ -34,9 +34,10 @@ class GemmEpilogueTest : public GpuTest {
   Outcome check(Transpose t, EpilogueShape g, bool use_mask, bool use_sums, bool accumulate, GemmOptions options = {}) {
     SCOPED_TRACE(std::string(epilogueFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (use_mask ? " mask" : "") + (use_sums ? " a_sums" : "") +
-                 (accumulate ? " acc" : "") + (options.tn_path == TnPath::Direct      ? " direct"
-                                               : options.tn_path == TnPath::Transpose ? " transposed"
-                                                                                       : ""));
+                 (accumulate ? " acc" : "") +
+                 (options.tn_path == TnPath::Direct      ? " direct"
+                  : options.tn_path == TnPath::Transpose ? " transposed"
+                                                         : ""));
     const uint64_t ar = t == Transpose::TN ? g.k : g.m, ac = t == Transpose::TN ? g.m : g.k;
     const uint64_t br = t == Transpose::NT ? g.n : g.k, bc = t == Transpose::NT ? g.k : g.n;
     auto ha = test::randomFloats(ar * ac, 3 + g.m), hb = test::randomFloats(br * bc, 5 + g.n);
@@ -146,7 +147,8 @@ TEST_F(GemmEpilogueTest, DeterministicBitIdentical) {
     const Outcome second = check(t, {300, 90, 70}, true, true, false);
     ASSERT_EQ(first.c.size(), second.c.size());
     EXPECT_EQ(0, std::memcmp(first.c.data(), second.c.data(), first.c.size() * 4)) << epilogueFormName(t);
-    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4)) << epilogueFormName(t);
+    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4))
+        << epilogueFormName(t);
   }
 }
 

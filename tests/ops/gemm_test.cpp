@@ -104,9 +104,7 @@ TEST_F(GemmTest, RowsOver65536) {
 }
 
 // lavapipe silently ends shader loops after 65,535 iterations: a long reduction must be split.
-TEST_F(GemmTest, WeightGradientOverVeryLongReduction) {
-  check(Transpose::TN, {4, 4, 300001}, false, false, false);
-}
+TEST_F(GemmTest, WeightGradientOverVeryLongReduction) { check(Transpose::TN, {4, 4, 300001}, false, false, false); }
 
 TEST_F(GemmTest, MoreThan65535WorkgroupsAlongOneAxis) {
   const uint64_t tm = gemmTiles(context(), Transpose::NN).rows;

@@ -93,7 +93,8 @@ TEST_F(GemmTiledTest, AwkwardShapesEveryTransposeAndTile) {
       check(t, g, {}, tiled(kSmall, 3));  // split-K, clamped to the reduction's steps
     }
     // 256 threads with barriers are slow on lavapipe: the big tile on fewer shapes.
-    for (const TiledShape& g : {TiledShape{1, 1, 1}, TiledShape{130, 33, 7}, TiledShape{12, 131, 9}}) check(t, g, {}, tiled(kBig, 2));
+    for (const TiledShape& g : {TiledShape{1, 1, 1}, TiledShape{130, 33, 7}, TiledShape{12, 131, 9}})
+      check(t, g, {}, tiled(kBig, 2));
   }
 }
 

@@ -45,8 +45,9 @@ double globalNorm(const std::vector<Tensor>& grads) {
   return std::sqrt(sum);
 }
 
-const std::vector<ClipShape> kClipShapes = {{0, 3}, {1, 1}, {7, 5}, {1, 537}, {300, 513}, {3, 3}, {1, 1},
-                                    {64, 2}, {5, 1}, {1, 100}, {257, 9}};  // 11 tensors: two norm dispatches
+const std::vector<ClipShape> kClipShapes = {
+    {0, 3}, {1, 1},  {7, 5}, {1, 537}, {300, 513}, {3, 3},
+    {1, 1}, {64, 2}, {5, 1}, {1, 100}, {257, 9}};  // 11 tensors: two norm dispatches
 
 TEST_F(GradClipTest, NormTenIsScaledToOne) {
   auto& ctx = context();

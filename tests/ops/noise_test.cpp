@@ -20,8 +20,8 @@ using test::GpuTest;
 class NoiseTest : public GpuTest {
  protected:
   // in + noise under {seed, step}, downloaded.
-  std::vector<float> runNoise(const std::vector<float>& in, uint64_t rows, uint64_t cols, uint32_t seed,
-                              uint32_t step, uint64_t noisy_cols, float sigma = 0.1f) {
+  std::vector<float> runNoise(const std::vector<float>& in, uint64_t rows, uint64_t cols, uint32_t seed, uint32_t step,
+                              uint64_t noisy_cols, float sigma = 0.1f) {
     auto& ctx = context();
     Tensor x = Tensor::fromHost(ctx, "x", rows, cols, in), y(ctx, "y", rows, cols);
     Tensor key = makePhiloxKey(ctx, "key", seed, step);
@@ -41,8 +41,7 @@ TEST_F(NoiseTest, MatchesReferenceOnAwkwardShapes) {
     const auto in = test::randomFloats(c.rows * c.cols, 4 + c.cols);
     const auto got = runNoise(in, c.rows, c.cols, 2089 + 24601, 6, c.noisy, 0.3f);
     NoiseOptions options{0.3f, c.noisy, {nullptr, 1}};
-    test::expectClose(got, gaussianNoiseReference(in, c.rows, c.cols, {2089 + 24601, 6}, options), 1e-5, 1e-5,
-                      "noisy");
+    test::expectClose(got, gaussianNoiseReference(in, c.rows, c.cols, {2089 + 24601, 6}, options), 1e-5, 1e-5, "noisy");
     for (uint64_t r = 0; r < c.rows; ++r)
       for (uint64_t col = c.noisy; col < c.cols; ++col)
         ASSERT_EQ(got[r * c.cols + col], in[r * c.cols + col]) << "column " << col << " must be untouched";

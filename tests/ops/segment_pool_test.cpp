@@ -77,8 +77,8 @@ void checkCase(rt::Context& ctx, const std::vector<int32_t>& counts, uint64_t co
       EXPECT_EQ(got.argmax, want.argmax);
     }
     const auto want_dx = segmentPoolBackwardReference(mode, dy, rows, cols, off, want.argmax);
-    test::expectClose(runBackward(ctx, mode, dy, rows, cols, off, want.argmax, max_binding_bytes), want_dx, 1e-6,
-                      1e-7, "backward");
+    test::expectClose(runBackward(ctx, mode, dy, rows, cols, off, want.argmax, max_binding_bytes), want_dx, 1e-6, 1e-7,
+                      "backward");
   }
 }
 

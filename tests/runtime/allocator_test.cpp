@@ -1,8 +1,8 @@
 // The sub-allocator: ranges never overlap, freed ranges are reused and coalesced.
 #include "runtime/allocator.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>

@@ -69,7 +69,8 @@ TEST(DeviceListTest, SelectionByIndexNameAndErrors) {
     FAIL() << "expected an error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("LIGHTLOC_DEVICE=no-such-gpu"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(devices[0].name), std::string::npos) << "should list the devices: " << e.what();
+    EXPECT_NE(std::string(e.what()).find(devices[0].name), std::string::npos)
+        << "should list the devices: " << e.what();
   }
   EXPECT_THROW(selectDevice(devices, "99"), InputError);
 }
@@ -211,12 +212,14 @@ TEST_F(RuntimeTest, AllocationBeyondDeviceLimitIsRefused) {
 TEST_F(RuntimeTest, PushConstantMismatchIsCaught) {
   auto& ctx = context();
   try {
-    ctx.pipelines().get({"elementwise", {BindingKind::TexelVec4, BindingKind::TexelVec4, BindingKind::Storage}, 16, {64}});
+    ctx.pipelines().get(
+        {"elementwise", {BindingKind::TexelVec4, BindingKind::TexelVec4, BindingKind::Storage}, 16, {64}});
     FAIL() << "expected a push-constant size error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("push-constant block is 20 bytes"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(ctx.pipelines().get({"elementwise", {BindingKind::Storage, BindingKind::TexelVec4, BindingKind::Storage}, 20, {64}}),
+  EXPECT_THROW(ctx.pipelines().get(
+                   {"elementwise", {BindingKind::Storage, BindingKind::TexelVec4, BindingKind::Storage}, 20, {64}}),
                Error);
   EXPECT_THROW(ctx.pipelines().get({"no_such_shader", {}, 0, {}}), Error);
 }
@@ -304,10 +307,13 @@ TEST(AdoptionTest, RunsOnTheHostsDeviceAndLeavesItAlive) {
 TEST(AdoptionTest, RequiredHostFeaturesNameFeaturesAndExtensions) {
   test::HostDevice host(VK_API_VERSION_1_3, lightlocFeatures());
   const HostEnabledFeatures at13 = requiredHostFeatures(host.physical(), VK_API_VERSION_1_3);
-  EXPECT_TRUE(at13.shader_int64 && at13.buffer_int64_atomics && at13.subgroup_size_control && at13.compute_full_subgroups);
+  EXPECT_TRUE(at13.shader_int64 && at13.buffer_int64_atomics && at13.subgroup_size_control &&
+              at13.compute_full_subgroups);
   EXPECT_TRUE(at13.extensions.empty()) << "Vulkan 1.3 has them all in core";
   const HostEnabledFeatures at11 = requiredHostFeatures(host.physical(), VK_API_VERSION_1_1);
-  const auto has = [&](const char* e) { return std::find(at11.extensions.begin(), at11.extensions.end(), e) != at11.extensions.end(); };
+  const auto has = [&](const char* e) {
+    return std::find(at11.extensions.begin(), at11.extensions.end(), e) != at11.extensions.end();
+  };
   EXPECT_TRUE(has(VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME));
   EXPECT_TRUE(has(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME));
 }
@@ -362,9 +368,7 @@ TEST(AdoptionTest, Vulkan11HostNeedsTheExtensions) {
   EXPECT_EQ(host.validationMessages(), 0u);
 }
 
-TEST(AdoptionTest, RejectsMissingHandles) {
-  EXPECT_THROW(Context::adopt({}), InputError);
-}
+TEST(AdoptionTest, RejectsMissingHandles) { EXPECT_THROW(Context::adopt({}), InputError); }
 
 }  // namespace
 }  // namespace lightloc::rt

@@ -26,8 +26,8 @@ std::vector<double> numericGradient(const std::function<double(const std::vector
   return g;
 }
 
-bool gradientsMatch(const std::vector<float>& analytic, const std::vector<double>& numeric, double rtol,
-                    double atol, size_t* worst, const std::vector<size_t>& only) {
+bool gradientsMatch(const std::vector<float>& analytic, const std::vector<double>& numeric, double rtol, double atol,
+                    size_t* worst, const std::vector<size_t>& only) {
   if (analytic.size() != numeric.size()) return false;
   bool ok = true;
   double worst_ratio = -1.0;

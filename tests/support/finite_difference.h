@@ -14,8 +14,8 @@ std::vector<double> numericGradient(const std::function<double(const std::vector
 
 // Compares an analytic gradient with a numeric one: true when every checked element satisfies
 // |a - n| <= atol + rtol * |n|; `worst` receives the index of the largest violation.
-bool gradientsMatch(const std::vector<float>& analytic, const std::vector<double>& numeric, double rtol,
-                    double atol, size_t* worst = nullptr, const std::vector<size_t>& only = {});
+bool gradientsMatch(const std::vector<float>& analytic, const std::vector<double>& numeric, double rtol, double atol,
+                    size_t* worst = nullptr, const std::vector<size_t>& only = {});
 
 // sum_i w_i * y_i: a scalar loss with random weights w, whose gradient w.r.t. y is w.
 double weightedSum(const std::vector<float>& y, const std::vector<float>& w);

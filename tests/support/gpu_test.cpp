@@ -51,8 +51,8 @@ void expectClose(const std::vector<float>& got, const std::vector<float>& want, 
       worst_i = i;
     }
   }
-  EXPECT_LE(worst, 1.0) << what << ": element " << worst_i << " is " << got[worst_i] << ", expected "
-                        << want[worst_i] << " (rtol " << rtol << ", atol " << atol << ")";
+  EXPECT_LE(worst, 1.0) << what << ": element " << worst_i << " is " << got[worst_i] << ", expected " << want[worst_i]
+                        << " (rtol " << rtol << ", atol " << atol << ")";
 }
 
 }  // namespace lightloc::test

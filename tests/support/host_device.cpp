@@ -1,8 +1,8 @@
 // The adopt tests' host: plain Vulkan, as an application would write it.
 #include "tests/support/host_device.h"
 
-#include "runtime/env.h"
 #include "base/error.h"
+#include "runtime/env.h"
 #include "runtime/vk_check.h"
 
 #include <cstdio>
@@ -93,8 +93,14 @@ HostDevice::HostDevice(uint32_t api_version, const rt::HostEnabledFeatures& enab
   s16.storageBuffer16BitAccess = enable.storage_16bit;
   f2.pNext = &s16;
   void** tail = &s16.pNext;
-  if (enable.buffer_int64_atomics) { *tail = &atomics; tail = &atomics.pNext; }
-  if (enable.subgroup_size_control || enable.compute_full_subgroups) { *tail = &size; tail = &size.pNext; }
+  if (enable.buffer_int64_atomics) {
+    *tail = &atomics;
+    tail = &atomics.pNext;
+  }
+  if (enable.subgroup_size_control || enable.compute_full_subgroups) {
+    *tail = &size;
+    tail = &size.pNext;
+  }
   std::vector<const char*> exts;
   for (const auto& e : enable.extensions) exts.push_back(e.c_str());
   VkDeviceCreateInfo di{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};

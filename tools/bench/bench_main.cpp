@@ -41,11 +41,14 @@ int main(int argc, char** argv) {
   heads_cmd->add_option("--torch-script", heads.torch_script, "path of tools/heads_torch.py");
 
   lightloc::bench::SparseBenchOptions sparse;
-  auto* sparse_cmd = app.add_subcommand("sparse", "LightLoc encoder sparse convs per layer; exports maps for the PyTorch peer");
+  auto* sparse_cmd =
+      app.add_subcommand("sparse", "LightLoc encoder sparse convs per layer; exports maps for the PyTorch peer");
   sparse_cmd->add_option("--scan", sparse.scan, "KITTI .bin scan (default: a synthetic street frame)");
   sparse_cmd->add_option("--seconds", sparse.min_seconds, "timing budget per layer")->capture_default_str();
-  sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")->capture_default_str();
-  sparse_cmd->add_flag("--maps-only", sparse.maps_only, "only voxelization and the encoder's maps (on demand vs prepared)");
+  sparse_cmd->add_option("--export", sparse.export_path, "kernel-map file for tools/sparse_conv_torch.py")
+      ->capture_default_str();
+  sparse_cmd->add_flag("--maps-only", sparse.maps_only,
+                       "only voxelization and the encoder's maps (on demand vs prepared)");
   sparse_cmd
       ->add_option("--kernels", sparse.kernels,
                    "convolution kernel families side by side: both, subgroup (cpu), tiled (gpu)")
@@ -61,9 +64,11 @@ int main(int argc, char** argv) {
 
   lightloc::bench::TrainingBenchOptions training;
   auto* training_cmd = app.add_subcommand("training", "SCG buffer fill, SCG and SCR steps at full width (frames/s)");
-  training_cmd->add_option("--manifest", training.manifest, "dataset manifest (default: the demo's scene)")->capture_default_str();
+  training_cmd->add_option("--manifest", training.manifest, "dataset manifest (default: the demo's scene)")
+      ->capture_default_str();
   training_cmd->add_option("--frames", training.frames, "training frames to encode")->capture_default_str();
-  training_cmd->add_option("--scr-steps", training.scr_steps, "timed SCR epochs of frames/frames-per-step steps")->capture_default_str();
+  training_cmd->add_option("--scr-steps", training.scr_steps, "timed SCR epochs of frames/frames-per-step steps")
+      ->capture_default_str();
   training_cmd->add_option("--frames-per-step", training.frames_per_step, "SCR frames per step")->capture_default_str();
   training_cmd->add_flag("--half-width", training.half_width, "the demo encoder's widths");
 

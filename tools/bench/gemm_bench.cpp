@@ -58,7 +58,11 @@ double spotCheck(const Shape& s, const RowMatrix& a, const RowMatrix& b, const s
 // machine affects every configuration alike; prints the median GFLOP/s of each.
 static int runSweep(rt::Context& ctx, double min_seconds) {
   const uint32_t sg = ctx.limits().subgroup_size;
-  struct Config { ops::Transpose t; ops::GemmTiles tiles; std::vector<double> gflops; };
+  struct Config {
+    ops::Transpose t;
+    ops::GemmTiles tiles;
+    std::vector<double> gflops;
+  };
   std::vector<Config> configs;
   for (uint32_t tm : {4u, 8u, 12u, 16u, 24u}) {
     configs.push_back({ops::Transpose::NT, {sg, tm}, {}});
@@ -90,11 +94,15 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
         o.tn_path = c.tiles.rows == 0 ? ops::TnPath::Transpose : ops::TnPath::Direct;
         if (c.tiles.rows == 0) o.tiles = {0, 0};
       }
-      const double t = timeMedian([&] {
-        if (c.t == ops::Transpose::TN) ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
-        else ops::gemm(stream, c.t, ta, tb, tc, {}, o);
-        stream.submitAndWait();
-      }, min_seconds / 3, 1);
+      const double t = timeMedian(
+          [&] {
+            if (c.t == ops::Transpose::TN)
+              ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
+            else
+              ops::gemm(stream, c.t, ta, tb, tc, {}, o);
+            stream.submitAndWait();
+          },
+          min_seconds / 3, 1);
       c.gflops.push_back(ops::gemmFlops(m, n, k) / t * 1e-9);
     }
   }
@@ -108,7 +116,8 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
       const uint64_t v = tn_chunks[tn_index++];
       chunk = v >= (1ull << 40) ? "none" : v == 0 ? "via NN" : std::to_string(v);
     }
-    std::printf("%-4s %-8u %-8u %-10s %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(), c.gflops[1]);
+    std::printf("%-4s %-8u %-8u %-10s %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(),
+                c.gflops[1]);
   }
   return 0;
 }
@@ -238,11 +247,16 @@ int runGemmBench(const GemmBenchOptions& options) {
       g_family[f == rt::KernelFamily::Tiled ? 1 : 0] = flops / t * 1e-9;
     }
     RowMatrix c(s.m, s.n);
-    const double t_cpu = timeMedian([&] {
-      if (s.t == ops::Transpose::NN) c.noalias() = a * b;
-      else if (s.t == ops::Transpose::NT) c.noalias() = a * b.transpose();
-      else c.noalias() = a.transpose() * b;
-    }, options.min_seconds);
+    const double t_cpu = timeMedian(
+        [&] {
+          if (s.t == ops::Transpose::NN)
+            c.noalias() = a * b;
+          else if (s.t == ops::Transpose::NT)
+            c.noalias() = a * b.transpose();
+          else
+            c.noalias() = a.transpose() * b;
+        },
+        options.min_seconds);
     const double g_cpu = flops / t_cpu * 1e-9;
     const std::string dims = std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k);
     const std::string ratio = g_family[0] > 0 && g_family[1] > 0 ? cell(g_family[1] / g_family[0], "%.2f") : "-";

@@ -6,9 +6,9 @@
 namespace lightloc::bench {
 
 struct GemmBenchOptions {
-  double min_seconds = 1.0;  // timing budget per shape and implementation
-  bool quick = false;        // only the 16384x512x512 reference shapes
-  bool sweep = false;        // instead: interleaved rounds over tile configurations (tuning), per family
+  double min_seconds = 1.0;      // timing budget per shape and implementation
+  bool quick = false;            // only the 16384x512x512 reference shapes
+  bool sweep = false;            // instead: interleaved rounds over tile configurations (tuning), per family
   std::string kernels = "both";  // kernel families timed side by side: both, subgroup, tiled
 };
 

@@ -18,9 +18,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <thread>
 #include <fstream>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <unistd.h>
@@ -126,13 +126,15 @@ int runHeadsBench(const HeadsBenchOptions& o) {
                 script.empty() ? "tools/heads_torch.py not found" : "/usr/bin/python3 cannot import torch");
     return 0;
   }
-  const auto out = std::filesystem::temp_directory_path() / ("lightloc_heads_torch_" + std::to_string(::getpid()) + ".json");
-  const std::string command = "env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE GLIBC_TUNABLES=glibc.malloc.hugetlb=1 "
-                              "/usr/bin/python3 '" + script.string() + "' --rows " + std::to_string(o.rows) +
-                              " --classes " + std::to_string(o.classes) + " --steps " + std::to_string(o.steps) +
-                              // torch here defaults to 1 thread: give it every core lavapipe uses
-                              " --threads " + std::to_string(std::max(1u, std::thread::hardware_concurrency())) +
-                              " > '" + out.string() + "'";
+  const auto out =
+      std::filesystem::temp_directory_path() / ("lightloc_heads_torch_" + std::to_string(::getpid()) + ".json");
+  const std::string command =
+      "env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE GLIBC_TUNABLES=glibc.malloc.hugetlb=1 "
+      "/usr/bin/python3 '" +
+      script.string() + "' --rows " + std::to_string(o.rows) + " --classes " + std::to_string(o.classes) + " --steps " +
+      std::to_string(o.steps) +
+      // torch here defaults to 1 thread: give it every core lavapipe uses
+      " --threads " + std::to_string(std::max(1u, std::thread::hardware_concurrency())) + " > '" + out.string() + "'";
   const int rc = std::system(command.c_str());
   nlohmann::json peer;
   std::ifstream in(out);

@@ -10,10 +10,10 @@
 
 #include <Eigen/Core>
 
+#include <unistd.h>
 #include <cstdio>
 #include <filesystem>
 #include <random>
-#include <unistd.h>
 #include <vector>
 
 namespace lightloc::bench {
@@ -31,8 +31,8 @@ int runInferenceBench(const InferenceBenchOptions& options) {
   model.centres.clear();
   for (uint32_t c = 0; c < options.classes; ++c) model.centres.emplace_back(spread(rng), spread(rng), 0.0);
   // The Localizer reads a model file: a private temporary, removed at the end.
-  const std::filesystem::path file = std::filesystem::temp_directory_path() /
-                                     ("lightloc-bench-inference-" + std::to_string(::getpid()) + ".llt");
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("lightloc-bench-inference-" + std::to_string(::getpid()) + ".llt");
   model.save(file);
   struct Remove {
     std::filesystem::path p;

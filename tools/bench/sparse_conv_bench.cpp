@@ -8,10 +8,10 @@
 #include "tools/bench/sparse_conv_bench.h"
 
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_conv.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "runtime/stream.h"
 #include "tools/bench/bench_util.h"
 #include "tools/bench/synthetic_scan.h"
@@ -21,9 +21,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
-#include <fstream>
 #include <random>
 
 namespace lightloc::bench {
@@ -32,7 +32,6 @@ namespace {
 
 using ops::Tensor;
 using namespace ops::sparse;
-
 
 struct Layer {
   const char* name;
@@ -43,12 +42,12 @@ struct Layer {
 
 // LightLoc's encoder (reference 1.2) and the two stride-1 reference convs of lavapipe-perf.md 6.
 const Layer kLayers[] = {
-    {"conv1", 3, 32, 3, 1, 1, true},          {"conv2", 32, 64, 3, 2, 1, true},
-    {"conv3", 64, 128, 3, 2, 2, true},        {"conv4", 128, 256, 3, 2, 4, true},
-    {"res1_conv1", 256, 256, 3, 1, 8, true},  {"res1_conv2", 256, 256, 1, 1, 8, true},
-    {"res1_conv3", 256, 256, 3, 1, 8, true},  {"res2_conv1", 256, 512, 3, 1, 8, true},
-    {"res2_conv2", 512, 512, 1, 1, 8, true},  {"res2_conv3", 512, 512, 3, 1, 8, true},
-    {"res2_skip", 256, 512, 1, 1, 8, false},  {"s1_32to32", 32, 32, 3, 1, 1, false},
+    {"conv1", 3, 32, 3, 1, 1, true},         {"conv2", 32, 64, 3, 2, 1, true},
+    {"conv3", 64, 128, 3, 2, 2, true},       {"conv4", 128, 256, 3, 2, 4, true},
+    {"res1_conv1", 256, 256, 3, 1, 8, true}, {"res1_conv2", 256, 256, 1, 1, 8, true},
+    {"res1_conv3", 256, 256, 3, 1, 8, true}, {"res2_conv1", 256, 512, 3, 1, 8, true},
+    {"res2_conv2", 512, 512, 1, 1, 8, true}, {"res2_conv3", 512, 512, 3, 1, 8, true},
+    {"res2_skip", 256, 512, 1, 1, 8, false}, {"s1_32to32", 32, 32, 3, 1, 1, false},
     {"s1_64to64", 64, 64, 3, 1, 1, false},
 };
 
@@ -94,8 +93,8 @@ void writeExport(const std::string& path, const std::vector<Measured>& measured)
     const Measured& m = measured[i];
     char name[24] = {};
     std::snprintf(name, sizeof(name), "%s", l.name);
-    const uint32_t head[6] = {uint32_t(m.n_in), uint32_t(m.n_out), l.cin, l.cout,
-                              uint32_t(l.kernel * l.kernel * l.kernel), l.relu ? 1u : 0u};
+    const uint32_t head[6] = {
+        uint32_t(m.n_in), uint32_t(m.n_out), l.cin, l.cout, uint32_t(l.kernel * l.kernel * l.kernel), l.relu ? 1u : 0u};
     put(name, sizeof(name));
     put(head, sizeof(head));
     put(&m.fwd_ms, 8);
@@ -116,10 +115,12 @@ int runSparseConvBench(const SparseBenchOptions& options) {
   Tensor pts = Tensor::fromHost(*ctx, "points", n_points, 3, points);
   const std::vector<uint64_t> frames{n_points};
   Voxelization vox = manager.voxelize(stream, pts, frames, options.voxel_size);  // warm-up (pipelines)
-  const double vox_ms = 1e3 * timeMedian([&] {
-    CoordinateManager m(*ctx);
-    Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
-  }, options.min_seconds);
+  const double vox_ms = 1e3 * timeMedian(
+                                  [&] {
+                                    CoordinateManager m(*ctx);
+                                    Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
+                                  },
+                                  options.min_seconds);
   std::printf("device: %s\nframe: %s, %llu points, %llu voxels at %.2f m (voxelization %.2f ms)\n",
               deviceSummary(*ctx).c_str(), options.scan.empty() ? "synthetic street" : options.scan.c_str(),
               (unsigned long long)n_points, (unsigned long long)vox.map->rows(), options.voxel_size, vox_ms);
@@ -136,7 +137,8 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     Voxelization v = m.voxelize(stream, pts, frames, options.voxel_size);
     std::map<int32_t, std::shared_ptr<const CoordinateMap>> by_stride{{1, v.map}};
     for (int32_t s = 2; s <= 8; s *= 2) by_stride[s] = m.strided(stream, by_stride[s / 2], 2);
-    for (const KernelMapKey& k : plan.kernel_maps) m.kernelMap(stream, by_stride.at(k.tensor_stride), k.kernel_size, k.stride);
+    for (const KernelMapKey& k : plan.kernel_maps)
+      m.kernelMap(stream, by_stride.at(k.tensor_stride), k.kernel_size, k.stride);
     m.strided(stream, v.map, 8);
     stream.submitAndWait();
   };

@@ -8,13 +8,13 @@
 namespace lightloc::bench {
 
 struct SparseBenchOptions {
-  std::string scan;                 // KITTI .bin (float32 x, y, z, intensity); "" = synthetic frame
-  float voxel_size = 0.25f;         // metres (LightLoc Oxford)
-  double min_seconds = 0.5;         // timing budget per layer and direction
+  std::string scan;                                    // KITTI .bin (float32 x, y, z, intensity); "" = synthetic frame
+  float voxel_size = 0.25f;                            // metres (LightLoc Oxford)
+  double min_seconds = 0.5;                            // timing budget per layer and direction
   std::string export_path = "sparse_conv_layers.bin";  // kernel maps for the PyTorch peer; "" = none
-  bool backward = true;             // time the backward pass too
-  bool maps_only = false;           // stop after the voxelization and map-building figures
-  std::string kernels = "both";     // convolution kernel families timed side by side: both, subgroup, tiled
+  bool backward = true;                                // time the backward pass too
+  bool maps_only = false;                              // stop after the voxelization and map-building figures
+  std::string kernels = "both";  // convolution kernel families timed side by side: both, subgroup, tiled
 };
 
 // Runs the benchmark and prints the table; returns 1 when a device result fails its spot check.

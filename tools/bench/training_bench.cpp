@@ -39,9 +39,10 @@ int runTrainingBench(const TrainingBenchOptions& options) {
   fc.passes = 1;
   fc.scr_passes = 1;
   const train::TrainingFeatures features = train::encodeTrainingFeatures(*context, model.encoder(), set, mc.voxels, fc);
-  std::printf("SCG buffer fill (voxelize + encoder + pooling + cache): %.2f frames/s (%.0f ms/frame), %llu cached voxels\n",
-              features.encoded_frames / features.seconds, 1000.0 * features.seconds / features.encoded_frames,
-              static_cast<unsigned long long>(features.descriptors->rows()));
+  std::printf(
+      "SCG buffer fill (voxelize + encoder + pooling + cache): %.2f frames/s (%.0f ms/frame), %llu cached voxels\n",
+      features.encoded_frames / features.seconds, 1000.0 * features.seconds / features.encoded_frames,
+      static_cast<unsigned long long>(features.descriptors->rows()));
 
   std::vector<int32_t> labels(set.frames.size());
   for (size_t i = 0; i < labels.size(); ++i) labels[i] = static_cast<int32_t>(i % classes);
@@ -75,9 +76,10 @@ int runTrainingBench(const TrainingBenchOptions& options) {
   }
   s = std::chrono::duration<double>(Clock::now() - t0).count();
   const double flops = model.regressor().trainingFlops(rows);
-  std::printf("SCR step (%u frames x %u voxels): %.0f samples/s = %.1f frames/s at 256 voxels/frame, %.1f GFLOP/s, "
-              "%.2f s/step\n",
-              scr.frames_per_step, scr.voxels_per_frame, rows / s, rows / s / 256.0, flops / s * 1e-9, s / scr_steps);
+  std::printf(
+      "SCR step (%u frames x %u voxels): %.0f samples/s = %.1f frames/s at 256 voxels/frame, %.1f GFLOP/s, "
+      "%.2f s/step\n",
+      scr.frames_per_step, scr.voxels_per_frame, rows / s, rows / s / 256.0, flops / s * 1e-9, s / scr_steps);
   std::printf("released SCR epoch (156,948 frames, 614 steps of 65,536 samples) at this rate: %.1f h\n",
               156948.0 * 256.0 / (rows / s) / 3600.0);
   return std::isfinite(loss) ? 0 : 1;

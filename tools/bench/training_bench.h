@@ -10,10 +10,10 @@ namespace lightloc::bench {
 
 struct TrainingBenchOptions {
   std::string manifest = "out/demo/scene/manifest.json";
-  uint32_t frames = 16;        // training frames encoded
-  uint32_t scr_steps = 3;      // timed SCR steps
+  uint32_t frames = 16;    // training frames encoded
+  uint32_t scr_steps = 3;  // timed SCR steps
   uint32_t frames_per_step = 16;
-  bool half_width = false;     // the demo encoder's widths instead of the released ones
+  bool half_width = false;  // the demo encoder's widths instead of the released ones
 };
 
 // Runs it and prints the figures; returns 1 when a loss is not finite.

@@ -1,8 +1,8 @@
 // Terminal-aware progress line.
 #include "tools/lightloc/progress_bar.h"
 
-#include <cstdio>
 #include <unistd.h>
+#include <cstdio>
 
 namespace lightloc::cli {
 

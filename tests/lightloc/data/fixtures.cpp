@@ -1,8 +1,8 @@
 // Test fixtures written byte by byte in each dataset's format.
 #include "tests/lightloc/data/fixtures.h"
 
-#include "lightloc/data/warnings.h"
 #include "base/error.h"
+#include "lightloc/data/warnings.h"
 
 #include <hdf5.h>
 
@@ -18,7 +18,9 @@ void writeBytes(const std::filesystem::path& file, const void* data, size_t size
   ASSERT_TRUE(out.good()) << file;
 }
 
-void writeText(const std::filesystem::path& file, const std::string& text) { writeBytes(file, text.data(), text.size()); }
+void writeText(const std::filesystem::path& file, const std::string& text) {
+  writeBytes(file, text.data(), text.size());
+}
 
 void writeFloats(const std::filesystem::path& file, const std::vector<float>& values) {
   writeBytes(file, values.data(), values.size() * sizeof(float));
@@ -31,8 +33,8 @@ void writeH5(const std::filesystem::path& file, const std::vector<int64_t>& time
   ASSERT_GE(f, 0);
   const hsize_t n = timestamps.size();
   const hid_t time_space = H5Screate_simple(1, &n, nullptr);
-  const hid_t times = H5Dcreate2(f, "valid_timestamps", H5T_STD_I64LE, time_space, H5P_DEFAULT, H5P_DEFAULT,
-                                 H5P_DEFAULT);
+  const hid_t times =
+      H5Dcreate2(f, "valid_timestamps", H5T_STD_I64LE, time_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   ASSERT_GE(H5Dwrite(times, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, timestamps.data()), 0);
   const hsize_t dims[2] = {pose_rows.size(), 12};
   const hid_t pose_space = H5Screate_simple(2, dims, nullptr);
@@ -70,7 +72,8 @@ void expectInputError(const std::function<void()>& fn, std::initializer_list<std
     ADD_FAILURE() << "expected an InputError";
   } catch (const InputError& e) {
     const std::string message = e.what();
-    for (const auto& part : parts) EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
+    for (const auto& part : parts)
+      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
   }
 }
 

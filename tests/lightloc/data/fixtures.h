@@ -2,8 +2,8 @@
 // (independently of the readers under test), plus an assertion that an InputError names what it should.
 #pragma once
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include <cstdint>
 #include <filesystem>

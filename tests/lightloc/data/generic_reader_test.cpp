@@ -20,7 +20,8 @@ void writeAsciiPcd(const std::filesystem::path& file, float x) {
 
 TEST(GenericReader, PcdFolderWithTumPoses) {
   const auto dir = lightloc::test::makeTempDir();
-  for (int i = 0; i < 3; ++i) writeAsciiPcd(dir / "scans" / ("scan" + std::to_string(i) + ".pcd"), static_cast<float>(i));
+  for (int i = 0; i < 3; ++i)
+    writeAsciiPcd(dir / "scans" / ("scan" + std::to_string(i) + ".pcd"), static_cast<float>(i));
   writeText(dir / "traj.tum", "0.0 0 0 0 0 0 0 1\n0.5 1 0 0 0 0 0 1\n1.0 2 0 0 0 0 0 1\n");
   SequenceSpec spec;
   spec.name = "g";
@@ -47,7 +48,8 @@ TEST(GenericReader, PlyFolderWithKittiPosesAndTimes) {
   for (int i = 0; i < 2; ++i) {
     writeText(dir / (std::to_string(i) + ".ply"),
               "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-              "end_header\n" + std::to_string(i) + " 1 1\n");
+              "end_header\n" +
+                  std::to_string(i) + " 1 1\n");
   }
   writeKittiPoses(dir / "poses.txt", {Eigen::Isometry3d::Identity(), Eigen::Isometry3d(Eigen::Translation3d(0, 3, 0))});
   writeText(dir / "times.txt", "10\n10.25\n");

@@ -1,8 +1,8 @@
 // The HDF5 pose reader's isolation: libhdf5 runs in a child process, so a file it crashes on is an
 // InputError naming the file and this process goes on; poses come back bit-exact. Also the child
 // process runner itself (signals, exit codes, timeouts, replies larger than a pipe's buffer).
-#include "lightloc/data/child_process.h"
 #include "lightloc/data/h5_poses.h"
+#include "lightloc/data/child_process.h"
 
 #include "tests/lightloc/data/fixtures.h"
 #include "tests/support/test_paths.h"
@@ -67,7 +67,12 @@ TEST(ChildProcess, ReplyLargerThanAPipeBufferArrivesWhole) {
 
 TEST(ChildProcess, SignalsExitCodesAndTimeoutsAreFailures) {
   try {
-    runInChildProcess([]() -> std::string { std::raise(SIGSEGV); return ""; }, 60s);
+    runInChildProcess(
+        []() -> std::string {
+          std::raise(SIGSEGV);
+          return "";
+        },
+        60s);
     ADD_FAILURE() << "no failure";
   } catch (const ChildProcessFailure& e) {
     EXPECT_NE(std::string(e.what()).find("signal 11"), std::string::npos) << e.what();
@@ -79,7 +84,12 @@ TEST(ChildProcess, SignalsExitCodesAndTimeoutsAreFailures) {
     EXPECT_NE(std::string(e.what()).find("status 5"), std::string::npos) << e.what();
   }
   try {
-    runInChildProcess([]() -> std::string { std::this_thread::sleep_for(30s); return ""; }, 200ms);
+    runInChildProcess(
+        []() -> std::string {
+          std::this_thread::sleep_for(30s);
+          return "";
+        },
+        200ms);
     ADD_FAILURE() << "no failure";
   } catch (const ChildProcessFailure& e) {
     EXPECT_NE(std::string(e.what()).find("killed"), std::string::npos) << e.what();

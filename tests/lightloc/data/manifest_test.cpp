@@ -86,15 +86,20 @@ TEST(Manifest, EveryMalformedManifestNamesTheFileAndField) {
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [], "test": [{"name": "a", "path": "p"}]})",
        "test[0].format: missing"},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [{"name": "a", "path": "p", "format": "lidar"}],
-          "test": []})", "unknown format \"lidar\""},
+          "test": []})",
+       "unknown format \"lidar\""},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [{"name": "a", "path": "p", "format": "kitti",
-          "frist_frame": 3}], "test": []})", "unknown field \"frist_frame\""},
+          "frist_frame": 3}], "test": []})",
+       "unknown field \"frist_frame\""},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [{"name": "a", "path": "p", "format": "kitti",
-          "first_frame": -3}], "test": []})", "first_frame: must be a non-negative integer"},
+          "first_frame": -3}], "test": []})",
+       "first_frame: must be a non-negative integer"},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [{"name": "a", "path": "p", "format": "kitti",
-          "first_frame": 5, "last_frame": 4}], "test": []})", "first_frame 5 is after last_frame 4"},
+          "first_frame": 5, "last_frame": 4}], "test": []})",
+       "first_frame 5 is after last_frame 4"},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [{"name": "a", "path": "p", "format": "kitti",
-          "options": []}], "test": []})", "options: must be a JSON object"},
+          "options": []}], "test": []})",
+       "options: must be a JSON object"},
       {R"({"name": "n", "sensor": "x", "voxel_size": 0.25, "train": [], "test": [], "extra": 1})", "unknown field"},
       {R"({"name": "n", )", "invalid JSON"},
   };
@@ -128,8 +133,10 @@ TEST(Manifest, AFolderIsRefusedByName) {
 // Issue 18: garbage bytes in a manifest reached messages raw; they are escaped and cut.
 TEST(Manifest, GarbageKeysAreQuotedEscapedAndCut) {
   const auto dir = lightloc::test::makeTempDir();
-  writeText(dir / "g.json", "{\"name\": \"n\", \"sensor\": \"x\", \"voxel_size\": 0.25, \"train\": [], \"test\": [],"
-                            " \"\\u001b[31m" + std::string(100, 'k') + "\": 1}");
+  writeText(dir / "g.json",
+            "{\"name\": \"n\", \"sensor\": \"x\", \"voxel_size\": 0.25, \"train\": [], \"test\": [],"
+            " \"\\u001b[31m" +
+                std::string(100, 'k') + "\": 1}");
   try {
     readManifest(dir / "g.json");
     FAIL() << "accepted";
@@ -146,7 +153,8 @@ TEST(Manifest, ShippedBalmManifestSplitsTheSample) {
   ASSERT_EQ(m.train.size(), 1u);
   ASSERT_EQ(m.test.size(), 1u);
   EXPECT_EQ(m.train[0].path,
-            (std::filesystem::path(LIGHTLOC_SOURCE_DIR).parent_path() / "shared/data/balm-realworld-ouster").lexically_normal());
+            (std::filesystem::path(LIGHTLOC_SOURCE_DIR).parent_path() / "shared/data/balm-realworld-ouster")
+                .lexically_normal());
   EXPECT_EQ(m.train[0].first_frame, 0u);
   EXPECT_EQ(m.train[0].last_frame, 119u);
   EXPECT_EQ(m.test[0].first_frame, 120u);

@@ -58,7 +58,8 @@ TEST(NcltReader, GroundTruthCsvNearestSampleWithNanRowsDropped) {
   EXPECT_LT((cloud.points[0] - Eigen::Vector4f(1, 0, -1, 9)).norm(), 1e-4);
 
   spec.options.erase("unposed_frames");
-  expectInputError([&] { openSequence(spec); }, {"1000.bin", "outside the pose time range", "groundtruth_2012-01-22.csv"});
+  expectInputError([&] { openSequence(spec); },
+                   {"1000.bin", "outside the pose time range", "groundtruth_2012-01-22.csv"});
 }
 
 TEST(NcltReader, H5GroundTruthWithRawScans) {

@@ -21,8 +21,8 @@ std::filesystem::path writeNuscenes() {
   const auto root = lightloc::test::makeTempDir();
   const auto v = root / "v1.0-mini";
   const double h = std::sqrt(0.5);
-  writeJson(v / "scene.json", json::array({{{"token", "sc1"}, {"name", "scene-0061"}},
-                                           {{"token", "sc2"}, {"name", "scene-0103"}}}));
+  writeJson(v / "scene.json",
+            json::array({{{"token", "sc1"}, {"name", "scene-0061"}}, {{"token", "sc2"}, {"name", "scene-0103"}}}));
   writeJson(v / "sample.json", json::array({{{"token", "s1"}, {"scene_token", "sc1"}, {"timestamp", 100}},
                                             {{"token", "s2"}, {"scene_token", "sc1"}, {"timestamp", 200}},
                                             {{"token", "s3"}, {"scene_token", "sc2"}, {"timestamp", 300}}}));
@@ -30,16 +30,18 @@ std::filesystem::path writeNuscenes() {
                                             {{"token", "cf"}, {"channel", "CAM_FRONT"}, {"modality", "camera"}}}));
   // Lidar 1.8 m up, turned 90 deg about z (w, x, y, z quaternion).
   writeJson(v / "calibrated_sensor.json",
-            json::array({{{"token", "c1"}, {"sensor_token", "lt"}, {"translation", {0.9, 0, 1.8}}, {"rotation", {h, 0, 0, h}}},
-                         {{"token", "c2"}, {"sensor_token", "cf"}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
+            json::array(
+                {{{"token", "c1"}, {"sensor_token", "lt"}, {"translation", {0.9, 0, 1.8}}, {"rotation", {h, 0, 0, h}}},
+                 {{"token", "c2"}, {"sensor_token", "cf"}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
   writeJson(v / "ego_pose.json",
-            json::array({{{"token", "e1"}, {"timestamp", 100}, {"translation", {411.3, 1180.8, 0}}, {"rotation", {1, 0, 0, 0}}},
-                         {{"token", "e2"}, {"timestamp", 200}, {"translation", {412.3, 1180.8, 0}}, {"rotation", {0, 0, 0, 1}}},
-                         {{"token", "e3"}, {"timestamp", 150}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
+            json::array(
+                {{{"token", "e1"}, {"timestamp", 100}, {"translation", {411.3, 1180.8, 0}}, {"rotation", {1, 0, 0, 0}}},
+                 {{"token", "e2"}, {"timestamp", 200}, {"translation", {412.3, 1180.8, 0}}, {"rotation", {0, 0, 0, 1}}},
+                 {{"token", "e3"}, {"timestamp", 150}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
   auto row = [](const char* token, const char* sample, const char* ego, const char* calib, long long t, bool key,
                 const std::string& file) {
     return json{{"token", token}, {"sample_token", sample}, {"ego_pose_token", ego}, {"calibrated_sensor_token", calib},
-                {"timestamp", t}, {"is_key_frame", key}, {"filename", file}};
+                {"timestamp", t}, {"is_key_frame", key},    {"filename", file}};
   };
   writeJson(v / "sample_data.json",
             json::array({row("d2", "s2", "e2", "c1", 200, true, "samples/LIDAR_TOP/b.pcd.bin"),
@@ -91,7 +93,8 @@ TEST(NuscenesReader, BadTablesNameTheFile) {
   spec.options.erase("scene");
   expectInputError([&] { openSequence(spec); }, {"options.scene", "missing"});
   spec = nuscenesSpec(root);
-  writeJson(root / "v1.0-mini" / "ego_pose.json", json::array({{{"token", "e1"}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
+  writeJson(root / "v1.0-mini" / "ego_pose.json",
+            json::array({{{"token", "e1"}, {"translation", {0, 0, 0}}, {"rotation", {1, 0, 0, 0}}}}));
   expectInputError([&] { openSequence(spec); }, {"b.pcd.bin", "has no pose", "ego_pose.json"});
   writeJson(root / "v1.0-mini" / "ego_pose.json", json::array({{{"token", "e2"}, {"translation", {0, 0}}}}));
   expectInputError([&] { openSequence(spec); }, {"ego_pose.json: [0].translation", "3 numbers"});

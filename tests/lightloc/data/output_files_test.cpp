@@ -70,7 +70,8 @@ TEST(OutputFiles, NoStaleTemporaryRemainsAfterAKillDuringWrite) {
 
   // The next run's start, as `lightloc train` does it for its three outputs.
   size_t removed = 0;
-  for (const char* file : {"m.llt", "m.llt.ckpt", "m.llt.log.json"}) removed += removeStaleTemporaries(dir / file).size();
+  for (const char* file : {"m.llt", "m.llt.ckpt", "m.llt.log.json"})
+    removed += removeStaleTemporaries(dir / file).size();
   EXPECT_EQ(removed, 4u);
   EXPECT_FALSE(std::filesystem::exists(ckpt_tmp));
   EXPECT_FALSE(std::filesystem::exists(log_tmp));

@@ -24,8 +24,9 @@ const char* kInsHeader =
 // One INS row: position (northing, easting, down) and attitude (roll, pitch, yaw).
 std::string insRow(long long t, double n, double e, double d, double roll, double pitch, double yaw) {
   char line[512];
-  std::snprintf(line, sizeof(line), "%lld,INS_SOLUTION_GOOD,51.76,-1.26,110.0,%.6f,%.6f,%.6f,30U,0,0,0,%.9f,%.9f,%.9f\n",
-                t, n, e, d, roll, pitch, yaw);
+  std::snprintf(line, sizeof(line),
+                "%lld,INS_SOLUTION_GOOD,51.76,-1.26,110.0,%.6f,%.6f,%.6f,30U,0,0,0,%.9f,%.9f,%.9f\n", t, n, e, d, roll,
+                pitch, yaw);
   return line;
 }
 
@@ -56,7 +57,8 @@ TEST(OxfordReader, InsIsInterpolatedAndChainedThroughTheExtrinsics) {
   writeOxfordScan(dir, 1250000);
   SequenceSpec spec = oxfordSpec(dir);
   // Simple extrinsics (stereo frame): INS at x = 1, LiDAR at y = 2 turned 90 deg in yaw.
-  spec.options = {{"poses", "ins"}, {"extrinsics", {{"ins", {1, 0, 0, 0, 0, 0}}, {"velodyne_left", {0, 2, 0, 0, 0, M_PI / 2}}}}};
+  spec.options = {{"poses", "ins"},
+                  {"extrinsics", {{"ins", {1, 0, 0, 0, 0, 0}}, {"velodyne_left", {0, 2, 0, 0, 0, M_PI / 2}}}}};
   const Sequence seq = openSequence(spec);
   ASSERT_EQ(seq.size(), 1u);
   EXPECT_DOUBLE_EQ(seq.frame(0).timestamp, 1.25);
@@ -72,28 +74,30 @@ TEST(OxfordReader, InsIsInterpolatedAndChainedThroughTheExtrinsics) {
 
 TEST(OxfordReader, DefaultExtrinsicsAreTheSdkOnes) {
   const auto dir = lightloc::test::makeTempDir();
-  writeText(dir / "gps" / "ins.csv", std::string(kInsHeader) + insRow(0, 0, 0, 0, 0, 0, 0) + insRow(10, 0, 0, 0, 0, 0, 0));
+  writeText(dir / "gps" / "ins.csv",
+            std::string(kInsHeader) + insRow(0, 0, 0, 0, 0, 0, 0) + insRow(10, 0, 0, 0, 0, 0, 0));
   writeOxfordScan(dir, 5);
   SequenceSpec spec = oxfordSpec(dir);
   spec.options = {{"poses", "ins"}};
   const auto pose = openSequence(spec).frame(0).sensor_to_world;
   // robotcar-dataset-sdk extrinsics/velodyne_left.txt and ins.txt (x y z roll pitch yaw in the stereo frame).
-  const Eigen::Isometry3d stereo_velo = isometry(eulerZyx(-0.0053948, -0.041998, -3.1337), {-0.60072, -0.34077, -0.26837});
+  const Eigen::Isometry3d stereo_velo =
+      isometry(eulerZyx(-0.0053948, -0.041998, -3.1337), {-0.60072, -0.34077, -0.26837});
   const Eigen::Isometry3d stereo_ins = isometry(eulerZyx(-0.0125, 0.0400, 0.0050), {-1.7132, 0.1181, 1.1948});
   EXPECT_TRUE(pose.isApprox(stereo_ins.inverse() * stereo_velo, 1e-12));
 }
 
 TEST(OxfordReader, FramesOutsideTheInsRangeFailOrAreDropped) {
   const auto dir = lightloc::test::makeTempDir();
-  writeText(dir / "gps" / "ins.csv", std::string(kInsHeader) + insRow(100, 0, 0, 0, 0, 0, 0) + insRow(200, 1, 0, 0, 0, 0, 0));
+  writeText(dir / "gps" / "ins.csv",
+            std::string(kInsHeader) + insRow(100, 0, 0, 0, 0, 0, 0) + insRow(200, 1, 0, 0, 0, 0, 0));
   writeOxfordScan(dir, 50);
   writeOxfordScan(dir, 150);
   writeOxfordScan(dir, 250);
   SequenceSpec spec = oxfordSpec(dir);
   spec.options = {{"poses", "ins"}};
-  expectInputError([&] { openSequence(spec); },
-                   {(dir / "velodyne_left" / "50.bin").string(), "no pose", "outside the pose time range [100, 200]",
-                    "ins.csv"});
+  expectInputError([&] { openSequence(spec); }, {(dir / "velodyne_left" / "50.bin").string(), "no pose",
+                                                 "outside the pose time range [100, 200]", "ins.csv"});
   spec.options["unposed_frames"] = "drop";
   test::WarningCapture warnings;
   const Sequence seq = openSequence(spec);
@@ -108,7 +112,8 @@ TEST(OxfordReader, BadInsFilesNameTheFile) {
   writeOxfordScan(dir, 150);
   SequenceSpec spec = oxfordSpec(dir);
   spec.options = {{"poses", "ins"}};
-  writeText(dir / "gps" / "ins.csv", std::string(kInsHeader) + insRow(200, 0, 0, 0, 0, 0, 0) + insRow(100, 1, 0, 0, 0, 0, 0));
+  writeText(dir / "gps" / "ins.csv",
+            std::string(kInsHeader) + insRow(200, 0, 0, 0, 0, 0, 0) + insRow(100, 1, 0, 0, 0, 0, 0));
   expectInputError([&] { openSequence(spec); }, {"ins.csv", "non-monotonic timestamps"});
   writeText(dir / "gps" / "ins.csv", "timestamp,northing,easting,down,roll,pitch\n1,2,3,4,5,6\n");
   expectInputError([&] { openSequence(spec); }, {"ins.csv:1", "no column 'yaw'"});
@@ -160,7 +165,8 @@ TEST(OxfordReader, BadH5FilesNameTheFileAndDataset) {
   writeText(dir / "velodyne_left_False.h5", "not hdf5");
   expectInputError([&] { openSequence(oxfordSpec(dir)); }, {"velodyne_left_False.h5", "not a readable HDF5 file"});
   test::writeH5(dir / "velodyne_left_False.h5", {10, 20}, {std::vector<double>(12, 0.0)}, false);
-  expectInputError([&] { openSequence(oxfordSpec(dir)); }, {"velodyne_left_False.h5", "2 valid_timestamps but 1 poses"});
+  expectInputError([&] { openSequence(oxfordSpec(dir)); },
+                   {"velodyne_left_False.h5", "2 valid_timestamps but 1 poses"});
   test::writeH5(dir / "velodyne_left_False.h5", {10}, {std::vector<double>(12, 0.0)}, false);
   expectInputError([&] { openSequence(oxfordSpec(dir)); }, {"velodyne_left_False.h5", "poses row 0", "not a rotation"});
   const Eigen::Isometry3d id = Eigen::Isometry3d::Identity();

@@ -9,8 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace lightloc::data {
@@ -120,8 +120,9 @@ TEST(ScanFiles, PcdAsciiAndBinary) {
   EXPECT_EQ(ascii.points[1], Eigen::Vector4f(-1.5f, 2.5f, -3.5f, 7));
 
   // Binary with a leading double field, x/y/z as float, intensity as uint8, and a padding field.
-  std::string header = "VERSION 0.7\nFIELDS t x y z intensity pad\nSIZE 8 4 4 4 1 1\nTYPE F F F F U U\n"
-                       "COUNT 1 1 1 1 1 3\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n";
+  std::string header =
+      "VERSION 0.7\nFIELDS t x y z intensity pad\nSIZE 8 4 4 4 1 1\nTYPE F F F F U U\n"
+      "COUNT 1 1 1 1 1 3\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n";
   std::string bytes = header;
   for (int i = 0; i < 2; ++i) {
     const double t = 9.0;

@@ -2,8 +2,8 @@
 // classes, and the poses they predict.
 #include "lightloc/localize/baselines.h"
 
-#include "lightloc/localize/metrics.h"
 #include "base/error.h"
+#include "lightloc/localize/metrics.h"
 
 #include <gtest/gtest.h>
 
@@ -28,8 +28,9 @@ TEST(MeanRotation, IsTheMiddleOfSymmetricYawsAndARotation) {
   EXPECT_NEAR(mean.determinant(), 1.0, 1e-12);
   // Across the +-180 deg seam the mean is 180 deg, not 0 (a naive average of angles gives 0).
   const std::vector<Eigen::Matrix3d> seam = {poseAt(0, 0, 170).linear(), poseAt(0, 0, -170).linear()};
-  EXPECT_NEAR(orientationErrorDeg(Eigen::Quaterniond(meanRotation(seam)), Eigen::Quaterniond(poseAt(0, 0, 180).linear())),
-              0.0, 1e-6);
+  EXPECT_NEAR(
+      orientationErrorDeg(Eigen::Quaterniond(meanRotation(seam)), Eigen::Quaterniond(poseAt(0, 0, 180).linear())), 0.0,
+      1e-6);
   EXPECT_TRUE(meanRotation({}).isIdentity());
 }
 
@@ -59,8 +60,7 @@ TEST(BaselineReference, LabelsByXYDistanceAsTraining) {
   // A frame at x = 12: in 3-D nearest to centre 0 (12 m; centre 1 is 31 m away, 30 m higher), in
   // x-y nearest to centre 1 (8 m). Training labels in x-y, so must the baseline.
   const std::vector<Eigen::Vector3d> centres = {{0, 0, 0}, {20, 0, 30}};
-  const BaselineReference reference =
-      makeBaselineReference(Eigen::Vector3d::Zero(), centres, {poseAt(12, 0, 0)});
+  const BaselineReference reference = makeBaselineReference(Eigen::Vector3d::Zero(), centres, {poseAt(12, 0, 0)});
   EXPECT_EQ(reference.class_frames, (std::vector<std::size_t>{0, 1}));
   EXPECT_EQ(nearestClassXY(centres, {12, 0, 0}), 1u);
   EXPECT_EQ(nearestClassXY(centres, {9, 0, 0}), 0u);

@@ -13,10 +13,10 @@ namespace lightloc::localize::test {
 Eigen::Isometry3d samplePose(const Eigen::Vector3d& translation) {
   const double deg = std::numbers::pi / 180.0;
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() = (Eigen::AngleAxisd(37.0 * deg, Eigen::Vector3d::UnitZ()) *
-                   Eigen::AngleAxisd(-3.0 * deg, Eigen::Vector3d::UnitY()) *
-                   Eigen::AngleAxisd(2.0 * deg, Eigen::Vector3d::UnitX()))
-                      .toRotationMatrix();
+  pose.linear() =
+      (Eigen::AngleAxisd(37.0 * deg, Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(-3.0 * deg, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(2.0 * deg, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   pose.translation() = translation;
   return pose;
 }

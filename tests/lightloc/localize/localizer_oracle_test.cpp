@@ -4,9 +4,9 @@
 // is never reported as a good pose.
 #include "lightloc/localize/localizer.h"
 
+#include "base/error.h"
 #include "lightloc/localize/metrics.h"
 #include "lightloc/model/lightloc_model.h"
-#include "base/error.h"
 #include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
@@ -45,8 +45,9 @@ class LocalizerOracleTest : public GpuTest {
 
   static Eigen::Isometry3d truePose() {
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.linear() = (Eigen::AngleAxisd(0.65, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.03, Eigen::Vector3d::UnitX()))
-                        .toRotationMatrix();
+    pose.linear() =
+        (Eigen::AngleAxisd(0.65, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.03, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
     pose.translation() = kMean + Eigen::Vector3d(12.0, -7.0, 1.5);
     return pose;
   }

@@ -3,13 +3,13 @@
 // frames too small to localize, concurrent data loading, and the sequence runner and its files.
 #include "lightloc/localize/localizer.h"
 
+#include "base/error.h"
 #include "lightloc/data/pose_io.h"
 #include "lightloc/data/sequence.h"
 #include "lightloc/localize/sequence_localization.h"
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
 #include "ops/sparse/coordinate_manager.h"
-#include "base/error.h"
 #include "tests/lightloc/localize/synthetic_scan.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/host_device.h"
@@ -25,9 +25,9 @@
 namespace lightloc::localize {
 namespace {
 
-using ::testing::HasSubstr;
 using test::GpuTest;
 using test::syntheticScan;
+using ::testing::HasSubstr;
 
 class LocalizerTest : public GpuTest {
  protected:
@@ -156,7 +156,8 @@ TEST_F(LocalizerTest, PoseIsTheSolverPoseOnPredictionsPlusMean) {
   const PoseEstimate expected = solvePose(source, target, options.solver);
   ASSERT_TRUE(expected.ok);
   EXPECT_LT((result.sensor_to_world.translation() - expected.pose.translation()).norm(), 1e-5);
-  EXPECT_LT((result.sensor_to_world.linear() - expected.pose.linear()).norm(), 1e-7);  // centroids of UTM-sized targets lose ~1e-10 m
+  EXPECT_LT((result.sensor_to_world.linear() - expected.pose.linear()).norm(),
+            1e-7);  // centroids of UTM-sized targets lose ~1e-10 m
   // The translation really is in the world frame: near the mean, not near the origin.
   EXPECT_GT(result.sensor_to_world.translation().norm(), 1e6);
   EXPECT_EQ(result.inliers, expected.inliers);
@@ -286,7 +287,9 @@ TEST_F(LocalizerTest, SequenceRunnerWritesEveryFrameAndScoresFiles) {
   std::stringstream text;
   text << csv.rdbuf();
   EXPECT_THAT(text.str(), HasSubstr("\n2,10.2,too_few_correspondences,"));
-  EXPECT_THAT(text.str(), HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,"));
+  EXPECT_THAT(
+      text.str(),
+      HasSubstr("predicted_class,confidence,searched_class,true_class,true_class_rank,map_overlap,classes_searched,"));
   EXPECT_THAT(text.str(), HasSubstr(",1,0.5,2,0,3,,,"));  // class 0 is the third most probable
   EXPECT_THAT(text.str(), HasSubstr("hypothesis_switched,map_searched,map_search_switched,truth_fitness,voxelize_ms"));
   EXPECT_THAT(text.str(), HasSubstr(",16,0,1,1,0.625,"));

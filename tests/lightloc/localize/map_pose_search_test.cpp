@@ -3,8 +3,8 @@
 // gives no pose; results repeat exactly; bad options are refused.
 #include "lightloc/localize/map_pose_search.h"
 
-#include "lightloc/model/scene_map.h"
 #include "base/error.h"
+#include "lightloc/model/scene_map.h"
 #include "tests/lightloc/localize/structured_scene.h"
 
 #include <gtest/gtest.h>
@@ -64,8 +64,7 @@ TEST_F(MapPoseSearchTest, DoesNotFindATruthBeyondItsRadius) {
   const MapPoseSearch search(map_.points(), *refiner_, options);
   const std::vector<Eigen::Isometry3d> hypotheses = {turned_};
   const MapSearchResult found = search.search(scan_, hypotheses);
-  const bool right = found.refined.accepted &&
-                     (found.refined.pose.translation() - truth_.translation()).norm() < 1.0;
+  const bool right = found.refined.accepted && (found.refined.pose.translation() - truth_.translation()).norm() < 1.0;
   EXPECT_FALSE(right) << found.refined.pose.translation().transpose();
 }
 

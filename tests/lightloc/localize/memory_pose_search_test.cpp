@@ -62,7 +62,8 @@ Scan scanOf(const Scene& scene, uint32_t c) {
   for (int i = 0; i < 150; ++i) {
     const std::size_t row = c * kPointsPerClass + static_cast<std::size_t>(i) * 2;
     scan.source.col(i) = scan.truth.inverse() * scene.points[row].cast<double>();
-    for (uint64_t k = 0; k < kChannels; ++k) scan.descriptors.push_back(scene.descriptors[row * kChannels + k] + n(rng));
+    for (uint64_t k = 0; k < kChannels; ++k)
+      scan.descriptors.push_back(scene.descriptors[row * kChannels + k] + n(rng));
   }
   return scan;
 }
@@ -78,8 +79,8 @@ TEST_F(MemoryPoseSearchTest, FallbackFindsThePlaceTheClassifierMissedOnHostAndDe
     options.classes = 1;
     options.place = place;
     rt::Stream st = stream();
-    const MemoryPose found = MemoryPoseSearch(context(), scene.memory, options).solve(st, scan.descriptors, scan.source,
-                                                                                      probabilities, SolverConfig{});
+    const MemoryPose found = MemoryPoseSearch(context(), scene.memory, options)
+                                 .solve(st, scan.descriptors, scan.source, probabilities, SolverConfig{});
     ASSERT_TRUE(found.estimate.ok) << found.estimate.failure;
     EXPECT_EQ(found.searched_class, 2u);
     EXPECT_EQ(found.classes_searched, kClasses);
@@ -88,8 +89,8 @@ TEST_F(MemoryPoseSearchTest, FallbackFindsThePlaceTheClassifierMissedOnHostAndDe
 
     // Without the fallback only class 0 is searched: its pose is elsewhere and lays little of the scan on the map.
     options.fallback_overlap = 0.0;
-    const MemoryPose first = MemoryPoseSearch(context(), scene.memory, options).solve(st, scan.descriptors, scan.source,
-                                                                                      probabilities, SolverConfig{});
+    const MemoryPose first = MemoryPoseSearch(context(), scene.memory, options)
+                                 .solve(st, scan.descriptors, scan.source, probabilities, SolverConfig{});
     EXPECT_EQ(first.classes_searched, 1u);
     if (first.estimate.ok) {
       EXPECT_EQ(first.searched_class, 0u);
@@ -112,7 +113,8 @@ TEST_F(MemoryPoseSearchTest, ConfidentFirstRoundStopsAndBadInputIsRefused) {
   EXPECT_EQ(found.searched_class, 1u);
   EXPECT_EQ(found.classes_searched, 2u);  // the true class was in the first round: no fallback
   EXPECT_THROW(search.solve(st, scan.descriptors, scan.source, {0.5f, 0.5f}, SolverConfig{}), Error);
-  for (const auto bad : {MemoryPoseOptions{0, 0.5, 1.0}, MemoryPoseOptions{5, 1.5, 1.0}, MemoryPoseOptions{5, 0.5, -1.0}}) {
+  for (const auto bad :
+       {MemoryPoseOptions{0, 0.5, 1.0}, MemoryPoseOptions{5, 1.5, 1.0}, MemoryPoseOptions{5, 0.5, -1.0}}) {
     EXPECT_THROW(validateMemoryPoseOptions(bad), InputError);
   }
 }

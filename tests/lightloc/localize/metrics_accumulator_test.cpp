@@ -18,8 +18,8 @@ Eigen::Isometry3d at(double x, double y, double z) {
 
 MetricsAccumulator twoSequences() {
   MetricsAccumulator accumulator;
-  accumulator.add("2019-01-15", 0, at(0, 0, 0), at(1, 0, 0));  // 1 m
-  accumulator.add("2019-01-15", 1, at(5, 0, 0), at(5, 3, 0));  // 3 m
+  accumulator.add("2019-01-15", 0, at(0, 0, 0), at(1, 0, 0));    // 1 m
+  accumulator.add("2019-01-15", 1, at(5, 0, 0), at(5, 3, 0));    // 3 m
   accumulator.add("2019-01-11", 0, at(0, 0, 0), at(0, 0, 0.2));  // 0.2 m
   return accumulator;
 }

@@ -29,8 +29,8 @@ TEST(OrientationError, OppositeQuaternionsAreTheSameRotation) {
   EXPECT_EQ(orientationErrorDeg(q, minus_q), 0.0);
   EXPECT_EQ(orientationErrorDeg(q, q), 0.0);  // |<q, q>| may round above 1: clamped, not NaN
   // Unnormalised input is normalised first: 2 * (1, 0, 0, 0) is still the identity.
-  EXPECT_NEAR(orientationErrorDeg(Eigen::Quaterniond(2, 0, 0, 0), Eigen::Quaterniond(Eigen::AngleAxisd(
-                                                                       0.1, Eigen::Vector3d::UnitZ()))),
+  EXPECT_NEAR(orientationErrorDeg(Eigen::Quaterniond(2, 0, 0, 0),
+                                  Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()))),
               0.1 * 180.0 / std::numbers::pi, 1e-9);
 }
 

@@ -20,7 +20,8 @@ Eigen::Matrix3Xf randomCloud(int n, double extent, uint64_t seed) {
   return out;
 }
 
-double bruteOverlap(const Eigen::Matrix3Xf& map, const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& pose, double r) {
+double bruteOverlap(const Eigen::Matrix3Xf& map, const Eigen::Matrix3Xd& points, const Eigen::Isometry3d& pose,
+                    double r) {
   if (points.cols() == 0 || map.cols() == 0) return 0.0;
   int near = 0;
   for (Eigen::Index i = 0; i < points.cols(); ++i) {

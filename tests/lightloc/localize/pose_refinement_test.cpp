@@ -4,8 +4,8 @@
 // refused.
 #include "lightloc/localize/pose_refinement.h"
 
-#include "lightloc/model/scene_map.h"
 #include "base/error.h"
+#include "lightloc/model/scene_map.h"
 #include "tests/lightloc/localize/structured_scene.h"
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // Behaviour both pose solvers share, run through solvePose for each SolverKind.
-#include "lightloc/localize/pose_solver.h"
 #include "base/error.h"
+#include "lightloc/localize/pose_solver.h"
 #include "tests/lightloc/localize/correspondence_fixture.h"
 
 #include <gtest/gtest.h>
@@ -104,8 +104,7 @@ TEST_P(SolverRobustness, RejectsNonFiniteAndMismatchedInput) {
   EXPECT_THROW(solvePose(data.source.leftCols(10), data.target, config()), InputError);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothSolvers, SolverRobustness,
-                         ::testing::Values(SolverKind::kSc2Pcr, SolverKind::kRansac),
+INSTANTIATE_TEST_SUITE_P(BothSolvers, SolverRobustness, ::testing::Values(SolverKind::kSc2Pcr, SolverKind::kRansac),
                          [](const ::testing::TestParamInfo<SolverKind>& info) { return solverName(info.param); });
 
 TEST(PoseSolver, ParsesSolverNames) {
@@ -121,9 +120,7 @@ TEST(PoseSolver, ParsesSolverNames) {
   }
 }
 
-TEST(PoseSolver, DefaultIsSc2Pcr) {
-  EXPECT_EQ(SolverConfig{}.kind, SolverKind::kSc2Pcr);
-}
+TEST(PoseSolver, DefaultIsSc2Pcr) { EXPECT_EQ(SolverConfig{}.kind, SolverKind::kSc2Pcr); }
 
 }  // namespace
 }  // namespace lightloc::localize

@@ -47,7 +47,8 @@ inline Eigen::Isometry3d pose(double x, double y, double z, double yaw_deg, doub
 }
 
 // The scene points within `range` of the sensor, in the sensor frame, every other one, with noise.
-inline std::vector<float> scanOf(const Eigen::Matrix3Xd& scene, const Eigen::Isometry3d& sensor_to_world, double range) {
+inline std::vector<float> scanOf(const Eigen::Matrix3Xd& scene, const Eigen::Isometry3d& sensor_to_world,
+                                 double range) {
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 0.01);
   const Eigen::Isometry3d world_to_sensor = sensor_to_world.inverse();

@@ -47,8 +47,10 @@ std::string xmlStructureProblem(const std::string& document) {
       if (open.empty() || open.back() != name) return "closing </" + name + "> does not match the open element";
       open.pop_back();
     } else if (tag.back() != '/') {
-      if (open.empty() && root.empty()) root = name;
-      else if (open.empty()) return "second root element <" + name + ">";
+      if (open.empty() && root.empty())
+        root = name;
+      else if (open.empty())
+        return "second root element <" + name + ">";
       open.push_back(name);
     } else if (open.empty()) {
       return "self-closing element <" + name + "> outside the root";

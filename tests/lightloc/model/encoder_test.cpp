@@ -3,8 +3,8 @@
 // the sparse reference convolutions, determinism, input checks and a save/load round trip.
 #include "lightloc/model/encoder.h"
 
-#include "ops/sparse/sparse_reference.h"
 #include "base/error.h"
+#include "ops/sparse/sparse_reference.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
@@ -18,7 +18,6 @@
 namespace lightloc::model {
 using ops::sparse::CoordinateManager;
 namespace {
-
 
 using ops::sparse::SparseTensor;
 using test::GpuTest;
@@ -139,17 +138,17 @@ TEST_F(EncoderTest, ParametersAreNamedAndShapedAsTheStateDict) {
   Encoder encoder(context(), smallConfig(3));
   std::vector<std::string> described;
   for (ops::Parameter* p : ops::parameters(encoder)) {
-    described.push_back(p->name + "[" + std::to_string(p->value.rows()) + "," + std::to_string(p->value.cols()) +
-                        "]" + (p->vector ? " vector" : ""));
+    described.push_back(p->name + "[" + std::to_string(p->value.rows()) + "," + std::to_string(p->value.cols()) + "]" +
+                        (p->vector ? " vector" : ""));
   }
   const std::vector<std::string> want = {
-      "conv1.net.0.kernel[81,4]",       "conv1.net.0.bias[1,4]",      "conv2.net.0.kernel[108,5]",
-      "conv2.net.0.bias[1,5]",          "conv3.net.0.kernel[135,6]",  "conv3.net.0.bias[1,6]",
-      "conv4.net.0.kernel[162,7]",      "conv4.net.0.bias[1,7]",      "res1_conv1.net.0.kernel[189,5]",
+      "conv1.net.0.kernel[81,4]",       "conv1.net.0.bias[1,4]",        "conv2.net.0.kernel[108,5]",
+      "conv2.net.0.bias[1,5]",          "conv3.net.0.kernel[135,6]",    "conv3.net.0.bias[1,6]",
+      "conv4.net.0.kernel[162,7]",      "conv4.net.0.bias[1,7]",        "res1_conv1.net.0.kernel[189,5]",
       "res1_conv1.net.0.bias[1,5]",     "res1_conv2.net.0.kernel[5,6]", "res1_conv2.net.0.bias[1,6]",
-      "res1_conv3.net.0.kernel[162,7]", "res1_conv3.net.0.bias[1,7]", "res2_conv1.net.0.kernel[189,8]",
+      "res1_conv3.net.0.kernel[162,7]", "res1_conv3.net.0.bias[1,7]",   "res2_conv1.net.0.kernel[189,8]",
       "res2_conv1.net.0.bias[1,8]",     "res2_conv2.net.0.kernel[8,9]", "res2_conv2.net.0.bias[1,9]",
-      "res2_conv3.net.0.kernel[243,9]", "res2_conv3.net.0.bias[1,9]", "res2_skip.net.0.kernel[7,9]",
+      "res2_conv3.net.0.kernel[243,9]", "res2_conv3.net.0.bias[1,9]",   "res2_skip.net.0.kernel[7,9]",
       "res2_skip.net.0.bias[1,9]"};
   EXPECT_EQ(described, want);
   EXPECT_EQ(encoder.parameterCount(), encoderParameterCount(smallConfig(3)));

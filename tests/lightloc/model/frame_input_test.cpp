@@ -67,7 +67,8 @@ TEST_F(FrameInputTest, GroundTruthMatchesTheCpuPoolingPerFrame) {
     const uint64_t lo = out.frame_offsets[f], hi = out.frame_offsets[f + 1];
     ASSERT_EQ(hi - lo, ref.cells.size() / 3) << "frame " << f;
     std::map<std::tuple<int, int, int>, size_t> ref_row;
-    for (size_t r = 0; r < ref.cells.size() / 3; ++r) ref_row[{ref.cells[3 * r], ref.cells[3 * r + 1], ref.cells[3 * r + 2]}] = r;
+    for (size_t r = 0; r < ref.cells.size() / 3; ++r)
+      ref_row[{ref.cells[3 * r], ref.cells[3 * r + 1], ref.cells[3 * r + 2]}] = r;
     for (uint64_t row = lo; row < hi; ++row) {
       ASSERT_EQ(coords[4 * row], static_cast<int32_t>(f));
       const auto it = ref_row.find({coords[4 * row + 1], coords[4 * row + 2], coords[4 * row + 3]});
@@ -176,7 +177,8 @@ std::map<std::tuple<int, int, int>, std::vector<float>> descriptorsByCell(rt::Co
   std::map<std::tuple<int, int, int>, std::vector<float>> out;
   for (uint64_t r = 0; r < encoded.descriptors.rows(); ++r) {
     out[{coords[4 * r + 1] - 8 * shift_cells.x(), coords[4 * r + 2] - 8 * shift_cells.y(),
-         coords[4 * r + 3] - 8 * shift_cells.z()}] = {features.begin() + long(r * c), features.begin() + long((r + 1) * c)};
+         coords[4 * r + 3] - 8 * shift_cells.z()}] = {features.begin() + long(r * c),
+                                                      features.begin() + long((r + 1) * c)};
   }
   return out;
 }

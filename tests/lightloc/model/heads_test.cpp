@@ -60,15 +60,15 @@ TEST_F(HeadsTest, RegressorFullWidthMatchesReleasedStateDict) {
   const std::vector<std::string> got = describeParameters(head);
   ASSERT_EQ(got.size(), 24u);
   const std::vector<std::string> shapes_of_block{"[537,537]", "[537]", "[1074,537]", "[1074]", "[537,1074]", "[537]"};
-  const std::vector<std::string> layer_names{"res3_conv1", "res3_conv2", "res3_conv3", "0c0", "0c1", "0c2",
-                                             "1c0", "1c1", "1c2"};
+  const std::vector<std::string> layer_names{"res3_conv1", "res3_conv2", "res3_conv3", "0c0", "0c1",
+                                             "0c2",        "1c0",        "1c1",        "1c2"};
   for (size_t l = 0; l < layer_names.size(); ++l) {
     EXPECT_EQ(got[2 * l], layer_names[l] + ".weight" + shapes_of_block[2 * (l % 3)]);
     EXPECT_EQ(got[2 * l + 1], layer_names[l] + ".bias" + shapes_of_block[2 * (l % 3) + 1]);
   }
   EXPECT_EQ(std::vector<std::string>(got.begin() + 18, got.end()),
-            (std::vector<std::string>{"fc1.weight[537,537]", "fc1.bias[537]", "fc2.weight[1074,537]",
-                                      "fc2.bias[1074]", "fc3.weight[3,1074]", "fc3.bias[3]"}));
+            (std::vector<std::string>{"fc1.weight[537,537]", "fc1.bias[537]", "fc2.weight[1074,537]", "fc2.bias[1074]",
+                                      "fc3.weight[3,1074]", "fc3.bias[3]"}));
   EXPECT_EQ(head.macsPerRow(), 5201922u - (3 * (537 + 1074 + 537) + 537 + 1074 + 3));
 }
 
@@ -98,8 +98,8 @@ TEST_F(HeadsTest, RegressorSmallWidthForwardMatchesReference) {
   config.hidden = 26;
   config.seed = 4;
   RegressorHead head(ctx, config);
-  EXPECT_EQ(ops::parameterCount(head), 3 * (13 * 13 + 13 + 13 * 26 + 26 + 26 * 13 + 13) + (13 * 13 + 13) +
-                                           (13 * 26 + 26) + (26 * 3 + 3));
+  EXPECT_EQ(ops::parameterCount(head),
+            3 * (13 * 13 + 13 + 13 * 26 + 26 + 26 * 13 + 13) + (13 * 13 + 13) + (13 * 26 + 26) + (26 * 3 + 3));
   for (uint64_t rows : {0, 1, 37}) {
     SCOPED_TRACE(rows);
     const auto hx = test::randomFloats(rows * 13, 9 + rows);

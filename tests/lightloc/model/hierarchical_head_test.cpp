@@ -61,21 +61,25 @@ std::vector<float> headReference(HierarchicalHead& head, const std::vector<float
     for (uint64_t c = 0; c < kLevel1; ++c) p[r * kLevel1 + c] = x[r * width + c];
     for (uint64_t c = 0; c < kFeatures; ++c) f[r * kFeatures + c] = x[r * width + kLevel1 + c];
   }
-  const auto h = linear(p, kRows, kLevel1, parameterValues(head, "hyper1.weight"), parameterValues(head, "hyper1.bias"), 4, true);
+  const auto h =
+      linear(p, kRows, kLevel1, parameterValues(head, "hyper1.weight"), parameterValues(head, "hyper1.bias"), 4, true);
   const auto gb = linear(h, kRows, 4, parameterValues(head, "hyper2.weight"), parameterValues(head, "hyper2.bias"),
                          2 * kFeatures, false);
   std::vector<double> m(kRows * kFeatures);
   for (uint64_t r = 0; r < kRows; ++r)
     for (uint64_t c = 0; c < kFeatures; ++c)
-      m[r * kFeatures + c] = f[r * kFeatures + c] * (1.0 + gb[r * 2 * kFeatures + c]) + gb[r * 2 * kFeatures + kFeatures + c];
-  auto z = linear(m, kRows, kFeatures, parameterValues(head, "fc1.weight"), parameterValues(head, "fc1.bias"), 6, false);
+      m[r * kFeatures + c] =
+          f[r * kFeatures + c] * (1.0 + gb[r * 2 * kFeatures + c]) + gb[r * 2 * kFeatures + kFeatures + c];
+  auto z =
+      linear(m, kRows, kFeatures, parameterValues(head, "fc1.weight"), parameterValues(head, "fc1.bias"), 6, false);
   for (uint64_t c = 0; c < 6; ++c) {
     double mean = 0.0, var = 0.0;
     for (uint64_t r = 0; r < kRows; ++r) mean += z[r * 6 + c] / kRows;
     for (uint64_t r = 0; r < kRows; ++r) var += (z[r * 6 + c] - mean) * (z[r * 6 + c] - mean) / kRows;
     for (uint64_t r = 0; r < kRows; ++r) z[r * 6 + c] = std::max((z[r * 6 + c] - mean) / std::sqrt(var + 1e-5), 0.0);
   }
-  const auto y = linear(z, kRows, 6, parameterValues(head, "fc2.weight"), parameterValues(head, "fc2.bias"), kLevel2, false);
+  const auto y =
+      linear(z, kRows, 6, parameterValues(head, "fc2.weight"), parameterValues(head, "fc2.bias"), kLevel2, false);
   return std::vector<float>(y.begin(), y.end());
 }
 
@@ -109,7 +113,8 @@ TEST_F(HierarchicalHeadTest, BackwardMatchesFiniteDifferences) {
   s.submitAndWait();
   ASSERT_NE(dx, nullptr);
   size_t worst = 0;
-  const auto numeric_x = test::numericGradient([&](const std::vector<float>& v) { return test::weightedSum(logits(head, v), w); }, x, 3e-3);
+  const auto numeric_x = test::numericGradient(
+      [&](const std::vector<float>& v) { return test::weightedSum(logits(head, v), w); }, x, 3e-3);
   EXPECT_TRUE(test::gradientsMatch(dx->download(), numeric_x, 2e-2, 2e-3, &worst)) << "input " << worst;
   // Every parameter group of the hyper network and the MLP.
   for (ops::Parameter* p : ops::parameters(head)) {

@@ -41,7 +41,8 @@ Stored randomStored(uint64_t rows, uint64_t channels, uint32_t classes, uint32_t
 double distance(const SceneMemory& memory, const std::vector<float>& queries, uint64_t q, uint64_t r) {
   double d = 0.0;
   for (uint64_t k = 0; k < memory.dims(); ++k) {
-    const double x = double(memory.descriptors()(Eigen::Index(k), Eigen::Index(r))) - double(queries[q * memory.dims() + k]);
+    const double x =
+        double(memory.descriptors()(Eigen::Index(k), Eigen::Index(r))) - double(queries[q * memory.dims() + k]);
     d += x * x;
   }
   return d;
@@ -73,7 +74,8 @@ void expectNearestPerClass(const SceneMemory& memory, const MemoryMatches& m, co
       const double got = distance(memory, queries, q, uint64_t(row));
       EXPECT_LE(got - best, 1e-4 * (1.0 + best)) << "class " << c << " query " << q;
       double q2 = 0.0;
-      for (uint64_t k = 0; k < memory.dims(); ++k) q2 += double(queries[q * memory.dims() + k]) * queries[q * memory.dims() + k];
+      for (uint64_t k = 0; k < memory.dims(); ++k)
+        q2 += double(queries[q * memory.dims() + k]) * queries[q * memory.dims() + k];
       EXPECT_NEAR(m.scores[c * m.queries + q], 0.5 * (q2 - got), 1e-4 * (1.0 + q2 + got));
     }
   }
@@ -83,12 +85,12 @@ TEST_F(MemorySearchTest, NearestRowOfEveryClassMatchesBruteForceOnAwkwardShapes)
   struct Case {
     uint64_t rows, queries, channels;
     uint32_t classes, empty_class;
-    uint64_t dims;        // PCA dims of the stored rows (0 = unprojected)
-    uint32_t every = 1;   // search every `every`-th class only
+    uint64_t dims;       // PCA dims of the stored rows (0 = unprojected)
+    uint32_t every = 1;  // search every `every`-th class only
   };
-  for (const Case k : {Case{1, 1, 3, 1, 99, 0}, Case{9, 0, 5, 2, 99, 0}, Case{300, 257, 17, 5, 2, 0},
-                       Case{200, 33, 256, 3, 99, 0}, Case{64, 7, 9, 7, 0, 0, 2}, Case{300, 41, 17, 5, 99, 5, 3},
-                       Case{150, 19, 64, 2, 99, 63}}) {
+  for (const Case k :
+       {Case{1, 1, 3, 1, 99, 0}, Case{9, 0, 5, 2, 99, 0}, Case{300, 257, 17, 5, 2, 0}, Case{200, 33, 256, 3, 99, 0},
+        Case{64, 7, 9, 7, 0, 0, 2}, Case{300, 41, 17, 5, 99, 5, 3}, Case{150, 19, 64, 2, 99, 63}}) {
     SCOPED_TRACE(::testing::Message() << k.rows << " rows, " << k.queries << " queries, " << k.channels
                                       << " channels, dims " << k.dims << ", every " << k.every << " class");
     const Stored s = randomStored(k.rows, k.channels, k.classes, k.empty_class, k.rows + k.channels);
@@ -138,7 +140,7 @@ TEST_F(MemorySearchTest, CoordinatesScoresAndRefusals) {
   EXPECT_EQ(matchedCoordinates(memory, m, 0), (std::vector<float>{3, 3, 3, 1, 1, 1}));
   EXPECT_EQ(matchedCoordinates(memory, m, 1), (std::vector<float>{2, 2, 2, 2, 2, 2}));
   EXPECT_TRUE(std::isnan(matchedCoordinates(memory, m, 2)[0]));
-  EXPECT_NEAR(m.scores[0], 0.5, 1e-6);   // an exact match: (|q|^2 - 0) / 2
+  EXPECT_NEAR(m.scores[0], 0.5, 1e-6);    // an exact match: (|q|^2 - 0) / 2
   EXPECT_NEAR(m.scores[2], -20.0, 1e-5);  // class 1 for query 0: 5 - 25
   EXPECT_THROW(search.match(st, q, 3, all), Error);
   const std::vector<uint32_t> missing = {3};

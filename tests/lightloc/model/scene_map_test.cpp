@@ -15,10 +15,10 @@ namespace {
 TEST(SceneMap, OneCentroidPerCellInKeyOrderWhateverTheInsertionOrder) {
   Eigen::Matrix3Xd points(3, 5);
   points.col(0) = Eigen::Vector3d(0.1, 0.1, 0.1);
-  points.col(1) = Eigen::Vector3d(0.3, 0.3, 0.3);     // same 0.5 m cell as col 0
-  points.col(2) = Eigen::Vector3d(-0.2, 2.2, 0.4);    // a negative cell
+  points.col(1) = Eigen::Vector3d(0.3, 0.3, 0.3);   // same 0.5 m cell as col 0
+  points.col(2) = Eigen::Vector3d(-0.2, 2.2, 0.4);  // a negative cell
   points.col(3) = Eigen::Vector3d(std::nan(""), 0, 0);
-  points.col(4) = Eigen::Vector3d(1e9, 0, 0);         // beyond the grid's range
+  points.col(4) = Eigen::Vector3d(1e9, 0, 0);  // beyond the grid's range
   SceneMapBuilder a(0.5);
   a.add(points);
   EXPECT_EQ(a.cells(), 2u);
@@ -69,7 +69,8 @@ TEST(SceneMap, RoundTripsThroughTheModelFileAndRefusesInconsistentMaps) {
   Eigen::Matrix3Xf nan = p;
   nan(1, 1) = std::nanf("");
   ops::TensorFile nan_file;
-  nan_file.tensors.push_back(ops::makeNamedTensor("map.points", {3, 3}, std::vector<float>(nan.data(), nan.data() + 9)));
+  nan_file.tensors.push_back(
+      ops::makeNamedTensor("map.points", {3, 3}, std::vector<float>(nan.data(), nan.data() + 9)));
   nan_file.metadata["map"] = {{"points", 3}, {"voxel_m", 0.25}};
   try {
     SceneMap::read(nan_file, "model.llt");

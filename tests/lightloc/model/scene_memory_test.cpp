@@ -3,8 +3,8 @@
 // input, and the model-file round trip of a memory-regressor model.
 #include "lightloc/model/scene_memory.h"
 
-#include "lightloc/model/lightloc_model.h"
 #include "base/error.h"
+#include "lightloc/model/lightloc_model.h"
 #include "tests/support/gpu_test.h"
 #include "tests/support/test_paths.h"
 
@@ -57,10 +57,13 @@ std::vector<float> bruteForce(const Rows& stored, uint64_t channels, const std::
 }
 
 TEST(SceneMemory, LookupMatchesBruteForceOnAwkwardShapes) {
-  for (const auto& [rows, queries, channels, classes] :
-       {std::tuple<uint64_t, uint64_t, uint64_t, uint32_t>{1, 1, 3, 1}, {7, 0, 5, 2}, {500, 301, 17, 4}, {64, 513, 9, 7}}) {
+  for (const auto& [rows, queries, channels, classes] : {std::tuple<uint64_t, uint64_t, uint64_t, uint32_t>{1, 1, 3, 1},
+                                                         {7, 0, 5, 2},
+                                                         {500, 301, 17, 4},
+                                                         {64, 513, 9, 7}}) {
     const Rows stored = randomRows(rows, channels, classes, rows + queries);
-    const SceneMemory memory = SceneMemory::build(channels, classes, stored.descriptors, stored.coordinates, stored.classes);
+    const SceneMemory memory =
+        SceneMemory::build(channels, classes, stored.descriptors, stored.coordinates, stored.classes);
     ASSERT_EQ(memory.rows(), rows);
     const Rows query = randomRows(queries, channels, 1, 99);
     for (uint32_t c = 0; c < classes; ++c) {
@@ -93,7 +96,8 @@ TEST(SceneMemory, ProjectionKeepsTheNearestRowOfDescriptorsInASubspace) {
   auto inSubspace = [&](uint64_t count) {
     std::vector<float> out;
     for (uint64_t r = 0; r < count; ++r) {
-      const Eigen::VectorXf v = basis * Eigen::Vector3f(n(rng), n(rng), n(rng)) + Eigen::VectorXf::Constant(channels, 0.7f);
+      const Eigen::VectorXf v =
+          basis * Eigen::Vector3f(n(rng), n(rng), n(rng)) + Eigen::VectorXf::Constant(channels, 0.7f);
       out.insert(out.end(), v.data(), v.data() + channels);
     }
     return out;
@@ -102,7 +106,8 @@ TEST(SceneMemory, ProjectionKeepsTheNearestRowOfDescriptorsInASubspace) {
   stored.descriptors = inSubspace(rows);
   const std::vector<float> q = inSubspace(queries);
   const SceneMemory full = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes);
-  const SceneMemory projected = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 3);
+  const SceneMemory projected =
+      SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 3);
   ASSERT_EQ(projected.dims(), 3u);
   ASSERT_EQ(projected.channels(), channels);
   const Eigen::MatrixXf gram = projected.projection().transpose() * projected.projection();
@@ -112,7 +117,9 @@ TEST(SceneMemory, ProjectionKeepsTheNearestRowOfDescriptorsInASubspace) {
   const SceneMemory again = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 3);
   EXPECT_EQ(again.projection(), projected.projection());
   EXPECT_EQ(SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 16).dims(), 16u);
-  EXPECT_EQ(SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 0).projection().size(), 0);
+  EXPECT_EQ(
+      SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 0).projection().size(),
+      0);
   // A subspace of too few dims loses the nearest row somewhere (the test can fail).
   const SceneMemory flat = SceneMemory::build(channels, 3, stored.descriptors, stored.coordinates, stored.classes, 1);
   EXPECT_NE(flat.lookup(q, queries, 0), full.lookup(q, queries, 0));
@@ -144,7 +151,8 @@ TEST_F(SceneMemoryModelTest, MemoryModelsRoundTripAndRefuseInconsistentMemories)
   EXPECT_EQ(loaded->config().regressor_kind, RegressorKind::kMemory);
   ASSERT_EQ(loaded->memory.rows(), 40u);
   const Rows query = randomRows(11, 9, 1, 6);
-  for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(loaded->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
+  for (uint32_t c = 0; c < 3; ++c)
+    EXPECT_EQ(loaded->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
 
   // A projected memory round-trips with its axes.
   model.memory = SceneMemory::build(9, 3, stored.descriptors, stored.coordinates, stored.classes, 4);
@@ -152,7 +160,8 @@ TEST_F(SceneMemoryModelTest, MemoryModelsRoundTripAndRefuseInconsistentMemories)
   const auto projected = LightLocModel::load(context(), dir / "p.llt");
   EXPECT_EQ(projected->memory.dims(), 4u);
   EXPECT_EQ(projected->memory.projection(), model.memory.projection());
-  for (uint32_t c = 0; c < 3; ++c) EXPECT_EQ(projected->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
+  for (uint32_t c = 0; c < 3; ++c)
+    EXPECT_EQ(projected->memory.lookup(query.descriptors, 11, c), model.memory.lookup(query.descriptors, 11, c));
   ops::TensorFile wide = ops::readTensorFile(dir / "p.llt");
   wide.metadata["memory"]["dims"] = 10;  // more than the encoder's 9 channels
   ops::writeTensorFile(dir / "wide.llt", wide);

@@ -63,8 +63,10 @@ TEST(SimDataset, WrittenDatasetReadsBackThroughTheDataLayer) {
   const nlohmann::json provenance = nlohmann::json::parse(fileBytes(dir / "out" / "simulation.json"));
   ASSERT_EQ(provenance.at("drives").size(), 2u);
   EXPECT_EQ(provenance.at("drives")[1].at("frames"), 4u);
-  EXPECT_DOUBLE_EQ(provenance.at("drives")[1].at("stations_m")[0].get<double>(), simulation.drives()[1].frames[0].station_m);
-  EXPECT_DOUBLE_EQ(provenance.at("drives")[1].at("stations_m")[1].get<double>(), simulation.drives()[1].frames[3].station_m);
+  EXPECT_DOUBLE_EQ(provenance.at("drives")[1].at("stations_m")[0].get<double>(),
+                   simulation.drives()[1].frames[0].station_m);
+  EXPECT_DOUBLE_EQ(provenance.at("drives")[1].at("stations_m")[1].get<double>(),
+                   simulation.drives()[1].frames[3].station_m);
   EXPECT_NEAR(provenance.at("drives")[1].at("stretch_covered").get<double>(), 9.0 / 60.0, 0.02);
   EXPECT_TRUE(provenance.at("warnings").empty());  // cut by --frames on purpose: no warning
 }

@@ -30,8 +30,8 @@ class HierarchicalFusionTest : public GpuTest {
  protected:
   struct Fixture {
     std::filesystem::path model;
-    data::Manifest full;        // both drives, all frames
-    data::Manifest half;        // training drive cut to its first kTrainedFrames
+    data::Manifest full;  // both drives, all frames
+    data::Manifest half;  // training drive cut to its first kTrainedFrames
     nlohmann::json training_log;
   };
 

@@ -18,9 +18,7 @@
 namespace lightloc::slam {
 namespace {
 
-double rotationAngle(const Eigen::Matrix3d& r) {
-  return std::acos(std::clamp(0.5 * (r.trace() - 1.0), -1.0, 1.0));
-}
+double rotationAngle(const Eigen::Matrix3d& r) { return std::acos(std::clamp(0.5 * (r.trace() - 1.0), -1.0, 1.0)); }
 
 TEST(VoxelHashMap, NearestSearchesTheNeighbouringVoxelsAndCapsEachVoxel) {
   VoxelHashMap map(1.0, 2);
@@ -103,10 +101,11 @@ TEST(IcpOdometry, TracksASyntheticDriveWithSmallDrift) {
   const std::vector<double> errors = positionErrors(odometry.poses(), relative_truth);
   const double final_rotation_error =
       rotationAngle(odometry.poses().back().linear().transpose() * relative_truth.back().linear());
-  std::printf("ICP odometry: %d frames, %.0f points/scan, %.1f frames/s, final drift %.3f m over %.1f m (%.3f %%), "
-              "final rotation error %.4f deg\n",
-              frames, static_cast<double>(points) / frames, frames / seconds, errors.back(), distance,
-              100.0 * errors.back() / distance, final_rotation_error * 180.0 / std::numbers::pi);
+  std::printf(
+      "ICP odometry: %d frames, %.0f points/scan, %.1f frames/s, final drift %.3f m over %.1f m (%.3f %%), "
+      "final rotation error %.4f deg\n",
+      frames, static_cast<double>(points) / frames, frames / seconds, errors.back(), distance,
+      100.0 * errors.back() / distance, final_rotation_error * 180.0 / std::numbers::pi);
   // Bound: < 1 % of the distance travelled at every frame, < 0.5 deg heading error at the end.
   for (int i = 0; i < frames; ++i) EXPECT_LT(errors[i], 0.01 * distance) << "frame " << i;
   EXPECT_LT(final_rotation_error, 0.5 * std::numbers::pi / 180.0);
@@ -121,7 +120,8 @@ TEST(IcpOdometry, ASensorAlreadyMovingFourMetresPerFrameIsTracked) {
   const test::SyntheticWorld world = test::makeStreetWorld(-60.0, 160.0, 5);
   auto finalError = [&](const IcpConfig& config) {
     IcpOdometry odometry(config);
-    for (int i = 0; i < frames; ++i) odometry.registerFrame(test::castScan(world, truth[i], test::LidarModel{}, 300 + i));
+    for (int i = 0; i < frames; ++i)
+      odometry.registerFrame(test::castScan(world, truth[i], test::LidarModel{}, 300 + i));
     return (odometry.poses().back().translation() - (truth.front().inverse() * truth.back()).translation()).norm();
   };
   const double distance = (truth.back().translation() - truth.front().translation()).norm();
@@ -155,8 +155,11 @@ TEST(IcpOdometry, RejectsBadConfigAndEmptyScans) {
   EXPECT_THROW(IcpOdometry{bad}, InputError);
   IcpOdometry odometry(IcpConfig{});
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_THAT([&] { odometry.registerFrame({{nan, 0.f, 0.f}, {500.f, 0.f, 0.f}}); },
-              ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("frame 0 has no finite point")));
+  EXPECT_THAT(
+      [&] {
+        odometry.registerFrame({{nan, 0.f, 0.f}, {500.f, 0.f, 0.f}});
+      },
+      ::testing::ThrowsMessage<InputError>(::testing::HasSubstr("frame 0 has no finite point")));
   EXPECT_TRUE(odometry.poses().empty());
 }
 

@@ -104,8 +104,7 @@ TEST(KalmanFusion, RejectsBadInput) {
               ThrowsMessage<InputError>(HasSubstr("3 odometry poses but 2 measurements")));
   std::vector<PositionMeasurement> measurements(3);
   measurements[2] = {Eigen::Vector3d::Zero(), -0.1, true};
-  EXPECT_THAT([&] { fuseTrajectory(odometry, measurements); },
-              ThrowsMessage<InputError>(HasSubstr("measurement 2")));
+  EXPECT_THAT([&] { fuseTrajectory(odometry, measurements); }, ThrowsMessage<InputError>(HasSubstr("measurement 2")));
 }
 
 TEST(KalmanFusion, WithoutMeasurementsTheFusedTrajectoryIsTheOdometry) {
@@ -163,7 +162,7 @@ TEST(KalmanFusion, ClusterCentresRemoveTheDriftOfAKilometreLoop) {
   const double fused_error = meanPositionError(fused, truth);
   std::printf("1 km loop (%.0f m): odometry mean error %.2f m, fused %.2f m\n", pathLength(truth), odometry_error,
               fused_error);
-  EXPECT_GT(odometry_error, 20.0);  // The drift is real ...
+  EXPECT_GT(odometry_error, 20.0);               // The drift is real ...
   EXPECT_LT(fused_error, 0.3 * odometry_error);  // ... and fusion removes most of it.
   EXPECT_LT(fused_error, 5.0);
 }

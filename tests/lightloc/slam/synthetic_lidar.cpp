@@ -103,10 +103,10 @@ std::vector<Eigen::Isometry3d> weavingDrive(int frames, double step) {
     const double yaw = std::atan(2.0 / 15.0 * std::cos(x / 15.0));
     const double roll = 0.01 * std::sin(0.7 * i), pitch = 0.01 * std::cos(0.5 * i);
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                     Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                     Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-                        .toRotationMatrix();
+    pose.linear() =
+        (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
     pose.translation() = Eigen::Vector3d(x, y, 1.8);
     poses.push_back(pose);
   }

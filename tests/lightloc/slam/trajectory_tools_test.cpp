@@ -37,8 +37,8 @@ TEST(TrajectoryTools, YawBiasAccumulatesPerMetre) {
   DriftOptions drift;
   drift.yaw_bias_per_metre = 1e-3;
   const auto odometry = addDrift(straight, drift);
-  EXPECT_NEAR(yawOf(odometry.back()), 0.1, 1e-9);  // 100 m at 1 mrad/m.
-  EXPECT_NEAR(pathLength(odometry), 100.0, 1e-9);  // Heading drift bends the path, it does not lengthen it.
+  EXPECT_NEAR(yawOf(odometry.back()), 0.1, 1e-9);     // 100 m at 1 mrad/m.
+  EXPECT_NEAR(pathLength(odometry), 100.0, 1e-9);     // Heading drift bends the path, it does not lengthen it.
   EXPECT_GT(odometry.back().translation().y(), 4.0);  // Bending left by ~ L^2 * bias / 2 = 5 m.
 }
 

@@ -3,8 +3,8 @@
 // and refuses only when all frames or more than 10 % of them are bad.
 #include "lightloc/train/training_set.h"
 
-#include "lightloc/data/warnings.h"
 #include "base/error.h"
+#include "lightloc/data/warnings.h"
 #include "tests/support/test_paths.h"
 
 #include <gtest/gtest.h>

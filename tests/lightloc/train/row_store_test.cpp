@@ -31,7 +31,8 @@ TEST_F(RowStoreTest, BlocksNeverStraddleChunksAndGathersMatchTheHost) {
   EXPECT_EQ(store.chunks(), 4u);
   // Host copy of every stored row (gaps are zero rows).
   std::vector<float> host(store.rows() * kCols, 0.0f);
-  for (size_t b = 0; b < blocks.size(); ++b) std::copy(blocks[b].begin(), blocks[b].end(), host.begin() + firsts[b] * kCols);
+  for (size_t b = 0; b < blocks.size(); ++b)
+    std::copy(blocks[b].begin(), blocks[b].end(), host.begin() + firsts[b] * kCols);
   EXPECT_EQ(store.download(), host);
   const std::vector<uint64_t> rows = {1, 0, 4, 4, 9, 8, 10, 14, 20, 15, 22, 21};
   const RowGather plan = store.plan(rows);

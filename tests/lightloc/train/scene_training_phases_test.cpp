@@ -78,8 +78,8 @@ TEST(SceneTrainingPhases, TheCoordinateUnitIsTheRmsDistanceOfThePositionsRounded
   ASSERT_TRUE(released.hierarchy.has_value());
   EXPECT_EQ(released.hierarchy->classes, 4u);
   // Positions within a metre still get a 1 m unit (never a unit that blows the targets up).
-  EXPECT_FLOAT_EQ(sceneModelConfig({}, encoder, model::VoxelConfig{}, setAt({{0.1, 0, 0}, {-0.1, 0, 0}})).coordinate_scale,
-                  1.0f);
+  EXPECT_FLOAT_EQ(
+      sceneModelConfig({}, encoder, model::VoxelConfig{}, setAt({{0.1, 0, 0}, {-0.1, 0, 0}})).coordinate_scale, 1.0f);
 }
 
 TEST(SceneTrainingPhases, VoxelSettingsComeFromTheConfigElseTheManifest) {
@@ -133,7 +133,8 @@ TEST_F(SceneTrainingPhasesGpuTest, TheMemoryStoresEveryCachedRowUnderItsFramesCl
   const std::string line = initialiseSceneModel(context(), model, config, set, voxels, labels);
   EXPECT_NE(line.find("scaled to 1"), std::string::npos) << line;  // a fresh encoder was calibrated
   EXPECT_TRUE(model.mean.isApprox(set.mean));
-  for (uint32_t c = 0; c < config.classes; ++c) EXPECT_TRUE(model.centres[c].isApprox(labels.clusters.centres.row(c).transpose()));
+  for (uint32_t c = 0; c < config.classes; ++c)
+    EXPECT_TRUE(model.centres[c].isApprox(labels.clusters.centres.row(c).transpose()));
 
   const TrainingFeatures features = encodeTrainingFeatures(context(), model.encoder(), set, voxels, config.features);
   const std::vector<uint32_t> row_class = cachedRowClasses(features, labels, true);

@@ -51,8 +51,8 @@ TEST_F(ModuleTest, ParameterNamesAndCount) {
   auto net = makeMixedNet(context(), 7, 1);
   std::vector<std::string> names;
   for (Parameter* p : parameters(*net)) names.push_back(p->name);
-  EXPECT_EQ(names, (std::vector<std::string>{"conv1.weight", "conv1.bias", "norm1.weight", "norm1.bias",
-                                             "conv2.weight", "conv2.bias"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"conv1.weight", "conv1.bias", "norm1.weight", "norm1.bias", "conv2.weight",
+                                             "conv2.bias"}));
   EXPECT_EQ(parameterCount(*net), 5u * 7 + 7 + 7 + 7 + 7 * 3 + 3);
   std::vector<ModuleBuffer> buffers;
   net->collectBuffers(buffers);
@@ -63,7 +63,8 @@ TEST_F(ModuleTest, ParameterNamesAndCount) {
 
 TEST_F(ModuleTest, LinearInitFollowsPyTorchBoundsAndSeed) {
   std::mt19937_64 a(42), b(42), c(43);
-  LinearLayer la(context(), "l", 16, 9, false, a), lb(context(), "l", 16, 9, false, b), lc(context(), "l", 16, 9, false, c);
+  LinearLayer la(context(), "l", 16, 9, false, a), lb(context(), "l", 16, 9, false, b),
+      lc(context(), "l", 16, 9, false, c);
   const auto wa = la.weight().value.download(), wb = lb.weight().value.download(), wc = lc.weight().value.download();
   EXPECT_EQ(wa, wb);
   EXPECT_NE(wa, wc);

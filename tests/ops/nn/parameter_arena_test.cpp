@@ -215,9 +215,7 @@ TEST_F(ParameterArenaTest, RepackingKeepsValuesAndSharedParametersAreRefused) {
   // A module packed before may be packed again (e.g. a second trainer on the same head).
   auto net = makeNet(ctx, 5);
   const auto initial = values(*net);
-  {
-    ParameterArena first(ctx, parameters(*net), "first");
-  }
+  { ParameterArena first(ctx, parameters(*net), "first"); }
   ParameterArena second(ctx, parameters(*net), "second");
   EXPECT_EQ(values(*net), initial);
   EXPECT_EQ(parameters(*net)[0]->value.name(), "second.values");

@@ -33,8 +33,8 @@ class CoordinateMapTest : public GpuTest {
     return m.voxelize(s, t, frames, voxel);
   }
 
-  void expectMatchesReference(CoordinateManager& m, const std::vector<float>& pts,
-                              const std::vector<uint64_t>& frames, float voxel) {
+  void expectMatchesReference(CoordinateManager& m, const std::vector<float>& pts, const std::vector<uint64_t>& frames,
+                              float voxel) {
     Voxelization v = voxelize(m, pts, frames, voxel);
     ReferenceVoxels ref = voxelizeReference(pts, 3, frames, voxel);
     ASSERT_EQ(v.map->rows(), ref.point_rows.size());
@@ -47,8 +47,8 @@ class CoordinateMapTest : public GpuTest {
 TEST_F(CoordinateMapTest, VoxelizeKeepsFirstPointInOrderOfFirstOccurrence) {
   CoordinateManager m(context());
   // Frame 0: voxels (0,0,0), (-1,0,0), (0,0,0) again, (-1,-1,-1); frame 1 repeats (0,0,0).
-  const std::vector<float> pts = {0.10f, 0.20f, 0.0f,  -0.01f, 0.0f, 0.24f, 0.24f, 0.0f, 0.1f,
-                                  -0.2f, -0.3f, -0.25f, 0.0f,  0.0f, 0.0f,  0.30f, 0.0f, 0.0f};
+  const std::vector<float> pts = {0.10f, 0.20f, 0.0f,   -0.01f, 0.0f, 0.24f, 0.24f, 0.0f, 0.1f,
+                                  -0.2f, -0.3f, -0.25f, 0.0f,   0.0f, 0.0f,  0.30f, 0.0f, 0.0f};
   Voxelization v = voxelize(m, pts, {4, 2}, 0.25f);
   const std::vector<int32_t> want = {0, 0, 0, 0, 0, -1, 0, 0, 0, -1, -2, -1, 1, 0, 0, 0, 1, 1, 0, 0};
   EXPECT_EQ(v.map->hostCoordinates(), want);
@@ -89,8 +89,8 @@ TEST_F(CoordinateMapTest, VoxelizeRejectsUnpackableAndNonFinitePoints) {
   EXPECT_THROW(voxelize(m, pts, {3}, 0.25f), InputError);
   pts[2 * 3 + 0] = -8191.9f;  // -32767.6 -> floor -32768: still packable
   EXPECT_NO_THROW(voxelize(m, pts, {3}, 0.25f));
-  EXPECT_THROW(voxelize(m, pts, {2}, 0.25f), InputError);      // sizes do not add up
-  EXPECT_THROW(voxelize(m, pts, {3}, 0.0f), InputError);       // voxel size
+  EXPECT_THROW(voxelize(m, pts, {2}, 0.25f), InputError);  // sizes do not add up
+  EXPECT_THROW(voxelize(m, pts, {3}, 0.0f), InputError);   // voxel size
 }
 
 TEST_F(CoordinateMapTest, HashTableExactUnderHeavyCollisions) {

@@ -4,8 +4,8 @@
 #include "ops/sparse/coordinate_manager.h"
 #include "ops/sparse/sparse_reference.h"
 
-#include "runtime/context.h"
 #include "base/error.h"
+#include "runtime/context.h"
 #include "tests/support/gpu_test.h"
 
 #include <gmock/gmock.h>
@@ -30,9 +30,7 @@ MapPlan encoderPlan() {
 
 class MapPreparationTest : public GpuTest {
  protected:
-  Tensor points(const std::vector<float>& xyz) {
-    return Tensor::fromHost(context(), "points", xyz.size() / 3, 3, xyz);
-  }
+  Tensor points(const std::vector<float>& xyz) { return Tensor::fromHost(context(), "points", xyz.size() / 3, 3, xyz); }
 
   // Builds the plan's maps on demand in `m` (the path prepare() replaces) and returns them by stride.
   std::map<int32_t, std::shared_ptr<const CoordinateMap>> onDemand(CoordinateManager& m, rt::Stream& s,
@@ -92,8 +90,8 @@ TEST_F(MapPreparationTest, PreparedMapsEqualOnDemandMapsInTwoSubmits) {
   EXPECT_EQ(context().submits() - before, 2u) << "the cached maps cost no submit";
   s.submitAndWait();  // device-side mask orders (on devices whose memory the host cannot map)
 
-  const ReferenceVoxels ref = voxelizeReference(lightloc::test::randomFloats(2401 * 3, 41, -3.0f, 3.0f), 3, frames,
-                                                0.25f);
+  const ReferenceVoxels ref =
+      voxelizeReference(lightloc::test::randomFloats(2401 * 3, 41, -3.0f, 3.0f), 3, frames, 0.25f);
   EXPECT_EQ(v.map->hostCoordinates(), ref.coordinates);
   EXPECT_EQ(v.point_rows.downloadInts(), ref.point_rows);
   for (const auto& [stride, map] : want) {
@@ -154,8 +152,8 @@ TEST_F(MapPreparationTest, EmptyAndOnePointInputs) {
     CoordinateManager m(context());
     rt::Stream s(context());
     const std::vector<float> xyz(3 * n, 0.4f);
-    Voxelization v = m.prepare(s, Tensor::fromHost(context(), "points", n, 3, xyz), std::vector<uint64_t>{n, 0},
-                               0.25f, encoderPlan());
+    Voxelization v = m.prepare(s, Tensor::fromHost(context(), "points", n, 3, xyz), std::vector<uint64_t>{n, 0}, 0.25f,
+                               encoderPlan());
     s.submitAndWait();
     EXPECT_EQ(v.map->rows(), n);
     EXPECT_EQ(v.map->batches(), n);

@@ -53,8 +53,8 @@ class SparseConvTest : public GpuTest {
 };
 
 TEST_F(SparseConvTest, ForwardAndGradientsMatchDenseConvolution) {
-  const ConvCase cases[] = {{1, 3, 1, 3, 5},  {1, 3, 2, 7, 12}, {2, 3, 2, 4, 8},
-                            {2, 3, 1, 9, 6},  {1, 1, 1, 6, 10}, {4, 1, 2, 5, 3}};
+  const ConvCase cases[] = {{1, 3, 1, 3, 5}, {1, 3, 2, 7, 12}, {2, 3, 2, 4, 8},
+                            {2, 3, 1, 9, 6}, {1, 1, 1, 6, 10}, {4, 1, 2, 5, 3}};
   for (const ConvCase& c : cases) {
     SCOPED_TRACE(describeCase(c));
     CoordinateManager m(context());
@@ -68,16 +68,16 @@ TEST_F(SparseConvTest, ForwardAndGradientsMatchDenseConvolution) {
     s.submitAndWait();
 
     const auto& out_coords = out.map->hostCoordinates();
-    const auto expect_set = c.stride == 2 ? test::sortedRows(stridedReference(coords, 2 * c.tensor_stride))
-                                          : test::sortedRows(coords);
+    const auto expect_set =
+        c.stride == 2 ? test::sortedRows(stridedReference(coords, 2 * c.tensor_stride)) : test::sortedRows(coords);
     EXPECT_EQ(test::sortedRows(out_coords), expect_set) << "output coordinate set";
     EXPECT_EQ(out.tensorStride(), c.tensor_stride * c.stride);
-    const auto want = test::denseConvReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, l.b,
-                                               c.kernel_size);
+    const auto want =
+        test::denseConvReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, l.b, c.kernel_size);
     lightloc::test::expectClose(out.features.download(), want, 1e-4, 1e-4, "forward");
     std::vector<float> gx, gw;
-    test::denseConvBackwardReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, dy,
-                                     c.kernel_size, gx, gw);
+    test::denseConvBackwardReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, dy, c.kernel_size,
+                                     gx, gw);
     lightloc::test::expectClose(g.input.download(), gx, 1e-4, 1e-4, "input gradient");
     lightloc::test::expectClose(g.weights.download(), gw, 1e-4, 1e-4, "weight gradient");
     std::vector<float> gb(c.cout, 0.0f);
@@ -108,12 +108,12 @@ TEST_F(SparseConvTest, GradientsMatchFiniteDifferences) {
     return lightloc::test::weightedSum(y.features.download(), loss_w);
   };
   const std::vector<size_t> only = {0, 1, 5, 17, 40, 63};
-  const auto nx = lightloc::test::numericGradient([&](const std::vector<float>& x) { return loss(x, l.w); }, l.x,
-                                                  1e-2, only);
+  const auto nx =
+      lightloc::test::numericGradient([&](const std::vector<float>& x) { return loss(x, l.w); }, l.x, 1e-2, only);
   EXPECT_TRUE(lightloc::test::gradientsMatch(g.input.download(), nx, 1e-2, 1e-3, nullptr, only));
   const std::vector<size_t> only_w = {0, 3, 13 * 12 + 5, 26 * 12 + 11, 100};
-  const auto nw = lightloc::test::numericGradient([&](const std::vector<float>& w) { return loss(l.x, w); }, l.w,
-                                                  1e-2, only_w);
+  const auto nw =
+      lightloc::test::numericGradient([&](const std::vector<float>& w) { return loss(l.x, w); }, l.w, 1e-2, only_w);
   EXPECT_TRUE(lightloc::test::gradientsMatch(g.weights.download(), nw, 1e-2, 1e-3, nullptr, only_w));
 }
 

@@ -24,8 +24,8 @@ int32_t floorTo(int32_t a, int32_t d) { return (a >= 0 ? a / d : -((-a + d - 1) 
 class SparsePoolingTest : public GpuTest {
  protected:
   // Voxelized random frames with C random features per voxel.
-  SparseTensor makeInput(CoordinateManager& m, const std::vector<uint64_t>& frames, uint64_t channels,
-                         uint64_t seed, std::vector<float>& features) {
+  SparseTensor makeInput(CoordinateManager& m, const std::vector<uint64_t>& frames, uint64_t channels, uint64_t seed,
+                         std::vector<float>& features) {
     uint64_t n = 0;
     for (uint64_t f : frames) n += f;
     auto pts = randomFloats(n * 3, seed, -6.0f, 6.0f);

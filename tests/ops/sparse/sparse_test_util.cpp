@@ -35,8 +35,8 @@ struct DenseGrid {
   size_t size() const { return coordsEmpty() ? 0 : extent(0) * extent(1) * extent(2) * extent(3); }
   bool coordsEmpty() const { return hi[1] < lo[1]; }
   size_t index(const Cell& c) const {
-    return ((size_t(c[0] - lo[0]) * extent(1) + size_t(c[1] - lo[1])) * extent(2) + size_t(c[2] - lo[2])) *
-               extent(3) + size_t(c[3] - lo[3]);
+    return ((size_t(c[0] - lo[0]) * extent(1) + size_t(c[1] - lo[1])) * extent(2) + size_t(c[2] - lo[2])) * extent(3) +
+           size_t(c[3] - lo[3]);
   }
   int32_t at(const Cell& c) const {
     for (int a = 0; a < 4; ++a) {
@@ -102,10 +102,10 @@ std::vector<int32_t> sortedRows(const std::vector<int32_t>& coordinates) {
   return out;
 }
 
-std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in,
-                                      int32_t s_in, uint64_t cin, const std::vector<int32_t>& out_coords,
-                                      const std::vector<float>& weights, uint64_t cout,
-                                      const std::vector<float>& bias, int32_t kernel_size) {
+std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in, int32_t s_in,
+                                      uint64_t cin, const std::vector<int32_t>& out_coords,
+                                      const std::vector<float>& weights, uint64_t cout, const std::vector<float>& bias,
+                                      int32_t kernel_size) {
   const size_t rows = out_coords.size() / 4;
   std::vector<double> acc(rows * cout, 0.0);
   for (size_t o = 0; o < rows; ++o) {
@@ -122,9 +122,8 @@ std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, con
 }
 
 void denseConvBackwardReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in, int32_t s_in,
-                                uint64_t cin, const std::vector<int32_t>& out_coords,
-                                const std::vector<float>& weights, uint64_t cout,
-                                const std::vector<float>& grad_out, int32_t kernel_size,
+                                uint64_t cin, const std::vector<int32_t>& out_coords, const std::vector<float>& weights,
+                                uint64_t cout, const std::vector<float>& grad_out, int32_t kernel_size,
                                 std::vector<float>& grad_in, std::vector<float>& grad_weights) {
   const size_t volume = size_t(kernel_size) * kernel_size * kernel_size;
   std::vector<double> gi(in.size(), 0.0), gw(volume * cin * cout, 0.0);

@@ -18,16 +18,15 @@ std::vector<int32_t> sortedRows(const std::vector<int32_t>& coordinates);
 
 // Dense reference: for each output coordinate o, bias + sum over (dx, dy, dz) in {-1, 0, 1}^3
 // (or {0} for kernel size 1) of in[o + d * s_in] W[(dx+1) + 3 (dy+1) + 9 (dz+1)].
-std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in,
-                                      int32_t s_in, uint64_t cin, const std::vector<int32_t>& out_coords,
-                                      const std::vector<float>& weights, uint64_t cout,
-                                      const std::vector<float>& bias, int32_t kernel_size);
+std::vector<float> denseConvReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in, int32_t s_in,
+                                      uint64_t cin, const std::vector<int32_t>& out_coords,
+                                      const std::vector<float>& weights, uint64_t cout, const std::vector<float>& bias,
+                                      int32_t kernel_size);
 
 // The adjoint of denseConvReference: dX and dW for dY.
 void denseConvBackwardReference(const std::vector<int32_t>& in_coords, const std::vector<float>& in, int32_t s_in,
-                                uint64_t cin, const std::vector<int32_t>& out_coords,
-                                const std::vector<float>& weights, uint64_t cout,
-                                const std::vector<float>& grad_out, int32_t kernel_size,
+                                uint64_t cin, const std::vector<int32_t>& out_coords, const std::vector<float>& weights,
+                                uint64_t cout, const std::vector<float>& grad_out, int32_t kernel_size,
                                 std::vector<float>& grad_in, std::vector<float>& grad_weights);
 
 }  // namespace lightloc::ops::sparse::test

@@ -3,8 +3,8 @@
 // and refuse views outside the memory, empty or misaligned ones with an error naming the tensor.
 #include "ops/tensor/tensor.h"
 
-#include "ops/elementwise.h"
 #include "base/error.h"
+#include "ops/elementwise.h"
 #include "tests/support/gpu_test.h"
 
 #include <gmock/gmock.h>

@@ -54,9 +54,9 @@ std::function<int()> setupDataset(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   return [options] {
     const data::Manifest manifest = data::readManifest(options->manifest);
-    std::printf("manifest %s: %s, sensor %s, voxel %.3f m, %zu train + %zu test sequences\n",
-                manifest.file.c_str(), manifest.name.c_str(), manifest.sensor.c_str(), manifest.voxel_size,
-                manifest.train.size(), manifest.test.size());
+    std::printf("manifest %s: %s, sensor %s, voxel %.3f m, %zu train + %zu test sequences\n", manifest.file.c_str(),
+                manifest.name.c_str(), manifest.sensor.c_str(), manifest.voxel_size, manifest.train.size(),
+                manifest.test.size());
     for (const auto& spec : manifest.train) printSequence("train", spec, options->sample_frames);
     for (const auto& spec : manifest.test) printSequence("test ", spec, options->sample_frames);
     return 0;

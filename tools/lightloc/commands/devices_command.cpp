@@ -33,8 +33,10 @@ std::function<int()> setupDevices(CLI::App& app) {
                   l.max_workgroup_invocations, l.max_push_constants, l.timestamp_period_ns > 0 ? "yes" : "no");
       const auto& f = d.features;
       std::printf("      int64 %s, int64 atomics %s, fp16 %s, 16-bit storage %s\n", f.shader_int64 ? "yes" : "no",
-                  f.buffer_int64_atomics ? "yes" : "no", f.shader_float16 ? "yes" : "no", f.storage_16bit ? "yes" : "no");
-      std::printf("      subgroup operations (compute): %s\n", rt::subgroupOperationNames(f.subgroup_operations).c_str());
+                  f.buffer_int64_atomics ? "yes" : "no", f.shader_float16 ? "yes" : "no",
+                  f.storage_16bit ? "yes" : "no");
+      std::printf("      subgroup operations (compute): %s\n",
+                  rt::subgroupOperationNames(f.subgroup_operations).c_str());
       std::printf("      subgroup size control %s, full subgroups %s, sizes %u..%u\n",
                   f.subgroup_size_control && rt::hasSubgroupSizeControlApi(d) ? "yes" : "no",
                   f.compute_full_subgroups ? "yes" : "no", f.min_subgroup_size, f.max_subgroup_size);
@@ -42,8 +44,10 @@ std::function<int()> setupDevices(CLI::App& app) {
         std::printf("      lavapipe vector width %s\n", rt::describeLavapipeWidth().c_str());
       }
       const auto missing = rt::missingRequirements(d);
-      if (missing.empty()) std::printf("      can run LightLoc-VK: yes\n");
-      else std::printf("      can run LightLoc-VK: no, it lacks %s\n", rt::joinReasons(missing).c_str());
+      if (missing.empty())
+        std::printf("      can run LightLoc-VK: yes\n");
+      else
+        std::printf("      can run LightLoc-VK: no, it lacks %s\n", rt::joinReasons(missing).c_str());
     }
     std::printf("(* = the device LightLoc-VK uses; set LIGHTLOC_DEVICE=<index|name substring> to choose)\n");
     return 0;

@@ -2,6 +2,7 @@
 // trajectory) and scores the poses against the manifest's ground truth: error table, JSON
 // metrics, per-frame CSV, trajectories and SVG plots (see docs/localization.md).
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/data/sequence.h"
@@ -12,10 +13,9 @@
 #include "lightloc/localize/sequence_localization.h"
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
-#include "base/error.h"
 #include "tools/lightloc/command.h"
-#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
+#include "tools/lightloc/sequence_options.h"
 
 #include <chrono>
 #include <cstdio>
@@ -94,8 +94,9 @@ int runEval(const EvalArgs& args) {
     throw InputError("eval: --oracle needs --model (for its voxel size, flip, mean and coordinate scale)");
   }
   if (!args.trajectory.empty() && specs.size() != 1) {
-    throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.seq.split + " split of " +
-                     args.seq.manifest + " has " + std::to_string(specs.size()) + "; name one with --sequence");
+    throw InputError("--trajectory: " + args.trajectory + " scores one sequence but the " + args.seq.split +
+                     " split of " + args.seq.manifest + " has " + std::to_string(specs.size()) +
+                     "; name one with --sequence");
   }
   const localize::FrameRange range =
       args.seq.frames ? localize::parseFrameRange(*args.seq.frames, "--frames") : localize::FrameRange{};
@@ -157,8 +158,10 @@ int runEval(const EvalArgs& args) {
 
   std::printf("%s", report.table().c_str());
   std::printf("metrics: %s\n", metrics.string().c_str());
-  std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (prediction), .gt.kitti.txt/.gt.tum.txt (ground "
-              "truth of the same frames), .frames.csv\n", args.out.c_str());
+  std::printf(
+      "per sequence in %s: <name>.kitti.txt/.tum.txt (prediction), .gt.kitti.txt/.gt.tum.txt (ground "
+      "truth of the same frames), .frames.csv\n",
+      args.out.c_str());
   for (const std::filesystem::path& plot : plots) std::printf("plot: %s\n", plot.string().c_str());
   return 0;
 }
@@ -170,7 +173,8 @@ std::function<int()> setupEval(CLI::App& app) {
   CLI::Option* model =
       app.add_option("--model", args->model, "Model file: localize, then score")->check(CLI::ExistingFile);
   app.add_option("--trajectory", args->trajectory, "Score this KITTI or TUM trajectory instead of running a model")
-      ->check(CLI::ExistingFile)->excludes(model);
+      ->check(CLI::ExistingFile)
+      ->excludes(model);
   app.add_option("--out", args->out, "Output folder")->required();
   CLI::Option* oracle = app.add_flag("--oracle", args->oracle,
                                      "Replace the regressor's scene coordinates by the ground truth (pooled world "
@@ -178,16 +182,19 @@ std::function<int()> setupEval(CLI::App& app) {
                                      "only for its preprocessing settings");
   app.add_option("--oracle-noise", args->oracle_options.noise_sigma_m,
                  "With --oracle: Gaussian noise per axis on every coordinate, metres")
-      ->needs(oracle)->check(CLI::NonNegativeNumber);
+      ->needs(oracle)
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--oracle-outliers", args->oracle_options.outlier_fraction,
                  "With --oracle: this share of the voxels gets the true coordinate of another voxel of the frame")
-      ->needs(oracle)->check(CLI::Range(0.0, 1.0));
+      ->needs(oracle)
+      ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--oracle-constant", args->oracle_options.constant,
                "With --oracle: every voxel gets the frame's mean true coordinate (the per-frame-constant predictor)")
       ->needs(oracle);
-  app.footer("Beside the model every table row has two baselines on the same frames: class_centre (the predicted "
-             "cluster's centre and its training frames' mean orientation) and training_mean. Frames without a pose "
-             "are failures: counted against every share. `--split train` scores the training frames (the fit check).");
+  app.footer(
+      "Beside the model every table row has two baselines on the same frames: class_centre (the predicted "
+      "cluster's centre and its training frames' mean orientation) and training_mean. Frames without a pose "
+      "are failures: counted against every share. `--split train` scores the training frames (the fit check).");
   return [args] {
     args->oracle_options.seed = args->seq.seed;
     return runEval(*args);

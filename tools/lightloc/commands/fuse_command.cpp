@@ -3,6 +3,7 @@
 // the model's predicted (fine) cluster centre and its confidence per frame; writes the fused
 // trajectory, metrics, a per-frame CSV and plots, and prints odometry-only next to fused error.
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/output_files.h"
 #include "lightloc/data/sequence.h"
@@ -15,10 +16,9 @@
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/slam/kalman_fusion.h"
 #include "lightloc/slam/trajectory_tools.h"
-#include "base/error.h"
 #include "tools/lightloc/command.h"
-#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
+#include "tools/lightloc/sequence_options.h"
 
 #include <chrono>
 #include <cmath>
@@ -38,7 +38,7 @@ struct FuseArgs {
   std::string model, odometry, out, drift;
   double gate = 0.0;
   double process_per_metre = 0.05;
-  bool position_only = false;          // --measurements pose: do not fuse the localized orientation
+  bool position_only = false;           // --measurements pose: do not fuse the localized orientation
   std::string measurements = "centre";  // what the filter fuses: cluster centres (the paper) or poses
 };
 
@@ -77,7 +77,8 @@ void writeConfidencePlot(const std::filesystem::path& path, const std::string& n
   plot.y_label = "position error of the predicted centre [m]";
   localize::PlotSeries points;
   points.style = localize::SeriesStyle::kScatter;
-  for (size_t i = 0; i < measurements.size(); ++i) points.points.emplace_back(measurements[i].confidence, centre_error[i]);
+  for (size_t i = 0; i < measurements.size(); ++i)
+    points.points.emplace_back(measurements[i].confidence, centre_error[i]);
   plot.series.push_back(points);
   plot.x_range = Eigen::Vector2d(0.0, 1.0);
   localize::writeSvg(path, plot);
@@ -115,8 +116,7 @@ int runFuse(const FuseArgs& args) {
   if (!args.drift.empty()) drift = parseDrift(args.drift);
   const data::Manifest manifest = data::readManifest(args.seq.manifest);
   const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
-  localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localizerOptions(args.seq));
+  localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model, localizerOptions(args.seq));
   const bool hierarchical = localizer.model().hierarchical();
   std::fprintf(stderr, "fuse: model %s (%s classification) on %s\n", args.model.c_str(),
                hierarchical ? "hierarchical" : "level-1 only", localizer.context().description().name.c_str());
@@ -143,7 +143,8 @@ int runFuse(const FuseArgs& args) {
       if (args.odometry == "icp") icp_bar.emplace(spec.name + " icp", selected.sequence.size(), "frames");
       const auto start = std::chrono::steady_clock::now();
       odometry = localize::sequenceOdometry(args.odometry, selected, [&](size_t d, size_t) {
-        if (icp_bar) icp_bar->update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+        if (icp_bar)
+          icp_bar->update(d, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       });
     }
     ProgressBar bar(spec.name + " classify", selected.sequence.size(), "frames");
@@ -161,18 +162,19 @@ int runFuse(const FuseArgs& args) {
     localize::writeGroundTruthTrajectories(args.out, spec.name, fused_frames, r.truth);
     writeFuseCsv(localize::sequenceOutputPath(args.out, spec.name, ".fuse.csv"), r.frames, r.odometry_error,
                  r.fused_error, r.measurements, r.centre_error);
-    writeConfidencePlot(localize::sequenceOutputPath(args.out, spec.name, ".confidence.svg"), spec.name,
-                        r.measurements, r.centre_error);
+    writeConfidencePlot(localize::sequenceOutputPath(args.out, spec.name, ".confidence.svg"), spec.name, r.measurements,
+                        r.centre_error);
     writePathPlot(localize::sequenceOutputPath(args.out, spec.name, ".fused.svg"), spec.name, r.odometry, r.fused,
                   r.truth);
 
     const double odo = r.odometry_mean_error_m, fus = r.fused_mean_error_m, corr = r.error_confidence_correlation;
-    summary[spec.name] = {{"frames", r.frames.size()},
-                          {"odometry_mean_error_m", odo},
-                          {"fused_mean_error_m", fus},
-                          {"improvement", odo > 0 ? 1.0 - fus / odo : 0.0},
-                          {"measurements_above_gate", r.measurements_above_gate},
-                          {"centre_error_confidence_correlation", std::isfinite(corr) ? nlohmann::json(corr) : nlohmann::json()}};
+    summary[spec.name] = {
+        {"frames", r.frames.size()},
+        {"odometry_mean_error_m", odo},
+        {"fused_mean_error_m", fus},
+        {"improvement", odo > 0 ? 1.0 - fus / odo : 0.0},
+        {"measurements_above_gate", r.measurements_above_gate},
+        {"centre_error_confidence_correlation", std::isfinite(corr) ? nlohmann::json(corr) : nlohmann::json()}};
     std::printf("%-24s %8zu %14.3f %12.3f %9.1f%% %12.3f\n", spec.name.c_str(), r.frames.size(), odo, fus,
                 odo > 0 ? 100.0 * (1.0 - fus / odo) : 0.0, corr);
   }
@@ -189,10 +191,13 @@ int runFuse(const FuseArgs& args) {
                          {"odometry_only", odometry_report.toJson()}};
   const std::filesystem::path metrics = std::filesystem::path(args.out) / "metrics.json";
   writeFileAtomically(metrics, json.dump(2) + "\n");
-  for (const std::filesystem::path& plot : fused_report.writePlots(args.out)) std::printf("plot: %s\n", plot.string().c_str());
+  for (const std::filesystem::path& plot : fused_report.writePlots(args.out))
+    std::printf("plot: %s\n", plot.string().c_str());
   std::printf("metrics: %s\n", metrics.string().c_str());
-  std::printf("per sequence in %s: <name>.kitti.txt/.tum.txt (fused), .odometry.kitti.txt/.tum.txt, .gt.*, "
-              ".fuse.csv, .fused.svg, .confidence.svg\n", args.out.c_str());
+  std::printf(
+      "per sequence in %s: <name>.kitti.txt/.tum.txt (fused), .odometry.kitti.txt/.tum.txt, .gt.*, "
+      ".fuse.csv, .fused.svg, .confidence.svg\n",
+      args.out.c_str());
   return 0;
 }
 
@@ -201,7 +206,8 @@ std::function<int()> setupFuse(CLI::App& app) {
   auto args = std::make_shared<FuseArgs>();
   addSequenceOptions(app, args->seq, false);
   app.add_option("--model", args->model, "Model file (hierarchical: fine centres and c = p1 * p2)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--odometry", args->odometry,
                  "KITTI or TUM pose file of any SLAM / odometry, or 'icp' for the built-in scan-to-map ICP")
       ->required();
@@ -211,7 +217,8 @@ std::function<int()> setupFuse(CLI::App& app) {
                  "What the filter fuses with the odometry: centre (the classifier's cluster centre and confidence, the "
                  "paper's Sec. 3.2) or pose (the localized position and orientation, confidence = the refinement's "
                  "fitness, else the map overlap for memory models)")
-      ->capture_default_str()->check(CLI::IsMember({"centre", "pose"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"centre", "pose"}));
   app.add_flag("--position-only", args->position_only,
                "With --measurements pose: fuse the position only, the orientation follows the odometry (the paper's "
                "filter)");

@@ -8,8 +8,8 @@
 #include "lightloc/localize/trajectory_output.h"
 #include "lightloc/model/lightloc_model.h"
 #include "tools/lightloc/command.h"
-#include "tools/lightloc/sequence_options.h"
 #include "tools/lightloc/progress_bar.h"
+#include "tools/lightloc/sequence_options.h"
 
 #include <chrono>
 #include <cstdio>
@@ -33,8 +33,7 @@ int runLocalize(const LocalizeArgs& args) {
   const std::vector<data::SequenceSpec> specs = localize::selectSequences(manifest, args.seq.split, args.seq.sequence);
   const localize::FrameRange range =
       args.seq.frames ? localize::parseFrameRange(*args.seq.frames, "--frames") : localize::FrameRange{};
-  localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model,
-                                localizerOptions(args.seq));
+  localize::Localizer localizer(rt::ContextOptions::fromEnvironment(), args.model, localizerOptions(args.seq));
   std::fprintf(stderr, "localize: model %s (%llu classes, voxel %.2f m) on %s, solver %s\n", args.model.c_str(),
                static_cast<unsigned long long>(localizer.model().classes()),
                localizer.model().config().voxels.voxel_size, localizer.context().description().name.c_str(),
@@ -58,8 +57,10 @@ int runLocalize(const LocalizeArgs& args) {
     std::printf("%s: %zu of %zu frames localized; wrote %s, %s, %s\n", spec.name.c_str(), posed, frames.size(),
                 files.kitti.string().c_str(), files.tum.string().c_str(), csv.string().c_str());
     if (posed < frames.size()) {
-      std::printf("%s: %zu frames have no pose (see the status column of the CSV); the trajectory files leave "
-                  "them out\n", spec.name.c_str(), frames.size() - posed);
+      std::printf(
+          "%s: %zu frames have no pose (see the status column of the CSV); the trajectory files leave "
+          "them out\n",
+          spec.name.c_str(), frames.size() - posed);
     }
   }
   return 0;

@@ -2,6 +2,7 @@
 // sees (class, descriptor, LiDAR point) to its targets, on a model's frozen encoder, beside the
 // model's own regressor on the same voxels (docs/training.md, "Is the information there?").
 #include "base/atomic_file.h"
+#include "base/error.h"
 #include "lightloc/data/manifest.h"
 #include "lightloc/data/sequence.h"
 #include "lightloc/localize/metrics_accumulator.h"
@@ -9,7 +10,6 @@
 #include "lightloc/model/lightloc_model.h"
 #include "lightloc/train/descriptor_probe.h"
 #include "runtime/context.h"
-#include "base/error.h"
 #include "tools/lightloc/command.h"
 #include "tools/lightloc/progress_bar.h"
 
@@ -65,7 +65,8 @@ train::ProbeRows collect(rt::Context& context, model::LightLocModel& model, cons
         const auto [s, i] = frames.frames[f];
         return frames.sequences[s].loadPoints(i).points;
       },
-      frames.poses, voxels_per_frame, args.seed, [&](std::size_t done, std::size_t) {
+      frames.poses, voxels_per_frame, args.seed,
+      [&](std::size_t done, std::size_t) {
         bar.update(done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
       });
 }
@@ -133,23 +134,30 @@ int runProbe(const ProbeArgs& args) {
                context->description().name.c_str(), train_frames.poses.size(), test_frames.poses.size(),
                args.voxels_per_frame);
   const train::ProbeRows train_rows = collect(*context, *model, train_frames, args, "train", args.voxels_per_frame);
-  const train::ProbeRows test_rows = collect(*context, *model, test_frames, args, "test",
-                                             args.test_voxels_per_frame ? args.test_voxels_per_frame : args.voxels_per_frame);
+  const train::ProbeRows test_rows =
+      collect(*context, *model, test_frames, args, "test",
+              args.test_voxels_per_frame ? args.test_voxels_per_frame : args.voxels_per_frame);
   const auto results = train::runProbes(train_rows, test_rows, static_cast<uint32_t>(model->classes()), args.ridge);
 
   std::printf("%-40s %28s   %28s\n", "", "training frames (fit)", "test frames");
-  std::printf("%-40s %9s %9s %8s   %9s %9s %8s\n", "predictor", "L1 m", "median m", "<=2 m", "L1 m", "median m", "<=2 m");
-  nlohmann::json json = {{"model", args.model},        {"manifest", args.manifest},
-                         {"ridge", args.ridge},        {"voxels_per_frame", args.voxels_per_frame},
-                         {"train_rows", train_rows.rows()}, {"test_rows", test_rows.rows()},
+  std::printf("%-40s %9s %9s %8s   %9s %9s %8s\n", "predictor", "L1 m", "median m", "<=2 m", "L1 m", "median m",
+              "<=2 m");
+  nlohmann::json json = {{"model", args.model},
+                         {"manifest", args.manifest},
+                         {"ridge", args.ridge},
+                         {"voxels_per_frame", args.voxels_per_frame},
+                         {"train_rows", train_rows.rows()},
+                         {"test_rows", test_rows.rows()},
                          {"probes", nlohmann::json::array()}};
   for (const train::ProbeResult& r : results) {
     std::printf("%-40s %9.2f %9.2f %7.1f%%   %9.2f %9.2f %7.1f%%\n", r.name.c_str(), r.train.l1, r.train.median_error,
                 100.0 * r.train.within_2m, r.test.l1, r.test.median_error, 100.0 * r.test.within_2m);
-    json["probes"].push_back({{"name", r.name}, {"fit", r.fit}, {"train", scoreJson(r.train)}, {"test", scoreJson(r.test)}});
+    json["probes"].push_back(
+        {{"name", r.name}, {"fit", r.fit}, {"train", scoreJson(r.train)}, {"test", scoreJson(r.test)}});
   }
-  std::printf("classes are the frames' true clusters (the model row uses the classifier's); L1 = |dx|+|dy|+|dz| as "
-              "the SCR loss; '<=2 m' = share of voxels within the solver's inlier threshold\n");
+  std::printf(
+      "classes are the frames' true clusters (the model row uses the classifier's); L1 = |dx|+|dy|+|dz| as "
+      "the SCR loss; '<=2 m' = share of voxels within the solver's inlier threshold\n");
   if (args.solve) json["poses"] = solvePoses(*model, train_rows, test_rows, test_frames);
   if (!args.out.empty()) {
     writeFileAtomically(args.out, json.dump(2) + "\n");
@@ -159,18 +167,25 @@ int runProbe(const ProbeArgs& args) {
 }
 
 std::function<int()> setupProbe(CLI::App& app) {
-  app.description("Information probe: ridge regressions from class, descriptor and LiDAR point to the scene "
-                  "coordinates, beside the model's regressor (is the information there?)");
+  app.description(
+      "Information probe: ridge regressions from class, descriptor and LiDAR point to the scene "
+      "coordinates, beside the model's regressor (is the information there?)");
   auto args = std::make_shared<ProbeArgs>();
   app.add_option("--manifest", args->manifest, "Dataset manifest (train and test sequences)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--model", args->model, "Model file (its encoder, classifier, regressor, mean, centres)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--voxels-per-frame", args->voxels_per_frame, "Random stride-8 voxels kept per frame")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
-  app.add_option("--frame-step", args->frame_step, "Use every N-th frame")->capture_default_str()->check(CLI::Range(1, 1 << 20));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--frame-step", args->frame_step, "Use every N-th frame")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--ridge", args->ridge, "Ridge penalty relative to the mean feature variance")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--test-voxels-per-frame", args->test_voxels_per_frame,
                  "Voxels kept per test frame (default: --voxels-per-frame; use a large number for --solve)");
   app.add_flag("--solve", args->solve, "Also solve every test frame's pose from each predictor's scene coordinates");

@@ -84,7 +84,8 @@ std::function<int()> setupSimulate(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--length-m", args->length_m, "Length of the stretch in metres")->check(CLI::PositiveNumber);
   app.add_option("--threads", args->threads, "Worker threads for ray casting")
-      ->capture_default_str()->check(CLI::Range(1, 256));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   return [args] { return runSimulate(*args); };
 }
 

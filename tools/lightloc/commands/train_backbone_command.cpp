@@ -74,7 +74,8 @@ void writeLog(const std::filesystem::path& path, train::BackboneTrainer& trainer
   nlohmann::json epochs = nlohmann::json::array();
   for (const train::BackboneEpochLog& e : trainer.history()) epochs.push_back(e.toJson());
   nlohmann::json skipped = nlohmann::json::object();
-  for (size_t s = 0; s < trainer.scenes(); ++s) skipped[trainer.scene(s).name] = train::skippedFramesJson(trainer.scene(s).skipped);
+  for (size_t s = 0; s < trainer.scenes(); ++s)
+    skipped[trainer.scene(s).name] = train::skippedFramesJson(trainer.scene(s).skipped);
   const nlohmann::json log = {{"scenes", scene_names},
                               {"skipped_frames", skipped},
                               {"config", trainer.config().toJson()},
@@ -91,8 +92,8 @@ int runTrainBackbone(const TrainBackboneArgs& args) {
   std::filesystem::path log_path = out;
   log_path.replace_extension(".log.json");
   // Before any heavy work: the outputs can be written, and temporaries of a killed run go.
-  for (const auto& [file, what] : {std::pair{out, "--out"}, std::pair{checkpoint, "checkpoint"},
-                                   std::pair{log_path, "log"}}) {
+  for (const auto& [file, what] :
+       {std::pair{out, "--out"}, std::pair{checkpoint, "checkpoint"}, std::pair{log_path, "log"}}) {
     data::checkOutputFile(file, std::string("train-backbone: ") + what);
     if (!job.root) continue;  // one rank clears: the others' files are its files
     for (const auto& stale : data::removeStaleTemporaries(file)) {
@@ -208,24 +209,30 @@ std::function<int()> setupTrainBackbone(CLI::App& app) {
   app.description("Pre-train the scene-agnostic encoder on several scenes (one regression head per scene)");
   auto args = std::make_shared<TrainBackboneArgs>();
   app.add_option("--scene-manifest", args->manifests, "Manifest of one scene (repeat for each scene)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--out", args->out, "Output encoder file (.llt)")->required();
   app.add_option("--widths", args->widths, "The 9 encoder widths, comma-separated (default: the released ones)");
   app.add_option("--encoder-init", args->encoder_init,
                  "Initial weights: minkowski (as released) or he (features that still depend on the input "
                  "after 11 layers; docs/pretraining.md)")
-      ->capture_default_str()->check(CLI::IsMember({"he", "minkowski"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"he", "minkowski"}));
   app.add_option("--epochs", args->epochs, "Epochs")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--frames-per-step", args->frames_per_step, "Frames per scene and step")
-      ->capture_default_str()->check(CLI::Range(1, 1024));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   app.add_option("--voxels-per-frame", args->voxels_per_frame, "Sampled stride-8 voxels per frame")
-      ->capture_default_str()->check(CLI::Range(1, 100000));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   app.add_option("--steps-per-epoch", args->steps_per_epoch,
                  "Steps per epoch (0: the largest scene's frames / frames per step)")
-      ->capture_default_str()->check(CLI::Range(0, 10000000));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 10000000));
   app.add_option("--voxel-size", args->voxel_size, "Voxel size in metres (default: the manifests')")
       ->check(CLI::Range(0.01, 10.0));
-  app.add_option("--max-lr", args->max_lr, "Peak one-cycle learning rate")->capture_default_str()
+  app.add_option("--max-lr", args->max_lr, "Peak one-cycle learning rate")
+      ->capture_default_str()
       ->check(CLI::Range(1e-7, 1.0));
   app.add_option("--seed", args->seed, "Seed of the initialisation and of every random draw")->capture_default_str();
   app.add_flag("--resume", args->resume, "Continue from <out>.checkpoint when it exists (any number of ranks)");

@@ -41,7 +41,9 @@ struct TrainArgs {
 };
 
 // The encoder shipped with the repository (docs/pretraining.md).
-std::filesystem::path shippedEncoder() { return std::filesystem::path(LIGHTLOC_DATA_DIR) / "encoders" / "demo-encoder.llt"; }
+std::filesystem::path shippedEncoder() {
+  return std::filesystem::path(LIGHTLOC_DATA_DIR) / "encoders" / "demo-encoder.llt";
+}
 
 std::string lossText(double loss) {
   if (std::isnan(loss)) return "";
@@ -66,7 +68,8 @@ int runTrain(TrainArgs& args) {
   config.pooling = args.pooling == "max" ? ops::sparse::GlobalPoolMode::Max : ops::sparse::GlobalPoolMode::Average;
   config.encoder_input = model::parseEncoderInput(args.encoder_input, "--encoder-input");
   if (args.random_encoder) {
-    config.encoder_config.init = args.encoder_init == "he" ? model::EncoderInit::kHeNormal : model::EncoderInit::kMinkowski;
+    config.encoder_config.init =
+        args.encoder_init == "he" ? model::EncoderInit::kHeNormal : model::EncoderInit::kMinkowski;
     if (!args.widths.empty()) {
       if (args.widths.size() != config.encoder_config.conv_planes.size()) {
         throw InputError("--widths needs " + std::to_string(config.encoder_config.conv_planes.size()) + " numbers");
@@ -159,39 +162,48 @@ std::function<int()> setupTrain(CLI::App& app) {
   train::SceneTrainingConfig& c = args->config;
   c.map_voxel_m = 0.5;  // the command stores a map by default; the library leaves it to the caller
   app.add_option("--manifest", args->manifest, "Dataset manifest (its train sequences are used)")
-      ->required()->check(CLI::ExistingFile);
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--out", args->out, "Model file to write")->required();
-  CLI::Option* encoder_opt = app.add_option("--encoder", args->encoder, "Frozen encoder: an encoder or model file (e.g. data/encoders/demo-encoder.llt)");
+  CLI::Option* encoder_opt = app.add_option(
+      "--encoder", args->encoder, "Frozen encoder: an encoder or model file (e.g. data/encoders/demo-encoder.llt)");
   app.add_flag("--random-encoder", args->random_encoder, "Use a freshly initialised (seeded) encoder instead of a file")
       ->excludes(encoder_opt);
   app.add_option("--widths", args->widths, "With --random-encoder: the 9 encoder widths")->delimiter(',');
   app.add_option("--encoder-init", args->encoder_init,
                  "With --random-encoder: he (features that depend on the input) or minkowski (as released)")
-      ->capture_default_str()->check(CLI::IsMember({"he", "minkowski"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"he", "minkowski"}));
   app.add_option("--encoder-input", args->encoder_input,
                  "What the encoder reads per voxel: xyz (released), occupancy, height (docs/training.md)")
-      ->capture_default_str()->check(CLI::IsMember({"xyz", "occupancy", "height"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"xyz", "occupancy", "height"}));
   app.add_option("--regressor", args->regressor,
                  "mlp: the released regression head trained by SCR; memory: the scene memory (nearest stored "
                  "descriptor of the predicted class, no SCR steps; --cache-voxels per frame and pass are stored)")
-      ->capture_default_str()->check(CLI::IsMember({"mlp", "memory"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"mlp", "memory"}));
   app.add_option("--memory-dims", c.memory_dims,
                  "With --regressor memory: store the descriptors on this many principal axes (PCA), a search that "
                  "costs dims/channels as much (0 = all channels)")
-      ->capture_default_str()->check(CLI::Range(0, 1 << 16));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1 << 16));
   app.add_option("--calibration-frames", c.calibration_frames,
                  "With --random-encoder: frames on which its descriptors are scaled to unit RMS norm (0 = off)")
       ->capture_default_str();
   app.add_option("--classes", c.classes, "K-means clusters k1 (25 for Oxford-like, 100 for NCLT-like)")
-      ->capture_default_str()->check(CLI::Range(2, 100000));
+      ->capture_default_str()
+      ->check(CLI::Range(2, 100000));
   app.add_option("--fine-classes", c.hierarchical_k2,
                  "Hierarchical classifier (for `lightloc fuse`): k2 fine clusters inside each of the k1; 0 = off")
-      ->capture_default_str()->check(CLI::Range(0, 100000));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
   app.add_option("--voxel-size", args->voxel_size, "Voxel size in metres (default: the manifest's)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--flip-z", c.flip_z, "Negate z before voxelising (released Oxford/NCLT models)");
   app.add_option("--pooling", args->pooling, "Global pooling before the classifier")
-      ->capture_default_str()->check(CLI::IsMember({"average", "max"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"average", "max"}));
   app.add_option("--coordinate-scale", c.coordinate_scale,
                  "Regressor output unit in metres (default: the RMS spread of the training positions; 1 = released)")
       ->check(CLI::PositiveNumber);
@@ -199,29 +211,41 @@ std::function<int()> setupTrain(CLI::App& app) {
   app.add_flag("--no-rsd", args->no_rsd, "Ablation: no redundant sample downsampling");
   app.add_option("--prune-ratio", c.scr.rsd.prune_ratio, "RSD r_d")->capture_default_str()->check(CLI::Range(0.0, 0.9));
   app.add_option("--rsd-second-stage", args->second_stage, "RSD second stage as intended or as released (bug)")
-      ->capture_default_str()->check(CLI::IsMember({"intended", "released"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"intended", "released"}));
   app.add_option("--passes", c.features.passes, "Augmented encoder passes over the training frames")
-      ->capture_default_str()->check(CLI::Range(1, 1000));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   app.add_option("--scr-passes", c.features.scr_passes, "Passes that also fill the SCR descriptor cache")
-      ->capture_default_str()->check(CLI::Range(1, 1000));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   app.add_option("--map-voxel", c.map_voxel_m,
                  "Cell size (m) of the scene map stored for pose refinement (eval --refine); 0 = no map")
-      ->capture_default_str()->check(CLI::Range(0.0, 100.0));
-  app.add_option("--augment-yaw", c.features.augment.yaw_deg,
-                 "Largest yaw (degrees) of the passes' augmentation; 180 = any heading (sensors that turn, docs/training.md)")
-      ->capture_default_str()->check(CLI::Range(0.0, 180.0));
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option(
+         "--augment-yaw", c.features.augment.yaw_deg,
+         "Largest yaw (degrees) of the passes' augmentation; 180 = any heading (sensors that turn, docs/training.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 180.0));
   app.add_option("--augment-yaw-probability", c.features.augment.yaw_probability,
                  "Share of augmented frames that are turned (released: 0.5)")
-      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--cache-voxels", c.features.max_voxels_per_frame, "Cached stride-8 voxels per frame and pass")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
-  app.add_option("--scg-epochs", c.scg.epochs, "Classifier epochs")->capture_default_str()->check(CLI::Range(1, 100000));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--scg-epochs", c.scg.epochs, "Classifier epochs")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   app.add_option("--scg-batch", c.scg.batch, "Classifier batch")->capture_default_str()->check(CLI::Range(2, 1 << 20));
   app.add_option("--scr-epochs", c.scr.epochs, "Regressor epochs")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--frames-per-step", c.scr.frames_per_step, "Regressor frames per step")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--voxels-per-frame", c.scr.voxels_per_frame, "Regressor voxel samples per frame")
-      ->capture_default_str()->check(CLI::Range(1, 1 << 20));
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
   app.add_option("--max-lr", c.scr.max_lr, "Regressor one-cycle peak learning rate")->capture_default_str();
   app.add_option("--seed", c.features.seed, "Seed of the augmentation draws")->capture_default_str();
   app.add_flag("--restart", args->restart, "Ignore an existing training checkpoint and start over");
