@@ -48,10 +48,10 @@ test-sanitize: deps
 	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=$(SANITIZE_ASAN_OPTIONS):detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest -L cpu -L mpi -j$(JOBS) --output-on-failure --timeout 900
 
-# clang-format on the C++ files changed against $(LINT_BASE) (LINT_FILES=all: every file), then
-# clang-tidy (.clang-tidy) on the library sources through the build's compile_commands.json.
+# clang-format on every C++ file (LINT_FILES=changed: the lines changed against $(LINT_BASE)),
+# then clang-tidy (.clang-tidy) on the library sources through the build's compile_commands.json.
 LINT_BASE ?= main
-LINT_FILES ?= changed
+LINT_FILES ?= all
 lint: configure
 	@bash scripts/lint.sh $(BUILD_DIR) $(LINT_BASE) $(LINT_FILES)
 

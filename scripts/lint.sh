@@ -1,11 +1,9 @@
 #!/usr/bin/env bash
 # `make lint` (docs/testing.md, "Lint"): clang-format, then clang-tidy.
 # Usage: scripts/lint.sh <build dir> <base ref> <changed|all>
-#   clang-format (.clang-format): with `changed`, on the lines changed against <base ref> (committed,
-#   staged or not; clang-format-diff) and on untracked C++ files; with `all`, on every tracked C++
-#   file. Until the tree is reformatted in one commit, `all` fails on about 1,100 old lines, so the
-#   default checks only the lines a branch touches (a fix in an old file does not force
-#   reformatting the whole file).
+#   clang-format (.clang-format): with `all` (make lint's default), on every tracked C++ file; with
+#   `changed`, on the lines changed against <base ref> (committed, staged or not; clang-format-diff)
+#   and on untracked C++ files.
 #   clang-tidy (.clang-tidy: its checks, warnings as errors) on every library source (runtime/,
 #   ops/, lightloc/), through <build dir>/compile_commands.json (for a unity build, that of
 #   <build dir>/file-by-file, configured file by file). LINT_TIDY=0 skips it;
