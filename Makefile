@@ -31,8 +31,9 @@ else
 test: test-sanitize
 endif
 
-# RelWithDebInfo: optimized as the release build is, with line numbers in the reports. The
-# suppressions are the fuzz build's (a libhdf5 leak on corrupt files, tests/fuzz/lsan.supp).
+# RelWithDebInfo: optimized as the release build is, with line numbers in the reports, the tests
+# included (LIGHTLOC_TEST_OPTIMIZATION empty: one set of flags for all the sanitizers check).
+# The suppressions are the fuzz build's (a libhdf5 leak on corrupt files, tests/fuzz/lsan.supp).
 # ASan leaves fatal signals to the process: the child-process tests crash children on purpose
 # (raise(SIGSEGV), a libhdf5 crash) and check that the parent sees the signal; an access error is
 # still reported where it happens. The mpi tests run without leak checking: Open MPI leaves about
@@ -41,7 +42,7 @@ SANITIZE_ASAN_OPTIONS ?= handle_segv=0:handle_sigbus=0:handle_sigfpe=0
 test-sanitize: deps
 	@mkdir -p $(SANITIZE_DIR)
 	@cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLIGHTLOC_SANITIZE=$(SANITIZE) \
-	  -DLIGHTLOC_WERROR=$(WERROR) > $(SANITIZE_DIR)/configure.log 2>&1 || (cat $(SANITIZE_DIR)/configure.log; exit 1)
+	  -DLIGHTLOC_TEST_OPTIMIZATION= -DLIGHTLOC_WERROR=$(WERROR) > $(SANITIZE_DIR)/configure.log 2>&1 || (cat $(SANITIZE_DIR)/configure.log; exit 1)
 	@cmake --build $(SANITIZE_DIR) -j$(JOBS) --target cpu_tests
 	@cd $(SANITIZE_DIR) && ASAN_OPTIONS=$(SANITIZE_ASAN_OPTIONS):detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  LSAN_OPTIONS=suppressions=$(CURDIR)/tests/fuzz/lsan.supp ctest -L cpu -LE mpi -j$(JOBS) --output-on-failure --timeout 900

@@ -21,7 +21,7 @@ using test::writeText;
 SequenceSpec writeKitti(const std::filesystem::path& dir, size_t n, bool times = true) {
   std::string poses, time_lines;
   for (size_t i = 0; i < n; ++i) {
-    char name[16];
+    char name[32];  // room for any size_t: GCC's -Wformat-truncation counts 20 digits
     std::snprintf(name, sizeof(name), "%06zu.bin", i);
     writeFloats(dir / "velodyne" / name, {static_cast<float>(i), 0, 0, 1, 0, 1, 0, 2});
     poses += "1 0 0 " + std::to_string(i) + " 0 1 0 0 0 0 1 0\n";

@@ -40,7 +40,8 @@ TEST(SceneMap, OneCentroidPerCellInKeyOrderWhateverTheInsertionOrder) {
 }
 
 TEST(SceneMap, RoundTripsThroughTheModelFileAndRefusesInconsistentMaps) {
-  Eigen::Matrix3Xf p(3, 3);
+  // Zero first: GCC 12 at -O1 does not see the comma initializer fill the matrix it copies below.
+  Eigen::Matrix3Xf p = Eigen::Matrix3Xf::Zero(3, 3);
   p << 1, 2, 3, 4, 5, 6, 7, 8, 9;
   const SceneMap map(p, 0.25);
   ops::TensorFile file;

@@ -210,10 +210,13 @@ TEST(KalmanFusion, LocalizedOrientationsStopTheDriftingHeadingBetweenMeasurement
     m.centre = truth[t].translation() + 0.05 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     m.confidence = 0.9;
     m.valid = t % 2 == 0;  // every second frame localized
-    position_only[t] = m;
     m.orientation = Eigen::Quaterniond(truth[t].rotation()) *
                     Eigen::Quaterniond(Eigen::AngleAxisd(0.002 * noise(rng), Eigen::Vector3d::UnitZ()));
     with_orientation[t] = m;
+    // Copied after the orientation was set and reset: GCC 12 at -O1 takes the copy of a never
+    // engaged std::optional<Quaterniond> for a read of uninitialized memory (-Wmaybe-uninitialized).
+    m.orientation.reset();
+    position_only[t] = m;
   }
   const double only = meanPositionError(fuseTrajectory(odometry, position_only), truth);
   const double both = meanPositionError(fuseTrajectory(odometry, with_orientation), truth);
