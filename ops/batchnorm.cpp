@@ -82,6 +82,7 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
   const rt::Pipeline& pipe = ctx.pipelines().get({shader, kinds, sizeof(ReduceParams), {kWorkgroup}});
   const uint64_t chunks = (x.rows() + kRowsPerChunk - 1) / kRowsPerChunk;
   std::vector<Tensor> partials;
+  partials.reserve(outs.size());
   for (Tensor* out : outs) partials.emplace_back(ctx, out->name() + ".partial", chunks, x.cols());
   const uint64_t step = std::max<uint64_t>(rowsPerDispatch(ctx, x.stride()) / kRowsPerChunk, 1) * kRowsPerChunk;
   const uint64_t groups_x = (x.stride() / 4 + kWorkgroup - 1) / kWorkgroup;
@@ -90,6 +91,7 @@ void columnSums(rt::Stream& stream, const char* shader, const std::vector<const 
     const uint64_t n_chunks = (n + kRowsPerChunk - 1) / kRowsPerChunk;
     ReduceParams params{static_cast<uint32_t>(n), static_cast<uint32_t>(x.stride() / 4), kRowsPerChunk, inv_count};
     std::vector<rt::BufferView> views;
+    views.reserve(row_inputs.size() + whole_inputs.size() + partials.size());
     for (const Tensor* t : row_inputs) views.push_back(t->rowView(r0, n));
     for (const Tensor* t : whole_inputs) views.push_back(t->view());
     for (auto& partial : partials) views.push_back(partial.rowView(r0 / kRowsPerChunk, n_chunks));

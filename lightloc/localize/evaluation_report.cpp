@@ -159,7 +159,9 @@ std::string EvaluationReport::table() const {
     for (const auto& [baseline, s] : baseline_summaries) text += tableRow("  baseline " + baseline, pick(s));
   };
   std::vector<TrajectoryFrame> all_timed;
-  for (const auto& [name, counts] : counts_) {
+  for (const auto& [sequence_name, counts] : counts_) {
+    // A named copy: clang (14) does not let a lambda capture a structured binding.
+    const std::string& name = sequence_name;
     rows(name, [&](const MetricsSummary& s) {
       const auto it = s.sequences.find(name);
       return it == s.sequences.end() ? summarizeErrors({}, s.thresholds) : it->second;

@@ -243,6 +243,7 @@ LocalizationResult Localizer::run(std::span<const Eigen::Vector4f> points, const
       const Eigen::Matrix3Xd scan =
           PoseRefiner::thin(batch.lidar(), batch.points(), options_.refine.scan_voxel_m, options_.refine.max_points);
       std::vector<Eigen::Isometry3d> runner_up_poses;
+      runner_up_poses.reserve(runners_up.size());
       for (const PoseCandidate& candidate : runners_up) runner_up_poses.push_back(candidate.pose);
       const VerifiedPose verified = refiner_->refineBest(scan, estimate.pose, runner_up_poses);
       const RefinedPose& refined = verified.refined;

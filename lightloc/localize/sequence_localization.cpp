@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <future>
+#include <utility>
 
 namespace lightloc::localize {
 
@@ -117,7 +118,7 @@ std::vector<TrajectoryFrame> localizeSequence(Localizer& localizer, const Select
   auto load = [&sequence](std::size_t i) { return sequence.loadPoints(i); };
   std::future<data::PointCloud> next = std::async(std::launch::async, load, std::size_t{0});
   for (std::size_t i = 0; i < sequence.size(); ++i) {
-    std::future<data::PointCloud> current = std::move(next);
+    std::future<data::PointCloud> current = std::exchange(next, {});  // `next` is empty until refilled
     if (i + 1 < sequence.size()) next = std::async(std::launch::async, load, i + 1);
     TrajectoryFrame f{selected.first_index + i, sequence.frame(i).timestamp, {}, {}, {}};
     // A frame that cannot be read or voxelised is a failed frame, not the end of the run.

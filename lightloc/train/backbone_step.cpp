@@ -70,7 +70,8 @@ std::pair<std::pair<size_t, size_t>, data::PointCloud> BackboneTrainer::takeFram
   if (!item || item->first.key != key) throw Error("backbone trainer: the frame read-ahead is out of order");
   peak_prefetched_ = std::max(peak_prefetched_, prefetch_->peakHeld());
   prefetch_next_key_ = unit + 1 < share.end ? key + 1 : (global_step + 1) * per_step + share.begin;
-  return {{item->first.sequence, item->first.frame}, std::move(item->second)};
+  // The first element named: from a braced list std::pair would take its const& constructor and copy the points.
+  return {std::pair<size_t, size_t>{item->first.sequence, item->first.frame}, std::move(item->second)};
 }
 
 void BackboneTrainer::localStep(BackboneStepReport& r) {
@@ -152,6 +153,7 @@ void BackboneTrainer::sharedStep(BackboneStepReport& r) {
     const auto t = Clock::now();
     comm_->allreduceSum(std::span<int64_t>(rows_per_scene));  // integers: exact in any order
     std::vector<float> weights;
+    weights.reserve(unit_rows.size());
     for (const auto& [s, rows] : unit_rows) {
       weights.push_back(rows_per_scene[s] > 0 ? static_cast<float>(double(rows) / double(rows_per_scene[s])) : 0.0f);
     }

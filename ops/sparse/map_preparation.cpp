@@ -21,6 +21,7 @@ constexpr int32_t kMaxPlanStride = 1 << 12;
 // rows whose first source row lies in an earlier frame.
 std::vector<uint64_t> offsetsAfter(const MapBuilder& builder, const std::vector<uint64_t>& source_offsets) {
   std::vector<uint64_t> offsets;
+  offsets.reserve(source_offsets.size());
   for (uint64_t o : source_offsets) offsets.push_back(builder.rowsBefore(o));
   return offsets;
 }
