@@ -109,6 +109,8 @@ class LightLocModel {
 void saveEncoder(const std::filesystem::path& path, Encoder& encoder, const VoxelConfig& voxels,
                  const nlohmann::json& extra = {});
 // What an encoder file says about itself.
+// clang-tidy 14 reports any struct with an nlohmann::json member (a one-member struct does too):
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct EncoderFileInfo {
   EncoderConfig config;
   VoxelConfig voxels;

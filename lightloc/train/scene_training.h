@@ -76,6 +76,8 @@ struct TrainingEvents {
 };
 
 // How training went; also the "training" block of the model file's metadata.
+// clang-tidy 14 reports any struct with an nlohmann::json member (a one-member struct does too):
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct SceneTrainingSummary {
   bool finished = false;  // false when epoch_done stopped it
   double seconds = 0.0;   // this run's wall time
