@@ -2,6 +2,7 @@
 add_library(lightloc_runtime STATIC
   allocator.cpp
   memory_types.cpp
+  memory_budget.cpp
   barrier.cpp
   buffer.cpp
   context.cpp

@@ -2,6 +2,7 @@
 #include "runtime/allocator.h"
 
 #include "base/error.h"
+#include "runtime/memory_budget.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>
@@ -16,12 +17,13 @@ constexpr VkDeviceSize kMinAlignment = 256;
 
 VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * a; }
 
-std::string mib(uint64_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20) + " MiB"; }
 }  // namespace
 
-Allocator::Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description)
-    : device_(device), description_(description) {
+Allocator::Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description,
+                     uint64_t memory_limit)
+    : device_(device), physical_(physical), memory_limit_(memory_limit), description_(description) {
   vkGetPhysicalDeviceMemoryProperties(physical, &props_);
+  heap_bytes_.assign(props_.memoryHeapCount, 0);
   device_mapped_ = description.unified_memory;
 }
 
@@ -42,21 +44,28 @@ uint32_t Allocator::chooseType(uint32_t type_bits, MemoryUsage usage) const {
   return type;
 }
 
+std::string Allocator::refusal(VkDeviceSize size, uint32_t type, const std::string& name) const {
+  const uint32_t heap = props_.memoryTypes[type].heapIndex;
+  const std::vector<HeapBudget> budgets = queryHeapBudgets(physical_, description_.has_ext_memory_budget, heap_bytes_);
+  return budgetRefusal(budgets[heap], heap, size, allocated_, memory_limit_, name);
+}
+
 int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name) {
   VkMemoryAllocateInfo info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   info.allocationSize = size;
   info.memoryTypeIndex = type;
   if (memory_objects_ >= description_.limits.max_memory_allocation_count) {
-    throw DeviceError("tensor '" + name + "' needs a new memory block of " + mib(size) + ", but the device allows " +
-                      std::to_string(description_.limits.max_memory_allocation_count) +
-                      " memory allocations (maxMemoryAllocationCount) and all are in use (" + mib(in_use_) +
+    throw DeviceError("tensor '" + name + "' needs a new memory block of " + formatMiB(size) +
+                      ", but the device allows " + std::to_string(description_.limits.max_memory_allocation_count) +
+                      " memory allocations (maxMemoryAllocationCount) and all are in use (" + formatMiB(in_use_) +
                       " handed out)");
   }
+  if (const std::string why = refusal(size, type, name); !why.empty()) throw DeviceError(why);
   Block b;
   VkResult r = vkAllocateMemory(device_, &info, nullptr, &b.memory);
   if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY) {
-    throw DeviceError("out of device memory allocating " + mib(size) + " for tensor '" + name + "' (" + mib(in_use_) +
-                      " already in use): reduce the batch size or the model width");
+    throw DeviceError("out of device memory allocating " + formatMiB(size) + " for tensor '" + name + "' (" +
+                      formatMiB(in_use_) + " already in use): reduce the batch size or the model width");
   }
   checkVk(r, ("vkAllocateMemory for tensor '" + name + "'").c_str());
   if (props_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {
@@ -67,14 +76,17 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   b.dedicated = dedicated;
   b.free[0] = size;
   ++memory_objects_;
+  heap_bytes_[props_.memoryTypes[type].heapIndex] += size;
+  allocated_ += size;
   blocks_.push_back(std::move(b));
   return static_cast<int>(blocks_.size() - 1);
 }
 
 Allocation Allocator::allocate(const VkMemoryRequirements& req, MemoryUsage usage, const std::string& name) {
   if (req.size > description_.limits.max_memory_allocation) {
-    throw DeviceError("tensor '" + name + "' needs " + mib(req.size) + ", more than the device's largest allocation (" +
-                      mib(description_.limits.max_memory_allocation) + ")");
+    throw DeviceError("tensor '" + name + "' needs " + formatMiB(req.size) +
+                      ", more than the device's largest allocation (" +
+                      formatMiB(description_.limits.max_memory_allocation) + ")");
   }
   std::lock_guard<std::mutex> lock(mutex_);
   const uint32_t type = chooseType(req.memoryTypeBits, usage);
@@ -110,7 +122,10 @@ Allocation Allocator::allocate(const VkMemoryRequirements& req, MemoryUsage usag
         if (auto a = take(bi)) return *a;
       }
     }
-    int bi = newBlock(std::min(kBlockSize, description_.limits.max_memory_allocation), type, false, name);
+    VkDeviceSize block = std::min(kBlockSize, description_.limits.max_memory_allocation);
+    // Near the budget a block just large enough is better than a refusal.
+    if (block > size && !refusal(block, type, name).empty()) block = size;
+    int bi = newBlock(block, type, false, name);
     return *take(bi);
   }
   int bi = newBlock(size, type, true, name);
@@ -125,6 +140,8 @@ void Allocator::release(const Allocation& a) {
   if (b.dedicated) {
     if (b.mapped) vkUnmapMemory(device_, b.memory);
     vkFreeMemory(device_, b.memory, nullptr);
+    heap_bytes_[props_.memoryTypes[b.type].heapIndex] -= b.size;
+    allocated_ -= b.size;
     b = Block{};
     --memory_objects_;
     return;
@@ -148,6 +165,16 @@ void Allocator::release(const Allocation& a) {
 uint64_t Allocator::bytesInUse() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return in_use_;
+}
+
+uint64_t Allocator::bytesAllocated() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return allocated_;
+}
+
+std::vector<uint64_t> Allocator::bytesAllocatedPerHeap() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return heap_bytes_;
 }
 
 uint32_t Allocator::memoryObjects() const {

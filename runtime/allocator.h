@@ -27,8 +27,10 @@ struct Allocation {
 
 class Allocator {
  public:
-  // Creates an allocator for `device`; it never outlives the device.
-  Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description);
+  // Creates an allocator for `device`; it never outlives the device. `memory_limit` caps the bytes
+  // of memory objects it allocates (0 = none); each heap's budget (runtime/memory_budget.h) applies too.
+  Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description,
+            uint64_t memory_limit = 0);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
@@ -45,6 +47,9 @@ class Allocator {
   // VkDeviceMemory objects currently allocated (blocks and dedicated ranges), which the device
   // caps at maxMemoryAllocationCount.
   uint32_t memoryObjects() const;
+  // Bytes of memory objects allocated (blocks, free ranges included), in all and per heap.
+  uint64_t bytesAllocated() const;
+  std::vector<uint64_t> bytesAllocatedPerHeap() const;
 
  private:
   struct Block {
@@ -57,8 +62,14 @@ class Allocator {
   };
   uint32_t chooseType(uint32_t type_bits, MemoryUsage usage) const;
   int newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name);
+  // "" when a memory object of `size` in memory type `type` keeps within the budget and the limit.
+  std::string refusal(VkDeviceSize size, uint32_t type, const std::string& name) const;
 
   VkDevice device_;
+  VkPhysicalDevice physical_;
+  uint64_t memory_limit_ = 0;
+  std::vector<uint64_t> heap_bytes_;  // bytes of memory objects per heap
+  uint64_t allocated_ = 0;
   VkPhysicalDeviceMemoryProperties props_{};
   DeviceDescription description_;
   bool device_mapped_ = false;

@@ -48,6 +48,7 @@ ContextOptions ContextOptions::fromEnvironment() {
   o.sync_validation = env.sync_validation;
   o.pipeline_cache = env.pipeline_cache;
   o.kernels = env.kernels;
+  o.memory_limit_mib = env.memory_limit_mib;
   return o;
 }
 
@@ -184,6 +185,9 @@ void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
     if (!v13) extensions.push_back(VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
   }
 
+  // Optional: without it the allocator estimates each heap's budget from its size.
+  if (description_.has_ext_memory_budget) extensions.push_back(VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
+
   VkDeviceCreateInfo info{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   info.pNext = &features;
   info.queueCreateInfoCount = 1;
@@ -196,7 +200,7 @@ void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
 }
 
 void Context::finishInit() {
-  allocator_ = std::make_unique<Allocator>(device_, physical_, description_);
+  allocator_ = std::make_unique<Allocator>(device_, physical_, description_, options_.memory_limit_mib << 20);
   pipelines_ = std::make_unique<PipelineCache>(*this);
 }
 

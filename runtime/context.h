@@ -29,7 +29,9 @@ struct HostEnabledFeatures {
   bool compute_full_subgroups = false;        // computeFullSubgroups (same structure)
   bool storage_16bit = false;                 // storageBuffer16BitAccess
   bool shader_float16 = false;                // shaderFloat16
-  std::vector<std::string> extensions;        // VkDeviceCreateInfo::ppEnabledExtensionNames
+  // Optional: list VK_EXT_memory_budget in `extensions` when the host enabled it, and LightLoc-VK
+  // keeps within the budget the driver reports (host's rendering included); else it estimates.
+  std::vector<std::string> extensions;  // VkDeviceCreateInfo::ppEnabledExtensionNames
 };
 
 // Handles of a host application's Vulkan objects; the host keeps them alive for the Context's life.
@@ -56,6 +58,9 @@ struct ContextOptions {
   bool sync_validation = false;  // also the layer's synchronization validation (with validation only)
   std::string pipeline_cache;    // directory of the on-disk pipeline cache; "" or "off" = none
   std::string kernels;  // kernel family: "auto" or "" (by device type), "gpu", "cpu" (runtime/kernel_profile.h)
+  // Cap on the device memory LightLoc-VK allocates, in MiB (0 = none; each heap's budget applies
+  // anyway): for a robot whose GPU also renders.
+  uint64_t memory_limit_mib = 0;
   // The options the LIGHTLOC_* environment variables ask for.
   static ContextOptions fromEnvironment();
 };

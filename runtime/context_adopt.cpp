@@ -27,6 +27,7 @@ DeviceDescription asEnabled(DeviceDescription d, const HostEnabledFeatures& h) {
   d.vk_api_version = std::min(d.vk_api_version, host_version);
   d.has_ext_subgroup_size_control = enabledExtension(h, VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
   d.has_ext_atomic_int64 = enabledExtension(h, VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+  d.has_ext_memory_budget = enabledExtension(h, VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
   DeviceFeatures& f = d.features;
   f.shader_int64 = f.shader_int64 && h.shader_int64;
   f.buffer_int64_atomics = f.buffer_int64_atomics && h.buffer_int64_atomics && hasAtomicInt64Api(d);

@@ -4,6 +4,7 @@
 #include "base/error.h"
 #include "runtime/device_requirements.h"
 #include "runtime/lavapipe_width.h"
+#include "runtime/memory_budget.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>
@@ -63,6 +64,7 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
   exts.resize(ext_count);
   d.has_ext_subgroup_size_control = hasDeviceExtension(exts, VK_EXT_SUBGROUP_SIZE_CONTROL_EXTENSION_NAME);
   d.has_ext_atomic_int64 = hasDeviceExtension(exts, VK_KHR_SHADER_ATOMIC_INT64_EXTENSION_NAME);
+  d.has_ext_memory_budget = hasDeviceExtension(exts, VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
   const bool v12 = d.vk_api_version >= VK_API_VERSION_1_2, v13 = d.vk_api_version >= VK_API_VERSION_1_3;
   const bool driver_props = v12 || hasDeviceExtension(exts, VK_KHR_DRIVER_PROPERTIES_EXTENSION_NAME);
   const bool size_control = v13 || d.has_ext_subgroup_size_control;
@@ -117,9 +119,12 @@ DeviceDescription describeDevice(VkPhysicalDevice physical, uint32_t index, uint
 
   VkPhysicalDeviceMemoryProperties mem;
   vkGetPhysicalDeviceMemoryProperties(physical, &mem);
+  const std::vector<HeapBudget> budgets = queryHeapBudgets(physical, d.has_ext_memory_budget, {});
   for (uint32_t h = 0; h < mem.memoryHeapCount; ++h) {
-    if (mem.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)
-      d.limits.device_local_bytes = std::max<uint64_t>(d.limits.device_local_bytes, mem.memoryHeaps[h].size);
+    if (!(mem.memoryHeaps[h].flags & VK_MEMORY_HEAP_DEVICE_LOCAL_BIT)) continue;
+    if (mem.memoryHeaps[h].size <= d.limits.device_local_bytes) continue;
+    d.limits.device_local_bytes = mem.memoryHeaps[h].size;
+    d.limits.device_local_budget = budgets[h].budget > budgets[h].usage ? budgets[h].budget - budgets[h].usage : 0;
   }
   const VkMemoryPropertyFlags uma =
       VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT | VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;

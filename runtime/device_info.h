@@ -16,6 +16,7 @@ struct DeviceLimits {
   uint64_t max_memory_allocation = 0;                 // bytes of one VkDeviceMemory
   uint32_t max_memory_allocation_count = UINT32_MAX;  // live VkDeviceMemory objects (4,096 on many drivers)
   uint64_t device_local_bytes = 0;                    // size of the largest device-local heap
+  uint64_t device_local_budget = 0;  // of it, what is free to this process when described (runtime/memory_budget.h)
   uint32_t max_workgroup_count[3] = {0, 0, 0};
   uint32_t max_workgroup_invocations = 0;
   uint32_t max_shared_memory = 0;  // bytes of shared memory per workgroup (maxComputeSharedMemorySize)
@@ -52,9 +53,10 @@ struct DeviceDescription {
   std::string api_version;
   uint32_t vk_api_version = 0;  // VkPhysicalDeviceProperties::apiVersion
   // Device extensions LightLoc-VK may use that the device offers (VK_EXT_subgroup_size_control,
-  // VK_KHR_shader_atomic_int64 on 1.1 devices).
+  // VK_KHR_shader_atomic_int64 on 1.1 devices, VK_EXT_memory_budget).
   bool has_ext_subgroup_size_control = false;
   bool has_ext_atomic_int64 = false;
+  bool has_ext_memory_budget = false;  // VK_EXT_memory_budget: heap budgets that count other processes
   uint32_t vendor_id = 0, device_id = 0;
   VkPhysicalDeviceType vk_type = VK_PHYSICAL_DEVICE_TYPE_OTHER;
   bool unified_memory = false;  // device-local memory is host-visible (CPU, integrated, ReBAR)

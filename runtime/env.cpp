@@ -1,6 +1,9 @@
 // Parses the LIGHTLOC_* environment variables once.
 #include "runtime/env.h"
 
+#include "base/error.h"
+
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 
@@ -16,6 +19,16 @@ static std::string defaultCacheDir() {
   return "off";
 }
 
+// A whole number of MiB; anything else is refused by name rather than read as "no limit".
+static uint64_t parseMemoryLimit(const std::optional<std::string>& v) {
+  if (!v) return 0;
+  const bool digits = v->size() <= 12 && std::all_of(v->begin(), v->end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits || std::stoull(*v) == 0) {
+    throw InputError("LIGHTLOC_MEMORY_LIMIT_MIB='" + *v + "': expected a positive whole number of MiB (e.g. 2048)");
+  }
+  return std::stoull(*v);
+}
+
 const Environment& environment() {
   static const Environment env = [] {
     Environment e;
@@ -26,6 +39,7 @@ const Environment& environment() {
     e.pipeline_cache = getEnv("LIGHTLOC_PIPELINE_CACHE").value_or(defaultCacheDir());
     e.kernels = getEnv("LIGHTLOC_KERNELS").value_or("");
     e.lavapipe_width = getEnv("LIGHTLOC_LAVAPIPE_WIDTH").value_or("");
+    e.memory_limit_mib = parseMemoryLimit(getEnv("LIGHTLOC_MEMORY_LIMIT_MIB"));
     return e;
   }();
   return env;

@@ -5,6 +5,7 @@
 #include "runtime/barrier.h"
 #include "runtime/context.h"
 #include "runtime/env.h"
+#include "runtime/memory_budget.h"
 #include "runtime/vk_check.h"
 
 #include <algorithm>
@@ -16,8 +17,6 @@ namespace {
 constexpr uint32_t kSetsPerPool = 512;
 constexpr uint32_t kMaxTimedDispatches = 4096;
 constexpr uint32_t kMaxMarks = 64;
-
-std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
 }  // namespace
 
 Stream::Stream(Context& context) : context_(context), timing_(environment().profile) {
@@ -148,9 +147,10 @@ void Stream::checkBinding(const Pipeline& p, uint32_t index, const BufferView& v
   }
   if (kind == BindingKind::Storage || kind == BindingKind::Uniform) {
     if (view.size > lim.max_storage_buffer_range) {
-      throw DeviceError("tensor '" + view.name() + "' is " + mib(view.size) +
-                        ", larger than the device's storage-binding limit of " + mib(lim.max_storage_buffer_range) +
-                        where + "; split it into smaller tensors or process it in chunks");
+      throw DeviceError("tensor '" + view.name() + "' is " + formatMiB(view.size) +
+                        ", larger than the device's storage-binding limit of " +
+                        formatMiB(lim.max_storage_buffer_range) + where +
+                        "; split it into smaller tensors or process it in chunks");
     }
     if (view.offset % lim.min_storage_offset_alignment) {
       throw Error("view of tensor '" + view.name() + "' starts at a misaligned offset" + where);

@@ -90,5 +90,50 @@ TEST_F(AllocatorTest, RefusesANewBlockBeyondMaxMemoryAllocationCountNamingTheTen
   EXPECT_EQ(alloc.memoryObjects(), 0u);
 }
 
+TEST_F(AllocatorTest, KeepsWithinTheMemoryLimitNamingTheTensor) {
+  // An allocator of its own with a 100 MiB cap (LIGHTLOC_MEMORY_LIMIT_MIB=100).
+  Allocator alloc(context().device(), context().physicalDevice(), context().description(), 100ull << 20);
+  VkMemoryRequirements req{};
+  req.alignment = 256;
+  req.memoryTypeBits = ~0u;
+  req.size = 40ull << 20;  // dedicated
+  const Allocation a = alloc.allocate(req, MemoryUsage::Device, "first");
+  const Allocation b = alloc.allocate(req, MemoryUsage::Device, "second");
+  EXPECT_EQ(alloc.bytesAllocated(), 80ull << 20);
+  try {
+    alloc.allocate(req, MemoryUsage::Device, "encoder.res3.weights");
+    FAIL() << "120 MiB were allocated under a 100 MiB limit";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("'encoder.res3.weights'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("LIGHTLOC_MEMORY_LIMIT_MIB"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(alloc.bytesAllocated(), 80ull << 20);  // the refusal allocated nothing
+  alloc.release(a);
+  EXPECT_EQ(alloc.bytesAllocated(), 40ull << 20);
+  const Allocation c = alloc.allocate(req, MemoryUsage::Device, "third");
+  alloc.release(b);
+  alloc.release(c);
+  EXPECT_EQ(alloc.bytesAllocated(), 0u);
+}
+
+TEST_F(AllocatorTest, NearTheLimitASharedBlockShrinksToTheRequest) {
+  // 70 MiB allowed: one 64 MiB shared block, then blocks just the size of each 1 MiB request.
+  Allocator alloc(context().device(), context().physicalDevice(), context().description(), 70ull << 20);
+  VkMemoryRequirements req{};
+  req.alignment = 256;
+  req.memoryTypeBits = ~0u;
+  req.size = 1ull << 20;
+  std::vector<Allocation> as;
+  for (int i = 0; i < 70; ++i) as.push_back(alloc.allocate(req, MemoryUsage::Device, "row" + std::to_string(i)));
+  EXPECT_EQ(alloc.bytesAllocated(), 70ull << 20);
+  EXPECT_EQ(alloc.memoryObjects(), 7u);  // 64 MiB + six of 1 MiB
+  EXPECT_THROW(alloc.allocate(req, MemoryUsage::Device, "row70"), DeviceError);
+  // Per heap: everything in the one heap the device-memory type lives in.
+  uint64_t per_heap = 0;
+  for (uint64_t bytes : alloc.bytesAllocatedPerHeap()) per_heap += bytes;
+  EXPECT_EQ(per_heap, 70ull << 20);
+  for (const auto& a : as) alloc.release(a);
+}
+
 }  // namespace
 }  // namespace lightloc::rt

@@ -6,6 +6,7 @@
 #include "ops/elementwise.h"
 #include "ops/gemm.h"
 #include "ops/tensor/tensor.h"
+#include "runtime/buffer.h"
 #include "runtime/device_info.h"
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
@@ -125,6 +126,20 @@ TEST(DeviceRequirementsTest, SelectionSkipsDevicesThatCannotRun) {
   EXPECT_EQ(selectDevice({usable, gpu}, "1"), 1u);
   gpu.features.buffer_int64_atomics = true;
   EXPECT_EQ(selectDevice({usable, gpu}, ""), 1u);
+}
+
+TEST(ContextTest, TheMemoryLimitOptionCapsWhatTheContextAllocates) {
+  ContextOptions o = quietOptions();
+  o.memory_limit_mib = 8;  // as LIGHTLOC_MEMORY_LIMIT_MIB=8 would
+  auto ctx = Context::create(o);
+  { Buffer fits(*ctx, 4ull << 20, "fits"); }
+  try {
+    Buffer big(*ctx, 16ull << 20, "scene.memory.descriptors");
+    FAIL() << "a 16 MiB buffer was allocated under an 8 MiB limit";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("'scene.memory.descriptors'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("LIGHTLOC_MEMORY_LIMIT_MIB"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ValidationTest, MisuseIsReportedByTheLayer) {

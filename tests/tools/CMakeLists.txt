@@ -33,6 +33,10 @@ endfunction()
 lightloc_cli_error_test(cli.bad_manifest_exits_2 "bad_manifest.json" ${cli} dataset ${tmp}/bad_manifest.json)
 lightloc_cli_error_test(cli.missing_manifest_exits_2 "does_not_exist.json" ${cli} dataset ${tmp}/does_not_exist.json)
 lightloc_cli_error_test(cli.unknown_device_exits_2 "LIGHTLOC_DEVICE=no-such-gpu" env LIGHTLOC_DEVICE=no-such-gpu ${cli} devices)
+lightloc_cli_error_test(cli.bad_memory_limit_exits_2 "LIGHTLOC_MEMORY_LIMIT_MIB=.lots." env LIGHTLOC_MEMORY_LIMIT_MIB=lots ${cli} devices)
+add_test(NAME cli.devices_report_the_memory_budget COMMAND ${cli} devices)
+set_tests_properties(cli.devices_report_the_memory_budget PROPERTIES
+  PASS_REGULAR_EXPRESSION "device-local memory [0-9]+ MiB \\([0-9]+ MiB free to LightLoc-VK, ")
 lightloc_cli_error_test(cli.missing_scene_exits_2 "no_scene.json" ${cli} simulate --scene ${tmp}/no_scene.json --out ${tmp}/sim)
 
 add_test(NAME cli.balm_manifest_summary COMMAND ${cli} dataset ${PROJECT_SOURCE_DIR}/data/balm.json)
@@ -121,7 +125,8 @@ lightloc_label_tests(gpu E2E TESTS
   cli.devices_lists_lavapipe cli.unknown_device_exits_2 cli.end_to_end_simulate_train_localize_eval
   cli.train_too_many_classes_exits_2 cli.train_bad_rsd_exits_2_before_encoding
   cli.reliability_setup cli.reliability_eval_goes_on cli.reliability_dataset_flags cli.reliability_out_is_folder
-  cli.reliability_stale_temporaries cli.devices_say_whether_they_can_run)
+  cli.reliability_stale_temporaries cli.devices_say_whether_they_can_run cli.bad_memory_limit_exits_2
+  cli.devices_report_the_memory_budget)
 # After the labels above, which replace a test's LABELS: the one test that expects lavapipe itself.
 set_property(TEST cli.devices_lists_lavapipe APPEND PROPERTY LABELS lavapipe-only)
 lightloc_label_tests(gpu E2E TESTS cli.devices_report_lavapipe_width)

@@ -5,14 +5,13 @@
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
 #include "runtime/lavapipe_width.h"
+#include "runtime/memory_budget.h"
 #include "tools/lightloc/command.h"
 
 #include <cstdio>
 
 namespace lightloc::cli {
 namespace {
-
-std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
 
 std::function<int()> setupDevices(CLI::App& app) {
   app.description("List the Vulkan devices LightLoc-VK can run on (choose one with LIGHTLOC_DEVICE=<index|name>)");
@@ -23,11 +22,17 @@ std::function<int()> setupDevices(CLI::App& app) {
       const auto& l = d.limits;
       std::printf("%s [%u] %s\n", d.index == chosen ? "*" : " ", d.index, d.name.c_str());
       std::printf("      type %s, Vulkan %s, driver %s\n", d.type.c_str(), d.api_version.c_str(), d.driver.c_str());
-      std::printf("      subgroup size %u, unified memory %s, device-local memory %s\n", l.subgroup_size,
-                  d.unified_memory ? "yes" : "no", mib(l.device_local_bytes).c_str());
+      std::printf("      subgroup size %u, unified memory %s, device-local memory %s (%s free to LightLoc-VK, %s)\n",
+                  l.subgroup_size, d.unified_memory ? "yes" : "no", rt::formatMiB(l.device_local_bytes).c_str(),
+                  rt::formatMiB(l.device_local_budget).c_str(),
+                  d.has_ext_memory_budget ? "the driver's budget, kept to"
+                                          : (std::to_string(static_cast<int>(rt::kHeapShareWithoutBudget * 100)) +
+                                             " % of the heap: an estimate, no VK_EXT_memory_budget")
+                                                .c_str());
       std::printf("      max storage binding %s, max texel binding %llu texels, max allocation %s\n",
-                  mib(l.max_storage_buffer_range).c_str(), static_cast<unsigned long long>(l.max_texel_buffer_elements),
-                  mib(l.max_memory_allocation).c_str());
+                  rt::formatMiB(l.max_storage_buffer_range).c_str(),
+                  static_cast<unsigned long long>(l.max_texel_buffer_elements),
+                  rt::formatMiB(l.max_memory_allocation).c_str());
       std::printf("      max workgroups %u x %u x %u, max invocations %u, push constants %u B, timestamps %s\n",
                   l.max_workgroup_count[0], l.max_workgroup_count[1], l.max_workgroup_count[2],
                   l.max_workgroup_invocations, l.max_push_constants, l.timestamp_period_ns > 0 ? "yes" : "no");
