@@ -91,6 +91,11 @@ Dims checkShapes(Transpose t, const Tensor& a, const Tensor& b, const Tensor& c,
 // size, so the scratch is carved from warm, reused memory (fresh pages cost ~10 us each here).
 constexpr uint64_t kTnScratchBytes = 32ull << 20;
 
+// Reduction rows per chunk at most: the NN kernel slows down on long reductions once a
+// workgroup's rows of A and B no longer stay in the core's cache (lavapipe, head weight gradient
+// 537x1074: 97-99 GFLOP/s at 3,056 rows, 92 at 7,808, 57-66 at 15,620).
+constexpr uint64_t kTnChunkRows = 4096;
+
 // On CPU devices the NN kernel is ~2.5x faster than the TN kernel (tools/bench --sweep), and a
 // transpose costs one memory pass: C = A^T B runs as transpose(A chunk) then NN, chunk by chunk.
 // Rows of the reduction per chunk of the transposed path: the M x kc scratch must fit the scratch
@@ -98,14 +103,16 @@ constexpr uint64_t kTnScratchBytes = 32ull << 20;
 uint64_t transposedChunkRows(const Dims& d, uint64_t limit_storage) {
   const uint64_t budget = std::min(kTnScratchBytes, limit_storage);
   const uint64_t kc = std::max<uint64_t>(budget / (4 * std::max<uint64_t>(d.m, 1)) / 4 * 4, 4);
-  return std::min({kc, 4 * kGemmMaxLoopIterations, paddedStride(d.k)});
+  return std::min({kc, kTnChunkRows, 4 * kGemmMaxLoopIterations, paddedStride(d.k)});
 }
 
-// A reduction longer than one scratch chunk costs two dispatches per chunk on the transposed
-// path; the direct kernel does it in one, so Auto keeps the transpose for single chunks only.
-bool useTransposedTn(const rt::Context& ctx, const GemmOptions& o, const Dims& d, uint64_t limit_storage) {
+// On lavapipe the transposed path wins at every reduction length measured, chunks included (head
+// weight gradient 537x1074x65536: 75 GFLOP/s against 43 for the direct kernel); only a fused ReLU,
+// which a chunked reduction cannot apply, keeps a long reduction on the direct kernel.
+bool useTransposedTn(const rt::Context& ctx, const GemmOptions& o, const GemmEpilogue& e, const Dims& d,
+                     uint64_t limit_storage) {
   if (o.tn_path != TnPath::Auto) return o.tn_path == TnPath::Transpose;
-  return ctx.isLavapipe() && d.k <= transposedChunkRows(d, limit_storage);
+  return ctx.isLavapipe() && (!e.relu || d.k <= transposedChunkRows(d, limit_storage));
 }
 
 void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor& c, const GemmEpilogue& e,
@@ -132,21 +139,45 @@ void gemmTnByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
   }
 }
 
+// NT through B^T: on lavapipe the NN kernel is 18 % faster than NT at the head shapes (65536 x
+// 1074 x 537 at 32 rows: 94 against 80 GFLOP/s) and the transpose is one pass over B, 1/M of the
+// product's work. B^T must fit one texel binding (the direct kernel chunks what does not).
+bool useTransposedNt(const rt::Context& ctx, const GemmOptions& o, const Dims& d, const Tensor& b,
+                     const GemmBindingLimits& limits) {
+  if (o.nt_path != GemmPath::Auto) return o.nt_path == GemmPath::Transpose;
+  return ctx.isLavapipe() && d.m >= kNtTransposeMinRows && d.k * paddedStride(d.n) * 4 <= limits.texel &&
+         b.bytes() <= limits.texel;
+}
+
+void gemmNtByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Tensor& c, const GemmEpilogue& e,
+                       const GemmOptions& options, const Dims& d) {
+  Tensor bt(c.context(), c.name() + ".nt_transposed", d.k, d.n);
+  if (d.k > 0) transpose(stream, b, bt);
+  GemmOptions nn = options;
+  nn.nt_path = GemmPath::Direct;
+  gemm(stream, Transpose::NN, a, bt, c, e, nn);
+}
+
 }  // namespace
 
-GemmTiles gemmTiles(const rt::Context& context, Transpose) {
+GemmTiles gemmTiles(const rt::Context& context, Transpose t) {
   const uint32_t sg = context.limits().subgroup_size;
-  // Measured with `lightloc-bench gemm --sweep` on lavapipe (2 cores, subgroup 8): 16 rows per
-  // subgroup is the fastest NN/NT/TN shape (NN 59 vs 53 GFLOP/s at 12 rows; 24 rows spill); the
-  // TN loop-count cap in gemm() keeps 16 rows correct for any K. GPUs with wide subgroups use 8
-  // rows, which keeps more workgroups in flight.
+  // Measured with `lightloc-bench gemm --sweep` on lavapipe (2 cores). At 16 lanes (512 bits) NN
+  // and NT gain up to 32 rows (head shape 65536x1074x537: NN 76 -> 91, NT 60 -> 78 GFLOP/s at 16
+  // -> 32 rows; 48 and 64 rows fall to 8), TN does not (32 rows: 61 against 67). At 8 lanes 16
+  // rows is the fastest shape (NN 59 vs 53 GFLOP/s at 12 rows; 24 rows spill). The TN loop-count
+  // cap in gemm() keeps 16 rows correct for any K. GPUs with wide subgroups use 8 rows, which
+  // keeps more workgroups in flight.
+  if (sg == 16 && context.isLavapipe() && t != Transpose::TN) return {sg, 32};
   if (sg <= 16) return {sg, 16};
   return {sg, 8};
 }
 
 uint64_t gemmTnChunk(const rt::Context&) {
-  // Chunking the reduction into cache-sized pieces measured no faster on lavapipe (--sweep), so
-  // no device chunks it by default; the option stays for tuning.
+  // Chunks help the direct kernel on lavapipe at long reductions (537x1074x65536: 43 -> 67 GFLOP/s
+  // at 2048 rows; none at 16384x512x512), but lavapipe takes the transposed path there
+  // (useTransposedTn) except with a fused ReLU, which a chunked reduction cannot apply. So no
+  // device chunks by default; the option stays for tuning.
   return 0;
 }
 
@@ -171,8 +202,12 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
 
   const GemmBindingLimits limits = gemmBindingLimits(ctx, options.max_binding_bytes);
   const uint64_t limit_storage = limits.storage;
-  if (t == Transpose::TN && useTransposedTn(ctx, options, d, limit_storage)) {
+  if (t == Transpose::TN && useTransposedTn(ctx, options, e, d, limit_storage)) {
     gemmTnByTranspose(stream, a, b, c, e, options, d, limit_storage);
+    return;
+  }
+  if (t == Transpose::NT && useTransposedNt(ctx, options, d, b, limits)) {
+    gemmNtByTranspose(stream, a, b, c, e, options, d);
     return;
   }
   checkGemmASums(e, limits);

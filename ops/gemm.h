@@ -40,23 +40,31 @@ struct GemmTiles {
   uint32_t rows = 8;
 };
 
-// How TN (C = A^T B) runs: its own kernel, or a transpose of A followed by the NN kernel.
-enum class TnPath { Auto, Direct, Transpose };
+// How TN (C = A^T B) or NT (C = A B^T) runs: its own kernel, or a transpose of the transposed
+// operand (A for TN, B for NT) followed by the NN kernel.
+enum class GemmPath { Auto, Direct, Transpose };
+using TnPath = GemmPath;
 
 // Per-call options; defaults come from the device.
 struct GemmOptions {
   GemmTiles tiles{0, 0};           // {0, 0}: the device's tuned tiles
   uint64_t max_binding_bytes = 0;  // 0: device limits; smaller values force chunking (tests)
   uint64_t tn_k_chunk = 0;         // TN: rows of the reduction per dispatch (0: the device's tuned value)
-  // Auto: on CPU devices transpose + NN when one scratch chunk covers the reduction (the NN kernel
-  // is faster there), else the direct kernel (one dispatch instead of two per chunk).
+  // Auto: on CPU devices transpose + NN in chunks of the reduction (the NN kernel is faster
+  // there), except a fused ReLU over more than one chunk; elsewhere the direct kernel.
   TnPath tn_path = TnPath::Auto;
+  // Auto: on CPU devices B^T (K x N, one scratch tensor) + NN from kNtTransposeMinRows rows of C
+  // on, where the transpose costs under a percent of the product; elsewhere the direct kernel.
+  GemmPath nt_path = GemmPath::Auto;
   // Kernel family: Auto follows the device (rt::kernelProfile: subgroup kernels on CPU devices,
   // the shared-memory tiled kernels of ops/gemm_tiled.h elsewhere; LIGHTLOC_KERNELS overrides).
   rt::KernelFamily kernel = rt::KernelFamily::Auto;
   rt::GemmTile tile{};   // tiled family: the tile ({} = the device's row of the tile table)
   uint32_t split_k = 0;  // tiled family: slices of the reduction (0: chosen for the device)
 };
+
+// Rows of C from which NT runs as transpose + NN on CPU devices (GemmOptions::nt_path).
+constexpr uint64_t kNtTransposeMinRows = 256;
 
 // Records C = op(A) op(B) with the epilogue into `stream`. C must already have the output shape.
 // One dispatch whenever the operands fit: A and B are texel bindings, and C spans up to four

@@ -35,9 +35,7 @@ class GemmEpilogueTest : public GpuTest {
     SCOPED_TRACE(std::string(epilogueFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (use_mask ? " mask" : "") + (use_sums ? " a_sums" : "") +
                  (accumulate ? " acc" : "") +
-                 (options.tn_path == TnPath::Direct      ? " direct"
-                  : options.tn_path == TnPath::Transpose ? " transposed"
-                                                         : ""));
+                 (t == Transpose::NT ? pathName(options.nt_path) : pathName(options.tn_path)));
     const uint64_t ar = t == Transpose::TN ? g.k : g.m, ac = t == Transpose::TN ? g.m : g.k;
     const uint64_t br = t == Transpose::NT ? g.n : g.k, bc = t == Transpose::NT ? g.k : g.n;
     auto ha = test::randomFloats(ar * ac, 3 + g.m), hb = test::randomFloats(br * bc, 5 + g.n);
@@ -74,17 +72,21 @@ class GemmEpilogueTest : public GpuTest {
     return out;
   }
 
-  // Every combination, and both TN paths.
+  static const char* pathName(GemmPath p) {
+    return p == GemmPath::Direct ? " direct" : p == GemmPath::Transpose ? " transposed" : "";
+  }
+
+  // Every combination, and both paths of TN and NT.
   void checkAll(Transpose t, EpilogueShape g, GemmOptions options = {}) {
     for (bool mask : {false, true}) {
       for (bool sums : {false, true}) {
         for (bool acc : {false, true}) {
-          if (t != Transpose::TN) {
+          if (t == Transpose::NN) {
             check(t, g, mask, sums, acc, options);
             continue;
           }
-          for (TnPath path : {TnPath::Direct, TnPath::Transpose}) {
-            options.tn_path = path;
+          for (GemmPath path : {GemmPath::Direct, GemmPath::Transpose}) {
+            (t == Transpose::TN ? options.tn_path : options.nt_path) = path;
             check(t, g, mask, sums, acc, options);
           }
         }
@@ -120,6 +122,7 @@ TEST_F(GemmEpilogueTest, EmptyReductionGivesZeroSums) {
 TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
   GemmOptions limit;
   limit.max_binding_bytes = 64 * 1024;  // C of 1,000 x 40 floats = 160,000 bytes: three bindings
+  limit.nt_path = GemmPath::Direct;     // the NT kernel itself (its transposed path is NN + a transpose)
   for (Transpose t : {Transpose::NN, Transpose::NT}) {
     // (A of 1,000 x 12 floats fits one texel binding; a mask as large as C would not.)
     const Outcome out = check(t, {1000, 40, 12}, false, true, true, limit);
@@ -130,15 +133,18 @@ TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
   }
 }
 
-// A reduction longer than the transposed path's 32 MiB scratch chunk (M = 600: 13,981 rows) runs as
-// one direct-kernel dispatch; a short one keeps transpose + NN (faster per FLOP) on CPU devices.
-// (The subgroup family's choice: the tiled family, the default on GPUs, has no TN paths.)
-TEST_F(GemmEpilogueTest, AutoTnPathTakesFewestDispatches) {
+// On CPU devices TN runs as transpose + NN in chunks of at most 4,096 reduction rows (two
+// dispatches each), NT from 256 rows of C on as transpose of B + NN (two dispatches); other
+// devices of the subgroup family keep the direct kernels (one dispatch). (The tiled family, the
+// default on GPUs, has no such paths.)
+TEST_F(GemmEpilogueTest, AutoPathsOnCpuDevicesTransposeForTheNnKernel) {
   GemmOptions subgroup;
   subgroup.kernel = rt::KernelFamily::Subgroup;
-  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false, subgroup).dispatches,
-            context().isLavapipe() ? 2u : 1u);
-  EXPECT_EQ(check(Transpose::TN, {600, 8, 20000}, false, true, false, subgroup).dispatches, 1u);
+  const bool cpu = context().isLavapipe();
+  EXPECT_EQ(check(Transpose::TN, {64, 8, 60}, false, true, false, subgroup).dispatches, cpu ? 2u : 1u);
+  EXPECT_EQ(check(Transpose::TN, {600, 8, 20000}, false, true, false, subgroup).dispatches, cpu ? 10u : 1u);
+  EXPECT_EQ(check(Transpose::NT, {300, 40, 12}, false, true, true, subgroup).dispatches, cpu ? 2u : 1u);
+  EXPECT_EQ(check(Transpose::NT, {255, 40, 12}, false, true, true, subgroup).dispatches, 1u);
 }
 
 TEST_F(GemmEpilogueTest, DeterministicBitIdentical) {

@@ -36,12 +36,13 @@ std::pair<uint64_t, uint64_t> shapeB(Transpose t, const GemmCase& g) {
 class GemmTest : public GpuTest {
  protected:
   // Runs gemm on the device and the reference on the host, and compares.
-  // TN has two paths (its own kernel, and transpose + NN); unless told, both are checked.
+  // TN and NT have two paths (their own kernel, and transpose + NN); unless told, both are checked.
   void check(Transpose t, GemmCase g, bool bias, bool relu, bool accumulate, GemmOptions options = {}) {
-    if (t == Transpose::TN && options.tn_path == TnPath::Auto) {
-      for (TnPath path : {TnPath::Direct, TnPath::Transpose}) {
-        SCOPED_TRACE(path == TnPath::Direct ? "direct TN kernel" : "transpose + NN");
-        options.tn_path = path;
+    GemmPath& path_option = t == Transpose::NT ? options.nt_path : options.tn_path;
+    if (t != Transpose::NN && path_option == GemmPath::Auto) {
+      for (GemmPath path : {GemmPath::Direct, GemmPath::Transpose}) {
+        SCOPED_TRACE(path == GemmPath::Direct ? "direct kernel" : "transpose + NN");
+        path_option = path;
         check(t, g, bias, relu, accumulate, options);
       }
       return;

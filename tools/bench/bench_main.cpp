@@ -29,6 +29,10 @@ int main(int argc, char** argv) {
   gemm_cmd->add_flag(
       "--sweep", gemm.sweep,
       "compare tile configurations (interleaved rounds; with --kernels tiled, the tiled tiles and split-K)");
+  gemm_cmd
+      ->add_option("--sweep-shape", gemm.sweep_shape,
+                   "M N K of the subgroup sweep (NN/NT: M x N x K; TN: K x N x M, the weight gradient over M rows)")
+      ->expected(3);
   gemm_cmd->add_option("--kernels", gemm.kernels, "kernel families side by side: both, subgroup (cpu), tiled (gpu)")
       ->capture_default_str();
 

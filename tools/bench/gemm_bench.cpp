@@ -56,7 +56,7 @@ double spotCheck(const Shape& s, const RowMatrix& a, const RowMatrix& b, const s
 
 // Interleaved rounds over the tile configurations of one shape per transpose, so that a loaded
 // machine affects every configuration alike; prints the median GFLOP/s of each.
-static int runSweep(rt::Context& ctx, double min_seconds) {
+static int runSweep(rt::Context& ctx, double min_seconds, const std::vector<uint64_t>& shape) {
   const uint32_t sg = ctx.limits().subgroup_size;
   struct Config {
     ops::Transpose t;
@@ -64,7 +64,7 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
     std::vector<double> gflops;
   };
   std::vector<Config> configs;
-  for (uint32_t tm : {4u, 8u, 12u, 16u, 24u}) {
+  for (uint32_t tm : {8u, 16u, 24u, 32u}) {
     configs.push_back({ops::Transpose::NT, {sg, tm}, {}});
     configs.push_back({ops::Transpose::NN, {sg, tm}, {}});
   }
@@ -73,22 +73,25 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
   tn_chunks.push_back(0);
   for (uint32_t tm : {8u, 16u}) {
     if (sg % (tm / 4) != 0) continue;
-    for (uint64_t chunk : {512ull, 2048ull, 8192ull, 1ull << 40}) {
+    for (uint64_t chunk : {1024ull, 2048ull, 8192ull, 1ull << 40}) {
       configs.push_back({ops::Transpose::TN, {sg, tm}, {}});
       tn_chunks.push_back(chunk);
     }
   }
-  const uint64_t m = 16384, n = 512, k = 512;
+  const uint64_t m = shape.at(0), n = shape.at(1), k = shape.at(2);
   RowMatrix a = RowMatrix::Random(m, k), b = RowMatrix::Random(k, n);
   ops::Tensor ta = ops::Tensor::fromHost(ctx, "A", m, k, {a.data(), size_t(a.size())});
   ops::Tensor tb = ops::Tensor::fromHost(ctx, "B", k, n, {b.data(), size_t(b.size())});
-  ops::Tensor tc(ctx, "C", m, n), tw(ctx, "W", n, n);
+  RowMatrix bt = b.transpose();
+  ops::Tensor tbt = ops::Tensor::fromHost(ctx, "Bt", n, k, {bt.data(), size_t(bt.size())});
+  ops::Tensor tc(ctx, "C", m, n), tw(ctx, "W", k, n);
   rt::Stream stream(ctx);
   for (int round = 0; round < 3; ++round) {
     size_t tn_index = 0;
     for (auto& c : configs) {
       ops::GemmOptions o;
       o.tiles = c.tiles;
+      o.nt_path = ops::GemmPath::Direct;  // the NT kernel's own tiles; NN rows show the transposed path
       if (c.t == ops::Transpose::TN) {
         o.tn_k_chunk = tn_chunks[tn_index++];
         o.tn_path = c.tiles.rows == 0 ? ops::TnPath::Transpose : ops::TnPath::Direct;
@@ -97,17 +100,20 @@ static int runSweep(rt::Context& ctx, double min_seconds) {
       const double t = timeMedian(
           [&] {
             if (c.t == ops::Transpose::TN)
-              ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // 512x512 over K = 16384
+              ops::gemm(stream, c.t, ta, tc, tw, {}, o);  // K x N over the M rows
             else
-              ops::gemm(stream, c.t, ta, tb, tc, {}, o);
+              ops::gemm(stream, c.t, ta, c.t == ops::Transpose::NT ? tbt : tb, tc, {}, o);
             stream.submitAndWait();
           },
           min_seconds / 3, 1);
       c.gflops.push_back(ops::gemmFlops(m, n, k) / t * 1e-9);
     }
   }
-  std::printf("\n%-4s %-8s %-8s %-10s %12s   (16384x512x512, median of 3 interleaved rounds)\n", "form", "lanes",
-              "rows", "K chunk", "GFLOP/s");
+  std::printf("\n%-4s %-8s %-8s %-10s %12s   (%llux%llux%llu, TN %llux%llux%llu, median of 3 interleaved rounds)\n",
+              "form", "lanes", "rows", "K chunk", "GFLOP/s", static_cast<unsigned long long>(m),
+              static_cast<unsigned long long>(n), static_cast<unsigned long long>(k),
+              static_cast<unsigned long long>(k), static_cast<unsigned long long>(n),
+              static_cast<unsigned long long>(m));
   size_t tn_index = 0;
   for (auto& c : configs) {
     std::sort(c.gflops.begin(), c.gflops.end());
@@ -191,7 +197,7 @@ int runGemmBench(const GemmBenchOptions& options) {
     const bool cpu = ctx->description().vk_type == VK_PHYSICAL_DEVICE_TYPE_CPU;
     int rc = 0;
     for (rt::KernelFamily f : families) {
-      if (f == rt::KernelFamily::Subgroup) rc |= runSweep(*ctx, options.min_seconds);
+      if (f == rt::KernelFamily::Subgroup) rc |= runSweep(*ctx, options.min_seconds, options.sweep_shape);
       if (f == rt::KernelFamily::Tiled && (!cpu || families.size() == 1))
         rc |= runTiledSweep(*ctx, options.min_seconds);
     }

@@ -1,7 +1,9 @@
 // The GEMM benchmark (lightloc-bench gemm).
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 namespace lightloc::bench {
 
@@ -10,6 +12,8 @@ struct GemmBenchOptions {
   bool quick = false;            // only the 16384x512x512 reference shapes
   bool sweep = false;            // instead: interleaved rounds over tile configurations (tuning), per family
   std::string kernels = "both";  // kernel families timed side by side: both, subgroup, tiled
+  // The subgroup sweep's shape: NN/NT multiply M x K by K x N; TN forms the K x N weight gradient over M rows.
+  std::vector<uint64_t> sweep_shape = {16384, 512, 512};
 };
 
 // Runs the benchmark, prints the table; returns 1 when a device result is wrong.
