@@ -35,14 +35,6 @@ const char* shaderName(Transpose t) {
   }
 }
 
-const char* transposeName(Transpose t) {
-  switch (t) {
-    case Transpose::NN: return "NN";
-    case Transpose::NT: return "NT";
-    default: return "TN";
-  }
-}
-
 struct Dims {
   uint64_t m, n, k;
 };
@@ -159,6 +151,14 @@ void gemmNtByTranspose(rt::Stream& stream, const Tensor& a, const Tensor& b, Ten
 }
 
 }  // namespace
+
+const char* transposeName(Transpose t) {
+  switch (t) {
+    case Transpose::NN: return "NN";
+    case Transpose::NT: return "NT";
+    default: return "TN";
+  }
+}
 
 GemmTiles gemmTiles(const rt::Context& context, Transpose t) {
   const uint32_t sg = context.limits().subgroup_size;

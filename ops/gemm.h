@@ -21,6 +21,9 @@ namespace lightloc::ops {
 // the weight gradient).
 enum class Transpose { NN, NT, TN };
 
+// "NN", "NT" or "TN", for labels and messages.
+const char* transposeName(Transpose t);
+
 // Optional fused epilogue, applied in this order: mask, accumulate, bias, ReLU.
 struct GemmEpilogue {
   const Tensor* bias = nullptr;  // 1 x N, added to every row

@@ -52,8 +52,6 @@ const char* tiledShaderName(Transpose t) {
   }
 }
 
-const char* formName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
-
 uint64_t ceilDiv(uint64_t a, uint64_t b) { return (a + b - 1) / b; }
 
 std::string describeTile(const rt::GemmTile& t) {
@@ -132,7 +130,7 @@ void gemmTiled(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b
   const rt::BufferView a_sums = e.a_sums ? e.a_sums->view() : unused;
   const uint64_t mask_stride = e.mask ? e.mask->stride() : 0;
   auto maskRows = [&](uint64_t first, uint64_t count) { return e.mask ? e.mask->rowView(first, count) : unused; };
-  const std::string label = std::string("gemm_tiled_") + formName(t) + " " + std::to_string(m) + "x" +
+  const std::string label = std::string("gemm_tiled_") + transposeName(t) + " " + std::to_string(m) + "x" +
                             std::to_string(n) + "x" + std::to_string(k);
   const uint32_t base_flags =
       (e.bias ? kGemmFlagBias : 0) | (e.relu ? kGemmFlagRelu : 0) | (e.accumulate ? kGemmFlagAccumulate : 0);

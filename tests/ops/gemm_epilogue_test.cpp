@@ -20,8 +20,6 @@ struct EpilogueShape {
   uint64_t m, n, k;
 };
 
-const char* epilogueFormName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
-
 struct Outcome {
   std::vector<float> c, a_sums;
   size_t dispatches = 0;
@@ -32,7 +30,7 @@ class GemmEpilogueTest : public GpuTest {
   // Runs one gemm with the requested epilogue parts, checks C (and a_sums) against the
   // reference, and returns what the device wrote.
   Outcome check(Transpose t, EpilogueShape g, bool use_mask, bool use_sums, bool accumulate, GemmOptions options = {}) {
-    SCOPED_TRACE(std::string(epilogueFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
+    SCOPED_TRACE(std::string(transposeName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (use_mask ? " mask" : "") + (use_sums ? " a_sums" : "") +
                  (accumulate ? " acc" : "") +
                  (t == Transpose::NT ? pathName(options.nt_path) : pathName(options.tn_path)));
@@ -114,7 +112,7 @@ TEST_F(GemmEpilogueTest, ASumsOverChunkedReductionAndRows) {
 TEST_F(GemmEpilogueTest, EmptyReductionGivesZeroSums) {
   for (Transpose t : {Transpose::NN, Transpose::NT, Transpose::TN}) {
     const Outcome out = check(t, {6, 5, 0}, false, true, false);
-    for (float v : out.a_sums) EXPECT_EQ(v, 0.0f) << epilogueFormName(t);
+    for (float v : out.a_sums) EXPECT_EQ(v, 0.0f) << transposeName(t);
   }
 }
 
@@ -126,10 +124,10 @@ TEST_F(GemmEpilogueTest, OutputOverSeveralBindingsInOneDispatch) {
   for (Transpose t : {Transpose::NN, Transpose::NT}) {
     // (A of 1,000 x 12 floats fits one texel binding; a mask as large as C would not.)
     const Outcome out = check(t, {1000, 40, 12}, false, true, true, limit);
-    EXPECT_EQ(out.dispatches, 1u) << epilogueFormName(t);
+    EXPECT_EQ(out.dispatches, 1u) << transposeName(t);
     // Beyond four bindings of C the rows are split into more dispatches, still correct.
     const Outcome split = check(t, {2600, 40, 12}, false, false, false, limit);
-    EXPECT_EQ(split.dispatches, 2u) << epilogueFormName(t);
+    EXPECT_EQ(split.dispatches, 2u) << transposeName(t);
   }
 }
 
@@ -152,9 +150,8 @@ TEST_F(GemmEpilogueTest, DeterministicBitIdentical) {
     const Outcome first = check(t, {300, 90, 70}, true, true, false);
     const Outcome second = check(t, {300, 90, 70}, true, true, false);
     ASSERT_EQ(first.c.size(), second.c.size());
-    EXPECT_EQ(0, std::memcmp(first.c.data(), second.c.data(), first.c.size() * 4)) << epilogueFormName(t);
-    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4))
-        << epilogueFormName(t);
+    EXPECT_EQ(0, std::memcmp(first.c.data(), second.c.data(), first.c.size() * 4)) << transposeName(t);
+    EXPECT_EQ(0, std::memcmp(first.a_sums.data(), second.a_sums.data(), first.a_sums.size() * 4)) << transposeName(t);
   }
 }
 

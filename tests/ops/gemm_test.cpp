@@ -23,8 +23,6 @@ struct GemmCase {
   uint64_t m, n, k;
 };
 
-const char* formName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
-
 // Host shapes of A and B for a transpose.
 std::pair<uint64_t, uint64_t> shapeA(Transpose t, const GemmCase& g) {
   return t == Transpose::TN ? std::make_pair(g.k, g.m) : std::make_pair(g.m, g.k);
@@ -47,7 +45,7 @@ class GemmTest : public GpuTest {
       }
       return;
     }
-    SCOPED_TRACE(std::string(formName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
+    SCOPED_TRACE(std::string(transposeName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + (bias ? " bias" : "") + (relu ? " relu" : "") + (accumulate ? " acc" : ""));
     auto [ar, ac] = shapeA(t, g);
     auto [br, bc] = shapeB(t, g);
@@ -146,7 +144,7 @@ TEST_F(GemmTest, DeterministicBitIdentical) {
     s.submitAndWait();
     auto r1 = c1.download(), r2 = c2.download();
     ASSERT_EQ(r1.size(), r2.size());
-    EXPECT_EQ(0, std::memcmp(r1.data(), r2.data(), r1.size() * 4)) << formName(t);
+    EXPECT_EQ(0, std::memcmp(r1.data(), r2.data(), r1.size() * 4)) << transposeName(t);
   }
 }
 

@@ -23,8 +23,6 @@ struct TiledShape {
   uint64_t m, n, k;
 };
 
-const char* tiledFormName(Transpose t) { return t == Transpose::NN ? "NN" : t == Transpose::NT ? "NT" : "TN"; }
-
 // The CPU row of the tile table, the NVIDIA/AMD tile, and a narrow one with several threads per row.
 const rt::GemmTile kSmall{32, 32, 8, 4, 4}, kBig{128, 128, 8, 8, 8}, kNarrow{16, 64, 4, 4, 8};
 
@@ -45,7 +43,7 @@ class GemmTiledTest : public GpuTest {
   // Runs the product with `parts` of the epilogue, checks C (and a_sums) against the reference
   // and returns C as the device wrote it.
   std::vector<float> check(Transpose t, TiledShape g, Parts e, const GemmOptions& options) {
-    SCOPED_TRACE(std::string(tiledFormName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
+    SCOPED_TRACE(std::string(transposeName(t)) + " " + std::to_string(g.m) + "x" + std::to_string(g.n) + "x" +
                  std::to_string(g.k) + " tile " + std::to_string(options.tile.bm) + "x" +
                  std::to_string(options.tile.bn) + " split " + std::to_string(options.split_k) +
                  (e.bias ? " bias" : "") + (e.relu ? " relu" : "") + (e.accumulate ? " acc" : "") +

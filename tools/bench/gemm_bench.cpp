@@ -32,8 +32,6 @@ struct Shape {
 
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-const char* tname(ops::Transpose t) { return t == ops::Transpose::NN ? "NN" : t == ops::Transpose::NT ? "NT" : "TN"; }
-
 // Max relative error of 64 sampled outputs against double-precision dot products.
 double spotCheck(const Shape& s, const RowMatrix& a, const RowMatrix& b, const std::vector<float>& c) {
   std::mt19937_64 rng(7);
@@ -122,7 +120,7 @@ static int runSweep(rt::Context& ctx, double min_seconds, const std::vector<uint
       const uint64_t v = tn_chunks[tn_index++];
       chunk = v >= (1ull << 40) ? "none" : v == 0 ? "via NN" : std::to_string(v);
     }
-    std::printf("%-4s %-8u %-8u %-10s %12.1f\n", tname(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(),
+    std::printf("%-4s %-8u %-8u %-10s %12.1f\n", ops::transposeName(c.t), c.tiles.subgroup, c.tiles.rows, chunk.c_str(),
                 c.gflops[1]);
   }
   return 0;
@@ -183,8 +181,8 @@ static int runTiledSweep(rt::Context& ctx, double min_seconds) {
                              std::to_string(c.tile.bk) + " (" + std::to_string(c.tile.tm) + "x" +
                              std::to_string(c.tile.tn) + ")";
     const std::string slices = std::to_string(used) + (c.split ? "" : " (auto)");
-    std::printf("%-4s %-24s %-7u %-16s %10.1f\n", tname(c.t), tile.c_str(), c.tile.threads(), slices.c_str(),
-                c.gflops[1]);
+    std::printf("%-4s %-24s %-7u %-16s %10.1f\n", ops::transposeName(c.t), tile.c_str(), c.tile.threads(),
+                slices.c_str(), c.gflops[1]);
   }
   return 0;
 }
@@ -267,9 +265,9 @@ int runGemmBench(const GemmBenchOptions& options) {
     const std::string dims = std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k);
     const std::string ratio = g_family[0] > 0 && g_family[1] > 0 ? cell(g_family[1] / g_family[0], "%.2f") : "-";
     const uint32_t slices = ops::gemmSplitK(profile, profile.gemm, s.m, s.n, s.k);
-    std::printf("%-4s %-22s %-30s %10s %10s %8s %6u %10.1f %8.2f %10.1e%s\n", tname(s.t), dims.c_str(), s.role,
-                cell(g_family[0], "%.1f").c_str(), cell(g_family[1], "%.1f").c_str(), ratio.c_str(), slices, g_cpu,
-                std::max(g_family[0], g_family[1]) / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
+    std::printf("%-4s %-22s %-30s %10s %10s %8s %6u %10.1f %8.2f %10.1e%s\n", ops::transposeName(s.t), dims.c_str(),
+                s.role, cell(g_family[0], "%.1f").c_str(), cell(g_family[1], "%.1f").c_str(), ratio.c_str(), slices,
+                g_cpu, std::max(g_family[0], g_family[1]) / g_cpu, err, err > 1e-4 ? "  WRONG" : "");
     std::fflush(stdout);
     if (err > 1e-4) all_ok = false;
   }
