@@ -7,7 +7,8 @@
 namespace lightloc::rt {
 
 // Records the global memory barrier into `cmd`: every earlier compute or transfer write, in this
-// or an earlier submit, before any later compute or transfer read or write.
+// or an earlier submit, before any later compute or transfer read or write, or indirect dispatch's
+// read of its workgroup counts.
 void recordGlobalBarrier(VkCommandBuffer cmd);
 
 }  // namespace lightloc::rt

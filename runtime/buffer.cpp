@@ -22,7 +22,8 @@ Buffer::Buffer(Context& context, uint64_t bytes, std::string name)
   info.size = alloc_bytes;
   info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
                VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT |
-               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+               VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT |
+               VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;  // workgroup counts written by a shader
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   LL_VK_CHECK(vkCreateBuffer(context.device(), &info, nullptr, &buffer_));
   VkMemoryRequirements req;

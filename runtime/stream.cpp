@@ -168,6 +168,15 @@ void Stream::checkBinding(const Pipeline& p, uint32_t index, const BufferView& v
   }
 }
 
+void Stream::checkBindings(const Pipeline& pipeline, const std::vector<BufferView>& bindings) const {
+  const auto& desc = pipeline.desc;
+  if (bindings.size() != desc.bindings.size()) {
+    throw Error("shader '" + desc.shader + "' takes " + std::to_string(desc.bindings.size()) + " bindings, got " +
+                std::to_string(bindings.size()));
+  }
+  for (uint32_t i = 0; i < bindings.size(); ++i) checkBinding(pipeline, i, bindings[i]);
+}
+
 void Stream::dispatch(const Pipeline& pipeline, std::initializer_list<BufferView> bindings, const void* push,
                       uint64_t groups_x, uint64_t groups_y, const std::string& label, double flops) {
   dispatch(pipeline, std::vector<BufferView>(bindings), push, groups_x, groups_y, label, flops);
@@ -176,11 +185,7 @@ void Stream::dispatch(const Pipeline& pipeline, std::initializer_list<BufferView
 void Stream::dispatch(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,
                       uint64_t groups_x, uint64_t groups_y, const std::string& label, double flops) {
   const auto& desc = pipeline.desc;
-  if (bindings.size() != desc.bindings.size()) {
-    throw Error("shader '" + desc.shader + "' takes " + std::to_string(desc.bindings.size()) + " bindings, got " +
-                std::to_string(bindings.size()));
-  }
-  for (uint32_t i = 0; i < bindings.size(); ++i) checkBinding(pipeline, i, bindings[i]);
+  checkBindings(pipeline, bindings);
   if (groups_x == 0 || groups_y == 0) return;  // nothing to do; launchers handle empty shapes
   const DeviceLimits& lim = context_.limits();
   if (groups_x > lim.max_workgroup_count[0]) {
@@ -194,6 +199,27 @@ void Stream::dispatch(const Pipeline& pipeline, const std::vector<BufferView>& b
                 " workgroups along y are too many even folded");
   }
 
+  bindForDispatch(pipeline, bindings, push);
+  recordTimed(label, flops, [&] {
+    vkCmdDispatch(cmd_, static_cast<uint32_t>(groups_x), static_cast<uint32_t>(gy), static_cast<uint32_t>(gz));
+  });
+}
+
+void Stream::dispatchIndirect(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,
+                              const BufferView& args, const std::string& label, double flops) {
+  const auto& desc = pipeline.desc;
+  checkBindings(pipeline, bindings);
+  if (!args.buffer || args.size < 12 || args.offset % 4 != 0 || args.offset + 12 > args.buffer->capacity()) {
+    throw Error("shader '" + desc.shader + "': the indirect workgroup counts '" + args.name() +
+                "' must be 12 bytes at a multiple of 4");
+  }
+  bindForDispatch(pipeline, bindings, push);
+  retain(args);
+  recordTimed(label, flops, [&] { vkCmdDispatchIndirect(cmd_, args.buffer->handle(), args.offset); });
+}
+
+void Stream::bindForDispatch(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push) {
+  const auto& desc = pipeline.desc;
   begin();
   for (const BufferView& v : bindings) retain(v);
   VkDescriptorSet set = allocateSet(pipeline.set_layout);
@@ -228,11 +254,14 @@ void Stream::dispatch(const Pipeline& pipeline, const std::vector<BufferView>& b
   if (desc.push_constant_bytes) {
     vkCmdPushConstants(cmd_, pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, desc.push_constant_bytes, push);
   }
+}
+
+void Stream::recordTimed(const std::string& label, double flops, const std::function<void()>& command) {
   const bool timed = query_pool_ && timing_ && pending_timings_.size() < kMaxTimedDispatches;
   if (timed) {
     vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, query_pool_, 2 * pending_timings_.size());
   }
-  vkCmdDispatch(cmd_, static_cast<uint32_t>(groups_x), static_cast<uint32_t>(gy), static_cast<uint32_t>(gz));
+  command();
   if (timed) {
     vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, query_pool_, 2 * pending_timings_.size() + 1);
     pending_timings_.push_back({label, 0.0, flops});

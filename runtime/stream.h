@@ -16,6 +16,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <functional>
 #include <initializer_list>
 #include <memory>
 #include <string>
@@ -54,6 +55,11 @@ class Stream {
   // (shaders use logicalGroupLinear()).
   void dispatchLinear(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,
                       uint64_t groups, const std::string& label, double flops = 0.0);
+  // Records a dispatch whose workgroup counts (3 uint32: x, y, z) the device reads from `args` when
+  // it runs, so that a shader recorded before it can size it (a count of 0 runs nothing). The
+  // writer keeps the counts within the device's limits, folding y into z as dispatch() does.
+  void dispatchIndirect(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push,
+                        const BufferView& args, const std::string& label, double flops = 0.0);
   // Records a buffer-to-buffer copy of min(src.size, dst.size) bytes.
   void copy(const BufferView& src, const BufferView& dst);
   // Records filling `dst` with the 32-bit pattern `value`.
@@ -91,6 +97,12 @@ class Stream {
   void barrierIfNeeded();
   VkDescriptorSet allocateSet(VkDescriptorSetLayout layout);
   void checkBinding(const Pipeline& p, uint32_t index, const BufferView& view) const;
+  // The binding count and every binding, as checkBinding.
+  void checkBindings(const Pipeline& p, const std::vector<BufferView>& bindings) const;
+  // The common part of dispatch and dispatchIndirect: descriptors, barrier, pipeline, push constants.
+  void bindForDispatch(const Pipeline& pipeline, const std::vector<BufferView>& bindings, const void* push);
+  // Records the dispatch command itself between the profiler's timestamps.
+  void recordTimed(const std::string& label, double flops, const std::function<void()>& command);
   void retain(const BufferView& view);
   void waitInFlight();
   void discardRecording() noexcept;

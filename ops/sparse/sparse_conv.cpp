@@ -34,6 +34,11 @@ static_assert(sizeof(TransposeParams) == 20, "must match shaders/sparse_transpos
 
 constexpr uint32_t kFlagBias = 1, kFlagRelu = 2, kFlagAccumulate = 4, kFlagMirror = 8, kFlagOrdered = 16;
 
+// Input channels from which Auto runs a layer's forward over its pair list (usablePairs).
+constexpr uint64_t kPairsMinForwardChannels = 64;
+// Input channels from which Auto runs a layer's weight gradient over its pair list as NN products.
+constexpr uint64_t kPairsMinWgradChannels = 32;
+
 using K = rt::BindingKind;
 
 uint32_t convTileRows(const rt::Context& ctx, const SparseConvOptions& options) {
@@ -160,11 +165,11 @@ void transposeKernelWeights(rt::Stream& stream, const Tensor& weights, uint32_t 
   if (transposed.rows() == 0 || cin == 0) return;
   rt::Context& ctx = weights.context();
   const rt::Pipeline& p = ctx.pipelines().get(
-      {"sparse_transpose_weights", {K::TexelFloat, K::Storage}, sizeof(TransposeParams), {kWorkgroup}});
+      {"sparse_transpose_weights", {K::TexelVec4, K::Storage}, sizeof(TransposeParams), {kWorkgroup}});
   TransposeParams params{volume, static_cast<uint32_t>(cin), static_cast<uint32_t>(cout),
                          static_cast<uint32_t>(weights.stride()), static_cast<uint32_t>(transposed.stride())};
-  const uint64_t texels = transposed.bytes() / 16;
-  stream.dispatchLinear(p, {weights.view(), transposed.view()}, &params, (texels + kWorkgroup - 1) / kWorkgroup,
+  const uint64_t blocks = uint64_t(volume) * ((cin + 3) / 4) * ((cout + 3) / 4);
+  stream.dispatchLinear(p, {weights.view(), transposed.view()}, &params, (blocks + kWorkgroup - 1) / kWorkgroup,
                         "sparse_transpose_weights");
 }
 
@@ -210,6 +215,25 @@ void convolveWith(rt::Stream& stream, const Tensor& nbr, const TiledTable& tiled
   }
 }
 
+// Whether a product runs over the pair list (SparseConvAlgorithm); `narrow`: one with too few
+// input channels for it, where Auto keeps the map's rows.
+bool usesPairs(const rt::Context& ctx, const SparseConvOptions& o, bool narrow) {
+  if (o.natural_order || o.algorithm == SparseConvAlgorithm::Rows) return false;
+  if (o.algorithm == SparseConvAlgorithm::Pairs) return true;
+  return rt::resolveKernelFamily(ctx, o.kernel) == rt::KernelFamily::Subgroup && !narrow;
+}
+
+// The map's pair list when this layer runs over it, else null.
+const PairList* usablePairs(rt::Stream& stream, CoordinateManager& manager, const KernelMap& km, const Tensor& in,
+                            const Tensor& weights, const Tensor& out, const SparseConvOptions& o, bool forward) {
+  // Measured on lavapipe (docs/architecture.md): a forward over pairs rewrites its output rows once
+  // per offset, which costs more than it saves below 64 input channels (conv1, conv2); the input
+  // gradient over pairs needs no transposed map and was faster at every width.
+  if (!usesPairs(manager.context(), o, forward && in.cols() < kPairsMinForwardChannels)) return nullptr;
+  const PairList& pairs = manager.pairList(stream, km);
+  return pairListFits(pairs, in, weights, out, o) ? &pairs : nullptr;
+}
+
 }  // namespace
 
 SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
@@ -227,7 +251,11 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
   }
   const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
   Tensor out(ctx, "sparse conv output", km.out->rows(), spec.out_channels);
-  convolveWith(stream, km.nbr, km.tiled, false, in.features, weights, out, epilogue, options);
+  if (const PairList* pairs = usablePairs(stream, manager, km, in.features, weights, out, options, true)) {
+    pairListConv(stream, *pairs, false, in.features, weights, out, epilogue, options);
+  } else {
+    convolveWith(stream, km.nbr, km.tiled, false, in.features, weights, out, epilogue, options);
+  }
   return {km.out, std::move(out)};
 }
 
@@ -237,9 +265,7 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   checkLayer("sparseConvBackward", in, spec, weights);
   rt::Context& ctx = manager.context();
   const bool plain = isPlainGemm(spec);
-  // Maps first: building a transposed map submits the stream, which ends earlier keep-alives.
   const KernelMap* km = plain ? nullptr : &manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
-  const Tensor* transposed = km && spec.stride != 1 ? &manager.transposed(stream, *km) : nullptr;
   const uint64_t out_rows = km ? km->out->rows() : in.rows();
   if (grad_out.rows() != out_rows || grad_out.cols() != spec.out_channels) {
     throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
@@ -251,25 +277,45 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   sumColumns(stream, grad_out, g.bias);
   if (plain) {
     gemm(stream, Transpose::NT, grad_out, weights, g.input, {}, plainGemmOptions(options));
-    gemm(stream, Transpose::TN, in.features, grad_out, g.weights, {}, plainGemmOptions(options));
+    sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
     return g;
   }
   Tensor wt(ctx, "sparse conv transposed weights", uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
   transposeKernelWeights(stream, weights, spec.volume(), wt);
-  if (transposed) {
-    convolveWith(stream, *transposed, km->tiled_transposed, false, grad_out, wt, g.input, {}, options);
+  if (const PairList* pairs = usablePairs(stream, manager, *km, grad_out, wt, g.input, options, false)) {
+    pairListConv(stream, *pairs, true, grad_out, wt, g.input, {}, options);
+  } else if (spec.stride != 1) {
+    // The transposed map is built (the stream submitted) only here: the pair list needs none.
+    const Tensor& transposed = manager.transposed(stream, *km);
+    convolveWith(stream, transposed, km->tiled_transposed, false, grad_out, wt, g.input, {}, options);
   } else {
     convolveWith(stream, km->nbr, km->tiled, true, grad_out, wt, g.input, {}, options);
   }
-  // Over the pair list where the map has one that fits a binding (only the pairs that exist),
-  // else in map order.
-  const PairList& pairs = options.natural_order ? PairList{} : manager.pairList(stream, *km);
-  if (pairs.defined() && pairs.pairs.bytes() <= sparseBindingLimits(ctx, 0).texel32) {
-    implicitGemmWeightGradient(stream, pairs, in.features, grad_out, g.weights, options);
-  } else {
-    implicitGemmWeightGradient(stream, km->nbr, in.features, grad_out, g.weights, options);
-  }
+  sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
   return g;
+}
+
+void sparseConvWeightGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                              const SparseConvSpec& spec, const Tensor& grad_out, Tensor& grad_weights,
+                              const SparseConvOptions& options) {
+  if (isPlainGemm(spec)) {
+    gemm(stream, Transpose::TN, in.features, grad_out, grad_weights, {}, plainGemmOptions(options));
+    return;
+  }
+  const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
+  // Over the pair list where the map has one that fits a binding (only the pairs that exist): as
+  // NN products per offset on the subgroup family, else the TN kernel; without a list, over map rows.
+  const PairList& pairs = options.natural_order ? PairList{} : manager.pairList(stream, km);
+  // Measured on lavapipe: over pairs from 32 input channels on (NN tiles of 32 channels would
+  // compute 3 of 32 rows for conv1's 3).
+  if (usesPairs(manager.context(), options, in.features.cols() < kPairsMinWgradChannels) &&
+      pairListWeightGradientFits(pairs, in.features, grad_out, grad_weights, options)) {
+    pairListWeightGradient(stream, pairs, in.features, grad_out, grad_weights, options);
+  } else if (pairs.defined() && pairs.pairs.bytes() <= sparseBindingLimits(manager.context(), 0).texel32) {
+    implicitGemmWeightGradient(stream, pairs, in.features, grad_out, grad_weights, options);
+  } else {
+    implicitGemmWeightGradient(stream, km.nbr, in.features, grad_out, grad_weights, options);
+  }
 }
 
 }  // namespace lightloc::ops::sparse

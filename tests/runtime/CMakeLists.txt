@@ -3,7 +3,7 @@ lightloc_add_test(lightloc_runtime_cpu_test
   SOURCES memory_types_test.cpp memory_budget_test.cpp kernel_profile_test.cpp lavapipe_width_test.cpp
   LIBS lightloc_runtime)
 lightloc_add_test(lightloc_runtime_test
-  SOURCES context_test.cpp allocator_test.cpp stream_lifetime_test.cpp submit_count_test.cpp
+  SOURCES context_test.cpp allocator_test.cpp stream_lifetime_test.cpp submit_count_test.cpp indirect_dispatch_test.cpp
   LIBS lightloc_ops
   GPU)
 # The runtime tests again with the layer's synchronization validation (docs/environment.md,

@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 
 #include <cstdio>
+#include <map>
+#include <string>
 
 int main(int argc, char** argv) {
   CLI::App app{"lightloc-bench: benchmarks of LightLoc-VK against peers run side by side"};
@@ -57,6 +59,13 @@ int main(int argc, char** argv) {
       ->add_option("--kernels", sparse.kernels,
                    "convolution kernel families side by side: both, subgroup (cpu), tiled (gpu)")
       ->capture_default_str();
+  using lightloc::ops::sparse::SparseConvAlgorithm;
+  const std::map<std::string, SparseConvAlgorithm> algorithms{
+      {"auto", SparseConvAlgorithm::Auto}, {"rows", SparseConvAlgorithm::Rows}, {"pairs", SparseConvAlgorithm::Pairs}};
+  sparse_cmd
+      ->add_option("--algorithm", sparse.algorithm,
+                   "3x3x3 layers over map rows or pair lists: auto (each layer's choice), rows, pairs")
+      ->transform(CLI::CheckedTransformer(algorithms, CLI::ignore_case));
 
   lightloc::bench::InferenceBenchOptions inference;
   auto* inference_cmd =

@@ -208,6 +208,7 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     for (rt::KernelFamily f : families) {
       SparseConvOptions o;
       o.kernel = f;
+      o.algorithm = options.algorithm;
       const int i = f == rt::KernelFamily::Tiled ? 1 : 0;
       // Results stay alive until the submit has run: their buffers are bound by the recorded work.
       SparseTensor y = sparseConvForward(stream, manager, in, spec, weights, &bias, l.relu, o);
@@ -235,19 +236,11 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     if (options.backward) {
       // The weight gradient alone (one kernel for both families); 1x1 layers run the GEMM's TN form.
       Tensor gw(*ctx, "dW", weights.rows(), l.cout);
+      SparseConvOptions o;
+      o.algorithm = options.algorithm;
       m.wgrad_ms = 1e3 * timeMedian(
                              [&] {
-                               if (l.kernel == 1 && l.stride == 1) {
-                                 ops::gemm(stream, ops::Transpose::TN, in.features, grad_out, gw);
-                               } else {
-                                 const KernelMap& km = manager.kernelMap(stream, in.map, l.kernel, l.stride);
-                                 const PairList& pairs = manager.pairList(stream, km);
-                                 if (pairs.defined()) {
-                                   implicitGemmWeightGradient(stream, pairs, in.features, grad_out, gw);
-                                 } else {
-                                   implicitGemmWeightGradient(stream, km.nbr, in.features, grad_out, gw);
-                                 }
-                               }
+                               sparseConvWeightGradient(stream, manager, in, spec, grad_out, gw, o);
                                stream.submitAndWait();
                              },
                              options.min_seconds);

@@ -3,6 +3,8 @@
 // coordinates' kernel maps for the PyTorch CPU peer tools/sparse_conv_torch.py.
 #pragma once
 
+#include "ops/sparse/sparse_conv.h"
+
 #include <string>
 
 namespace lightloc::bench {
@@ -15,6 +17,8 @@ struct SparseBenchOptions {
   bool backward = true;                                // time the backward pass too
   bool maps_only = false;                              // stop after the voxelization and map-building figures
   std::string kernels = "both";  // convolution kernel families timed side by side: both, subgroup, tiled
+  // Over map rows or pair lists (ops/sparse/sparse_conv.h); Auto: what the layers choose.
+  ops::sparse::SparseConvAlgorithm algorithm = ops::sparse::SparseConvAlgorithm::Auto;
 };
 
 // Runs the benchmark and prints the table; returns 1 when a device result fails its spot check.

@@ -55,66 +55,77 @@ class SparseConvTest : public GpuTest {
 TEST_F(SparseConvTest, ForwardAndGradientsMatchDenseConvolution) {
   const ConvCase cases[] = {{1, 3, 1, 3, 5}, {1, 3, 2, 7, 12}, {2, 3, 2, 4, 8},
                             {2, 3, 1, 9, 6}, {1, 1, 1, 6, 10}, {4, 1, 2, 5, 3}};
+  // Auto picks per product (rows for narrow forwards on lavapipe); Rows and Pairs force one way.
   for (const ConvCase& c : cases) {
-    SCOPED_TRACE(describeCase(c));
-    CoordinateManager m(context());
-    const auto coords = test::randomCoordinates(3, 4, c.tensor_stride, 0.3, 100 + c.cin);
-    Layer l = makeLayer(m, coords, c, 7 * c.cout);
-    rt::Stream s(context());
-    SparseTensor out = sparseConvForward(s, m, l.in, l.spec, l.weights, &l.bias, false);
-    const auto dy = randomFloats(out.rows() * c.cout, 55);
-    Tensor grad_out = Tensor::fromHost(context(), "dY", out.rows(), c.cout, dy);
-    SparseConvGradients g = sparseConvBackward(s, m, l.in, l.spec, l.weights, grad_out);
-    s.submitAndWait();
+    for (SparseConvAlgorithm algorithm :
+         {SparseConvAlgorithm::Auto, SparseConvAlgorithm::Rows, SparseConvAlgorithm::Pairs}) {
+      SCOPED_TRACE(describeCase(c) + ", algorithm " + std::to_string(int(algorithm)));
+      SparseConvOptions o;
+      o.algorithm = algorithm;
+      CoordinateManager m(context());
+      const auto coords = test::randomCoordinates(3, 4, c.tensor_stride, 0.3, 100 + c.cin);
+      Layer l = makeLayer(m, coords, c, 7 * c.cout);
+      rt::Stream s(context());
+      SparseTensor out = sparseConvForward(s, m, l.in, l.spec, l.weights, &l.bias, false, o);
+      const auto dy = randomFloats(out.rows() * c.cout, 55);
+      Tensor grad_out = Tensor::fromHost(context(), "dY", out.rows(), c.cout, dy);
+      SparseConvGradients g = sparseConvBackward(s, m, l.in, l.spec, l.weights, grad_out, o);
+      s.submitAndWait();
 
-    const auto& out_coords = out.map->hostCoordinates();
-    const auto expect_set =
-        c.stride == 2 ? test::sortedRows(stridedReference(coords, 2 * c.tensor_stride)) : test::sortedRows(coords);
-    EXPECT_EQ(test::sortedRows(out_coords), expect_set) << "output coordinate set";
-    EXPECT_EQ(out.tensorStride(), c.tensor_stride * c.stride);
-    const auto want =
-        test::denseConvReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, l.b, c.kernel_size);
-    lightloc::test::expectClose(out.features.download(), want, 1e-4, 1e-4, "forward");
-    std::vector<float> gx, gw;
-    test::denseConvBackwardReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, dy, c.kernel_size,
-                                     gx, gw);
-    lightloc::test::expectClose(g.input.download(), gx, 1e-4, 1e-4, "input gradient");
-    lightloc::test::expectClose(g.weights.download(), gw, 1e-4, 1e-4, "weight gradient");
-    std::vector<float> gb(c.cout, 0.0f);
-    for (size_t o = 0; o < out.rows(); ++o) {
-      for (size_t j = 0; j < c.cout; ++j) gb[j] += dy[o * c.cout + j];
+      const auto& out_coords = out.map->hostCoordinates();
+      const auto expect_set =
+          c.stride == 2 ? test::sortedRows(stridedReference(coords, 2 * c.tensor_stride)) : test::sortedRows(coords);
+      EXPECT_EQ(test::sortedRows(out_coords), expect_set) << "output coordinate set";
+      EXPECT_EQ(out.tensorStride(), c.tensor_stride * c.stride);
+      const auto want =
+          test::denseConvReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, l.b, c.kernel_size);
+      lightloc::test::expectClose(out.features.download(), want, 1e-4, 1e-4, "forward");
+      std::vector<float> gx, gw;
+      test::denseConvBackwardReference(coords, l.x, c.tensor_stride, c.cin, out_coords, l.w, c.cout, dy, c.kernel_size,
+                                       gx, gw);
+      lightloc::test::expectClose(g.input.download(), gx, 1e-4, 1e-4, "input gradient");
+      lightloc::test::expectClose(g.weights.download(), gw, 1e-4, 1e-4, "weight gradient");
+      std::vector<float> gb(c.cout, 0.0f);
+      for (size_t o = 0; o < out.rows(); ++o) {
+        for (size_t j = 0; j < c.cout; ++j) gb[j] += dy[o * c.cout + j];
+      }
+      lightloc::test::expectClose(g.bias.download(), gb, 1e-4, 1e-4, "bias gradient");
     }
-    lightloc::test::expectClose(g.bias.download(), gb, 1e-4, 1e-4, "bias gradient");
   }
 }
 
 TEST_F(SparseConvTest, GradientsMatchFiniteDifferences) {
-  CoordinateManager m(context());
-  const ConvCase c{1, 3, 2, 3, 4};
-  const auto coords = test::randomCoordinates(2, 3, 1, 0.4, 77);
-  Layer l = makeLayer(m, coords, c, 78);
-  rt::Stream s(context());
-  SparseTensor out = sparseConvForward(s, m, l.in, l.spec, l.weights, &l.bias, false);
-  const auto loss_w = randomFloats(out.rows() * c.cout, 79);
-  Tensor grad_out = Tensor::fromHost(context(), "dY", out.rows(), c.cout, loss_w);
-  SparseConvGradients g = sparseConvBackward(s, m, l.in, l.spec, l.weights, grad_out);
-  s.submitAndWait();
-  auto loss = [&](const std::vector<float>& x, const std::vector<float>& w) {
-    l.in.features.upload(x);
-    l.weights.upload(w);
-    rt::Stream fs(context());
-    SparseTensor y = sparseConvForward(fs, m, l.in, l.spec, l.weights, &l.bias, false);
-    fs.submitAndWait();
-    return lightloc::test::weightedSum(y.features.download(), loss_w);
-  };
-  const std::vector<size_t> only = {0, 1, 5, 17, 40, 63};
-  const auto nx =
-      lightloc::test::numericGradient([&](const std::vector<float>& x) { return loss(x, l.w); }, l.x, 1e-2, only);
-  EXPECT_TRUE(lightloc::test::gradientsMatch(g.input.download(), nx, 1e-2, 1e-3, nullptr, only));
-  const std::vector<size_t> only_w = {0, 3, 13 * 12 + 5, 26 * 12 + 11, 100};
-  const auto nw =
-      lightloc::test::numericGradient([&](const std::vector<float>& w) { return loss(l.x, w); }, l.w, 1e-2, only_w);
-  EXPECT_TRUE(lightloc::test::gradientsMatch(g.weights.download(), nw, 1e-2, 1e-3, nullptr, only_w));
+  for (SparseConvAlgorithm algorithm : {SparseConvAlgorithm::Rows, SparseConvAlgorithm::Pairs}) {
+    SCOPED_TRACE("algorithm " + std::to_string(int(algorithm)));
+    SparseConvOptions o;
+    o.algorithm = algorithm;
+    CoordinateManager m(context());
+    const ConvCase c{1, 3, 2, 3, 4};
+    const auto coords = test::randomCoordinates(2, 3, 1, 0.4, 77);
+    Layer l = makeLayer(m, coords, c, 78);
+    rt::Stream s(context());
+    SparseTensor out = sparseConvForward(s, m, l.in, l.spec, l.weights, &l.bias, false, o);
+    const auto loss_w = randomFloats(out.rows() * c.cout, 79);
+    Tensor grad_out = Tensor::fromHost(context(), "dY", out.rows(), c.cout, loss_w);
+    SparseConvGradients g = sparseConvBackward(s, m, l.in, l.spec, l.weights, grad_out, o);
+    s.submitAndWait();
+    auto loss = [&](const std::vector<float>& x, const std::vector<float>& w) {
+      l.in.features.upload(x);
+      l.weights.upload(w);
+      rt::Stream fs(context());
+      SparseTensor y = sparseConvForward(fs, m, l.in, l.spec, l.weights, &l.bias, false, o);
+      fs.submitAndWait();
+      return lightloc::test::weightedSum(y.features.download(), loss_w);
+    };
+    const std::vector<size_t> only = {0, 1, 5, 17, 40, 63};
+    const auto nx =
+        lightloc::test::numericGradient([&](const std::vector<float>& x) { return loss(x, l.w); }, l.x, 1e-2, only);
+    EXPECT_TRUE(lightloc::test::gradientsMatch(g.input.download(), nx, 1e-2, 1e-3, nullptr, only));
+    const std::vector<size_t> only_w = {0, 3, 13 * 12 + 5, 26 * 12 + 11, 100};
+    const auto nw =
+        lightloc::test::numericGradient([&](const std::vector<float>& w) { return loss(l.x, w); }, l.w, 1e-2, only_w);
+    EXPECT_TRUE(lightloc::test::gradientsMatch(g.weights.download(), nw, 1e-2, 1e-3, nullptr, only_w));
+  }
 }
 
 TEST_F(SparseConvTest, LargerInputsMatchNaiveSparseReference) {
@@ -188,7 +199,9 @@ TEST_F(SparseConvTest, ChunkedBindingsAndSplitsMatchUnchunked) {
   natural.natural_order = true;
   run(natural, y1, gx1, gw1);
   EXPECT_EQ(y1, y0) << "the row order of the tiles does not change a forward sum";
-  EXPECT_EQ(gx1, gx0);
+  // The default input gradient runs over the pair list on lavapipe (offset by offset into the
+  // output), the natural order over map rows: the same sum, rounded in another order.
+  lightloc::test::expectClose(gx1, gx0, 1e-5, 1e-5, "natural-order input gradient");
   lightloc::test::expectClose(gw1, gw0, 1e-5, 1e-5, "natural-order weight gradient");
   for (bool natural_order : {true, false}) {
     SCOPED_TRACE(natural_order ? "natural order" : "mask order");
