@@ -209,17 +209,19 @@ ops::Tensor Encoder::backwardSparse(rt::Stream& stream, ops::sparse::CoordinateM
   g = backwardLayer(stream, manager, kRes1Conv1, reluBackwardOf(stream, kRes1Conv1, g), acc);
   g = sumOf(stream, g, d_res1, "encoder.grad.conv4");
   for (size_t index : {kConv4, kConv3, kConv2, kConv1}) {
-    g = backwardLayer(stream, manager, index, reluBackwardOf(stream, index, g), acc);
+    // conv1's input gradient is the scan's: computed only when the caller wants it.
+    const bool input_gradient = index != kConv1 || options.need_input_grad;
+    g = backwardLayer(stream, manager, index, reluBackwardOf(stream, index, g), acc, input_gradient);
   }
-  // sparseConvBackward always produces the input gradient; the caller decides whether it wants it.
-  return options.need_input_grad ? g : ops::Tensor();
+  return g;
 }
 
 ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
-                                   const ops::Tensor& grad_out, bool accumulate) {
+                                   const ops::Tensor& grad_out, bool accumulate, bool input_gradient) {
   LayerWeights& w = weights_.at(index);
-  const ops::sparse::SparseConvGradients grads = ops::sparse::sparseConvBackward(
-      stream, manager, layer_inputs_.at(index), layers_.at(index).conv, w.kernel.value, grad_out);
+  const ops::sparse::SparseConvGradients grads =
+      ops::sparse::sparseConvBackward(stream, manager, layer_inputs_.at(index), layers_.at(index).conv,
+                                      w.kernel.value, grad_out, {}, input_gradient);
   if (accumulate) {
     ops::accumulateGradient(stream, grads.weights, w.kernel.grad);
     ops::accumulateGradient(stream, grads.bias, w.bias.grad);
@@ -227,7 +229,7 @@ ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateMa
     ops::copy(stream, grads.weights, w.kernel.grad);
     ops::copy(stream, grads.bias, w.bias.grad);
   }
-  return grads.input;  // kept alive by sparseConvBackward until the submit
+  return grads.input;  // undefined without input_gradient
 }
 
 ops::Tensor Encoder::reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy) {

@@ -118,9 +118,10 @@ class Encoder : public ops::Module {
                                         const ops::sparse::SparseTensor& b, const std::string& name);
 
   // Adds layer `index`'s gradients for output gradient `grad_out` (ReLU already applied) to the
-  // parameter gradients (or overwrites them) and returns the layer's input gradient.
+  // parameter gradients (or overwrites them) and returns the layer's input gradient (undefined,
+  // and not computed, without `input_gradient`).
   ops::Tensor backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
-                            const ops::Tensor& grad_out, bool accumulate);
+                            const ops::Tensor& grad_out, bool accumulate, bool input_gradient = true);
   // Records dy * (layer `index`'s stored output > 0) into a new tensor.
   ops::Tensor reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy);
   // Records a + b into a new tensor (gradients meeting at a residual fork).

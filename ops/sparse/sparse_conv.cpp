@@ -261,7 +261,7 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
 
 SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
                                        const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
-                                       const SparseConvOptions& options) {
+                                       const SparseConvOptions& options, bool input_gradient) {
   checkLayer("sparseConvBackward", in, spec, weights);
   rt::Context& ctx = manager.context();
   const bool plain = isPlainGemm(spec);
@@ -271,13 +271,15 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
     throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
                 " x " + std::to_string(spec.out_channels));
   }
-  SparseConvGradients g{Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels),
+  SparseConvGradients g{input_gradient ? Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels)
+                                       : Tensor(),
                         Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
                         Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
   sumColumns(stream, grad_out, g.bias);
+  sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
+  if (!input_gradient) return g;
   if (plain) {
     gemm(stream, Transpose::NT, grad_out, weights, g.input, {}, plainGemmOptions(options));
-    sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
     return g;
   }
   Tensor wt(ctx, "sparse conv transposed weights", uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
@@ -291,7 +293,6 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
   } else {
     convolveWith(stream, km->nbr, km->tiled, true, grad_out, wt, g.input, {}, options);
   }
-  sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
   return g;
 }
 

@@ -100,7 +100,7 @@ SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, c
                                const SparseConvOptions& options = {});
 
 struct SparseConvGradients {
-  Tensor input;    // in.rows() x Cin
+  Tensor input;    // in.rows() x Cin (undefined when not asked for)
   Tensor weights;  // (K Cin) x Cout
   Tensor bias;     // 1 x Cout
 };
@@ -108,9 +108,11 @@ struct SparseConvGradients {
 // Gradients of a layer without activation given grad_out = dL/d(out) (out.rows() x Cout; apply the
 // ReLU backward first when the forward fused one). Records only, except that a strided layer
 // run over map rows (not its pair list) builds its transposed map (and submits the stream) on first use.
+// Without `input_gradient` (a first layer, whose input is data) the input gradient is left
+// undefined and costs nothing.
 SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
                                        const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
-                                       const SparseConvOptions& options = {});
+                                       const SparseConvOptions& options = {}, bool input_gradient = true);
 
 // A layer's weight gradient alone, the way sparseConvBackward computes it (overwrites
 // grad_weights, (K Cin) x Cout); benchmarks time it on its own.
