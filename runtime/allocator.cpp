@@ -6,6 +6,7 @@
 #include "runtime/vk_check.h"
 
 #include <algorithm>
+#include <numeric>
 #include <optional>
 
 namespace lightloc::rt {
@@ -47,7 +48,7 @@ uint32_t Allocator::chooseType(uint32_t type_bits, MemoryUsage usage) const {
 std::string Allocator::refusal(VkDeviceSize size, uint32_t type, const std::string& name) const {
   const uint32_t heap = props_.memoryTypes[type].heapIndex;
   const std::vector<HeapBudget> budgets = queryHeapBudgets(physical_, description_.has_ext_memory_budget, heap_bytes_);
-  return budgetRefusal(budgets[heap], heap, size, allocated_, memory_limit_, name);
+  return budgetRefusal(budgets[heap], heap, size, allocatedLocked(), memory_limit_, name);
 }
 
 int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const std::string& name) {
@@ -77,7 +78,6 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   b.free[0] = size;
   ++memory_objects_;
   heap_bytes_[props_.memoryTypes[type].heapIndex] += size;
-  allocated_ += size;
   blocks_.push_back(std::move(b));
   return static_cast<int>(blocks_.size() - 1);
 }
@@ -141,7 +141,6 @@ void Allocator::release(const Allocation& a) {
     if (b.mapped) vkUnmapMemory(device_, b.memory);
     vkFreeMemory(device_, b.memory, nullptr);
     heap_bytes_[props_.memoryTypes[b.type].heapIndex] -= b.size;
-    allocated_ -= b.size;
     b = Block{};
     --memory_objects_;
     return;
@@ -169,7 +168,11 @@ uint64_t Allocator::bytesInUse() const {
 
 uint64_t Allocator::bytesAllocated() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return allocated_;
+  return allocatedLocked();
+}
+
+uint64_t Allocator::allocatedLocked() const {
+  return std::accumulate(heap_bytes_.begin(), heap_bytes_.end(), uint64_t{0});
 }
 
 std::vector<uint64_t> Allocator::bytesAllocatedPerHeap() const {

@@ -68,8 +68,9 @@ class Allocator {
   VkDevice device_;
   VkPhysicalDevice physical_;
   uint64_t memory_limit_ = 0;
-  std::vector<uint64_t> heap_bytes_;  // bytes of memory objects per heap
-  uint64_t allocated_ = 0;
+  std::vector<uint64_t> heap_bytes_;  // bytes of memory objects per heap (their sum: bytesAllocated)
+  // The sum of heap_bytes_ (the caller holds mutex_).
+  uint64_t allocatedLocked() const;
   VkPhysicalDeviceMemoryProperties props_{};
   DeviceDescription description_;
   bool device_mapped_ = false;
