@@ -219,9 +219,8 @@ ops::Tensor Encoder::backwardSparse(rt::Stream& stream, ops::sparse::CoordinateM
 ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
                                    const ops::Tensor& grad_out, bool accumulate, bool input_gradient) {
   LayerWeights& w = weights_.at(index);
-  const ops::sparse::SparseConvGradients grads =
-      ops::sparse::sparseConvBackward(stream, manager, layer_inputs_.at(index), layers_.at(index).conv,
-                                      w.kernel.value, grad_out, {}, input_gradient);
+  const ops::sparse::SparseConvGradients grads = ops::sparse::sparseConvBackward(
+      stream, manager, layer_inputs_.at(index), layers_.at(index).conv, w.kernel.value, grad_out, {}, input_gradient);
   if (accumulate) {
     ops::accumulateGradient(stream, grads.weights, w.kernel.grad);
     ops::accumulateGradient(stream, grads.bias, w.bias.grad);

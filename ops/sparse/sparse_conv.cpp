@@ -271,10 +271,10 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
     throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
                 " x " + std::to_string(spec.out_channels));
   }
-  SparseConvGradients g{input_gradient ? Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels)
-                                       : Tensor(),
-                        Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
-                        Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
+  SparseConvGradients g{
+      input_gradient ? Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels) : Tensor(),
+      Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
+      Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
   sumColumns(stream, grad_out, g.bias);
   sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
   if (!input_gradient) return g;
