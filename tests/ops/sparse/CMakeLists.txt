@@ -4,10 +4,10 @@ lightloc_add_test(lightloc_sparse_test
   SOURCES ${LIGHTLOC_SPARSE_TEST_SOURCES}
   LIBS lightloc_sparse
   GPU)
-# The convolution kernels again at lavapipe's 512-bit width, where a subgroup has 16 lanes (the
-# tiled kernel too: it must not depend on the subgroup size).
+# The convolution kernels (the pair-list ones too) again at lavapipe's 512-bit width, where a
+# subgroup has 16 lanes (the tiled kernel too: it must not depend on the subgroup size).
 add_test(NAME ops.sparse.subgroup16
-  COMMAND lightloc_sparse_test --gtest_filter=SparseConvTest.*:SparsePoolingTest.*:SparseConvTiledTest.AwkwardShapesEveryTile:SparseConvTiledTest.EpilogueMirrorAndOrderedRows
+  COMMAND lightloc_sparse_test --gtest_filter=SparseConvTest.*:SparseConvPairsTest.*:SparsePoolingTest.*:SparseConvTiledTest.AwkwardShapesEveryTile:SparseConvTiledTest.EpilogueMirrorAndOrderedRows
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(ops.sparse.subgroup16 PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LP_NATIVE_VECTOR_WIDTH=512"
