@@ -4,6 +4,7 @@
 #include "base/error.h"
 #include "ops/activation.h"
 #include "ops/elementwise.h"
+#include "ops/reduce.h"
 
 #include <cmath>
 #include <memory>
@@ -219,16 +220,20 @@ ops::Tensor Encoder::backwardSparse(rt::Stream& stream, ops::sparse::CoordinateM
 ops::Tensor Encoder::backwardLayer(rt::Stream& stream, ops::sparse::CoordinateManager& manager, size_t index,
                                    const ops::Tensor& grad_out, bool accumulate, bool input_gradient) {
   LayerWeights& w = weights_.at(index);
-  const ops::sparse::SparseConvGradients grads = ops::sparse::sparseConvBackward(
-      stream, manager, layer_inputs_.at(index), layers_.at(index).conv, w.kernel.value, grad_out, {}, input_gradient);
+  const ops::sparse::SparseTensor& in = layer_inputs_.at(index);
+  const ops::sparse::SparseConvSpec& conv = layers_.at(index).conv;
   if (accumulate) {
+    const ops::sparse::SparseConvGradients grads =
+        ops::sparse::sparseConvBackward(stream, manager, in, conv, w.kernel.value, grad_out, {}, input_gradient);
     ops::accumulateGradient(stream, grads.weights, w.kernel.grad);
     ops::accumulateGradient(stream, grads.bias, w.bias.grad);
-  } else {
-    ops::copy(stream, grads.weights, w.kernel.grad);
-    ops::copy(stream, grads.bias, w.bias.grad);
+    return grads.input;  // undefined without input_gradient
   }
-  return grads.input;  // undefined without input_gradient
+  // Overwriting: the gradients go straight into the parameters' (no copy of the 63 MB of kernels).
+  ops::sumColumns(stream, grad_out, w.bias.grad);
+  ops::sparse::sparseConvWeightGradient(stream, manager, in, conv, grad_out, w.kernel.grad);
+  if (!input_gradient) return {};
+  return ops::sparse::sparseConvInputGradient(stream, manager, in, conv, w.kernel.value, grad_out);
 }
 
 ops::Tensor Encoder::reluBackwardOf(rt::Stream& stream, size_t index, const ops::Tensor& dy) {

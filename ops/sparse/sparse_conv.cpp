@@ -234,6 +234,18 @@ const PairList* usablePairs(rt::Stream& stream, CoordinateManager& manager, cons
   return pairListFits(pairs, in, weights, out, o) ? &pairs : nullptr;
 }
 
+// Throws Error unless grad_out is (the layer's output rows) x Cout.
+void checkOutputGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                         const SparseConvSpec& spec, const Tensor& grad_out) {
+  requireDefined("sparseConvBackward", grad_out, "output gradient");
+  const uint64_t out_rows =
+      isPlainGemm(spec) ? in.rows() : manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride).out->rows();
+  if (grad_out.rows() != out_rows || grad_out.cols() != spec.out_channels) {
+    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
+                " x " + std::to_string(spec.out_channels));
+  }
+}
+
 }  // namespace
 
 SparseTensor sparseConvForward(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
@@ -263,42 +275,47 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
                                        const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
                                        const SparseConvOptions& options, bool input_gradient) {
   checkLayer("sparseConvBackward", in, spec, weights);
+  checkOutputGradient(stream, manager, in, spec, grad_out);
   rt::Context& ctx = manager.context();
-  const bool plain = isPlainGemm(spec);
-  const KernelMap* km = plain ? nullptr : &manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
-  const uint64_t out_rows = km ? km->out->rows() : in.rows();
-  if (grad_out.rows() != out_rows || grad_out.cols() != spec.out_channels) {
-    throw Error("sparseConvBackward: output gradient " + describe(grad_out) + " must be " + std::to_string(out_rows) +
-                " x " + std::to_string(spec.out_channels));
-  }
-  SparseConvGradients g{
-      input_gradient ? Tensor(ctx, "sparse conv input gradient", in.rows(), spec.in_channels) : Tensor(),
-      Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
-      Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
+  SparseConvGradients g{Tensor(), Tensor(ctx, "sparse conv weight gradient", weights.rows(), spec.out_channels),
+                        Tensor(ctx, "sparse conv bias gradient", 1, spec.out_channels)};
   sumColumns(stream, grad_out, g.bias);
   sparseConvWeightGradient(stream, manager, in, spec, grad_out, g.weights, options);
-  if (!input_gradient) return g;
-  if (plain) {
-    gemm(stream, Transpose::NT, grad_out, weights, g.input, {}, plainGemmOptions(options));
-    return g;
+  if (input_gradient) g.input = sparseConvInputGradient(stream, manager, in, spec, weights, grad_out, options);
+  return g;
+}
+
+Tensor sparseConvInputGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                               const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
+                               const SparseConvOptions& options) {
+  checkLayer("sparseConvInputGradient", in, spec, weights);
+  checkOutputGradient(stream, manager, in, spec, grad_out);
+  rt::Context& ctx = manager.context();
+  Tensor input(ctx, "sparse conv input gradient", in.rows(), spec.in_channels);
+  if (isPlainGemm(spec)) {
+    gemm(stream, Transpose::NT, grad_out, weights, input, {}, plainGemmOptions(options));
+    return input;
   }
+  const KernelMap& km = manager.kernelMap(stream, in.map, spec.kernel_size, spec.stride);
   Tensor wt(ctx, "sparse conv transposed weights", uint64_t(spec.volume()) * spec.out_channels, spec.in_channels);
   transposeKernelWeights(stream, weights, spec.volume(), wt);
-  if (const PairList* pairs = usablePairs(stream, manager, *km, grad_out, wt, g.input, options, false)) {
-    pairListConv(stream, *pairs, true, grad_out, wt, g.input, {}, options);
+  if (const PairList* pairs = usablePairs(stream, manager, km, grad_out, wt, input, options, false)) {
+    pairListConv(stream, *pairs, true, grad_out, wt, input, {}, options);
   } else if (spec.stride != 1) {
     // The transposed map is built (the stream submitted) only here: the pair list needs none.
-    const Tensor& transposed = manager.transposed(stream, *km);
-    convolveWith(stream, transposed, km->tiled_transposed, false, grad_out, wt, g.input, {}, options);
+    const Tensor& transposed = manager.transposed(stream, km);
+    convolveWith(stream, transposed, km.tiled_transposed, false, grad_out, wt, input, {}, options);
   } else {
-    convolveWith(stream, km->nbr, km->tiled, true, grad_out, wt, g.input, {}, options);
+    convolveWith(stream, km.nbr, km.tiled, true, grad_out, wt, input, {}, options);
   }
-  return g;
+  return input;
 }
 
 void sparseConvWeightGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
                               const SparseConvSpec& spec, const Tensor& grad_out, Tensor& grad_weights,
                               const SparseConvOptions& options) {
+  if (!in.map) throw Error("sparseConvWeightGradient: input sparse tensor has no coordinate map");
+  checkOutputGradient(stream, manager, in, spec, grad_out);
   if (isPlainGemm(spec)) {
     gemm(stream, Transpose::TN, in.features, grad_out, grad_weights, {}, plainGemmOptions(options));
     return;

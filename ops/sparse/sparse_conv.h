@@ -114,6 +114,12 @@ SparseConvGradients sparseConvBackward(rt::Stream& stream, CoordinateManager& ma
                                        const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
                                        const SparseConvOptions& options = {}, bool input_gradient = true);
 
+// A layer's input gradient alone, the way sparseConvBackward computes it (a new in.rows() x Cin
+// tensor); a strided layer run over map rows builds its transposed map (and submits) on first use.
+Tensor sparseConvInputGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,
+                               const SparseConvSpec& spec, const Tensor& weights, const Tensor& grad_out,
+                               const SparseConvOptions& options = {});
+
 // A layer's weight gradient alone, the way sparseConvBackward computes it (overwrites
 // grad_weights, (K Cin) x Cout); benchmarks time it on its own.
 void sparseConvWeightGradient(rt::Stream& stream, CoordinateManager& manager, const SparseTensor& in,

@@ -14,6 +14,7 @@
 #include "runtime/context.h"
 #include "runtime/stream.h"
 #include "tools/bench/bench_util.h"
+#include "tools/bench/encoder_pass.h"
 #include "tools/bench/synthetic_scan.h"
 
 #include <algorithm>
@@ -262,6 +263,7 @@ int runSparseConvBench(const SparseBenchOptions& options) {
     std::fflush(stdout);
     measured.push_back(std::move(m));
   }
+  if (options.backward) printEncoderPass(*ctx, manager, stream, vox.map, options.min_seconds);
   if (!options.export_path.empty()) {
     writeExport(options.export_path, measured);
     std::printf("kernel maps written to %s (run tools/sparse_conv_torch.py %s)\n", options.export_path.c_str(),
