@@ -8,6 +8,7 @@
 #include "ops/tensor/tensor.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
+#include "runtime/stream.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -50,5 +51,10 @@ inline void checkKernelMap(const char* op, const Tensor& nbr, uint64_t rows, uin
                 " x " + std::to_string(volume) + " table");
   }
 }
+
+// Records out = the sum of `slabs` (splits stacked copies of out's shape) in slab order: the
+// fixed-order reduce of both split weight gradients (shaders/sparse_sum_slabs.comp; defined in
+// sparse_conv_wgrad.cpp).
+void recordSlabSum(rt::Stream& stream, const Tensor& slabs, uint64_t splits, Tensor& out);
 
 }  // namespace lightloc::ops::sparse

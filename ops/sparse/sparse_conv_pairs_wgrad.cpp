@@ -6,7 +6,6 @@
 #include "base/error.h"
 #include "ops/shape_check.h"
 #include "ops/sparse/sparse_conv_limits.h"
-#include "ops/workgroup.h"
 #include "runtime/context.h"
 #include "runtime/pipeline.h"
 
@@ -22,11 +21,6 @@ struct PairWgradParams {
   uint32_t cin, cout, lda, ldb, ldc, volume, splits, per_split;
 };
 static_assert(sizeof(PairWgradParams) == 32, "must match shaders/sparse_conv_pairs_wgrad.comp");
-
-// Mirrors `SumSlabsParams` in shaders/sparse_sum_slabs.comp.
-struct PairSlabsParams {
-  uint32_t count4, slabs;
-};
 
 // lavapipe ends a shader's loops silently after 65,535 iterations; a split takes 4 pairs a step.
 constexpr uint64_t kMaxPairsPerSplit = 4 * 32768;
@@ -85,12 +79,7 @@ void pairListWeightGradient(rt::Stream& stream, const PairList& pairs, const Ten
   // Every slab row is written (zero where an offset has no pairs), so nothing needs clearing.
   stream.dispatch(p, {in.view(), grad_out.view(), pairs.pairs.view(), pairs.offsets.view(), target.view()}, &params,
                   groups_x, groups_y, "sparse_conv_pairs_wgrad");
-  if (splits == 1) return;
-  const rt::Pipeline& sum =
-      ctx.pipelines().get({"sparse_sum_slabs", {K::TexelVec4, K::Storage}, sizeof(PairSlabsParams), {kWorkgroup}});
-  PairSlabsParams sp{static_cast<uint32_t>(grad_weights.bytes() / 16), static_cast<uint32_t>(splits)};
-  stream.dispatchLinear(sum, {target.view(), grad_weights.view()}, &sp, (sp.count4 + kWorkgroup - 1) / kWorkgroup,
-                        "sparse_sum_slabs");
+  if (splits > 1) recordSlabSum(stream, target, splits, grad_weights);
 }
 
 }  // namespace lightloc::ops::sparse

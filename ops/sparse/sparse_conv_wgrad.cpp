@@ -144,13 +144,7 @@ void recordWeightGradient(rt::Stream& stream, const WgradSource& source, uint32_
       first = false;
     }
   }
-  if (splits > 1) {
-    const rt::Pipeline& sum =
-        ctx.pipelines().get({"sparse_sum_slabs", {K::TexelVec4, K::Storage}, sizeof(SumSlabsParams), {kWorkgroup}});
-    SumSlabsParams params{static_cast<uint32_t>(grad_weights.bytes() / 16), static_cast<uint32_t>(splits)};
-    stream.dispatchLinear(sum, {target.view(), grad_weights.view()}, &params,
-                          (params.count4 + kWorkgroup - 1) / kWorkgroup, "sparse_sum_slabs");
-  }
+  if (splits > 1) recordSlabSum(stream, target, splits, grad_weights);
 }
 
 void checkWeightGradient(const char* op, const Tensor& in, const Tensor& grad_out, const Tensor& grad_weights) {
@@ -165,6 +159,14 @@ void checkWeightGradient(const char* op, const Tensor& in, const Tensor& grad_ou
 }
 
 }  // namespace
+
+void recordSlabSum(rt::Stream& stream, const Tensor& slabs, uint64_t splits, Tensor& out) {
+  const rt::Pipeline& sum = out.context().pipelines().get(
+      {"sparse_sum_slabs", {K::TexelVec4, K::Storage}, sizeof(SumSlabsParams), {kWorkgroup}});
+  SumSlabsParams params{static_cast<uint32_t>(out.bytes() / 16), static_cast<uint32_t>(splits)};
+  stream.dispatchLinear(sum, {slabs.view(), out.view()}, &params, (params.count4 + kWorkgroup - 1) / kWorkgroup,
+                        "sparse_sum_slabs");
+}
 
 void implicitGemmWeightGradient(rt::Stream& stream, const Tensor& nbr, const Tensor& in, const Tensor& grad_out,
                                 Tensor& grad_weights, const SparseConvOptions& options, const Tensor* order) {
