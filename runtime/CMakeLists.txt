@@ -1,6 +1,7 @@
 # runtime/: Vulkan devices, memory, pipelines, command streams and sync. Knows nothing of ML.
 add_library(lightloc_runtime STATIC
   allocator.cpp
+  host_pages.cpp
   memory_types.cpp
   memory_budget.cpp
   barrier.cpp

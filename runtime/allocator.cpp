@@ -2,6 +2,7 @@
 #include "runtime/allocator.h"
 
 #include "base/error.h"
+#include "runtime/host_pages.h"
 #include "runtime/memory_budget.h"
 #include "runtime/vk_check.h"
 
@@ -21,8 +22,12 @@ VkDeviceSize alignUp(VkDeviceSize v, VkDeviceSize a) { return (v + a - 1) / a * 
 }  // namespace
 
 Allocator::Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description,
-                     uint64_t memory_limit)
-    : device_(device), physical_(physical), memory_limit_(memory_limit), description_(description) {
+                     uint64_t memory_limit, bool huge_pages)
+    : device_(device),
+      physical_(physical),
+      memory_limit_(memory_limit),
+      description_(description),
+      huge_pages_(huge_pages) {
   vkGetPhysicalDeviceMemoryProperties(physical, &props_);
   heap_bytes_.assign(props_.memoryHeapCount, 0);
   device_mapped_ = description.unified_memory;
@@ -71,6 +76,12 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   checkVk(r, ("vkAllocateMemory for tensor '" + name + "'").c_str());
   if (props_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {
     LL_VK_CHECK(vkMapMemory(device_, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
+    // Before the first touch, so that the pages are faulted in huge (measured: README, Session 16).
+    if (huge_pages_ && adviseHugePages(b.mapped, size)) {
+      const PageRange r = hugePageInterior(b.mapped, size);
+      b.huge_page_bytes = r.end - r.begin;
+      huge_page_bytes_ += b.huge_page_bytes;
+    }
   }
   b.size = size;
   b.type = type;
@@ -141,6 +152,7 @@ void Allocator::release(const Allocation& a) {
     if (b.mapped) vkUnmapMemory(device_, b.memory);
     vkFreeMemory(device_, b.memory, nullptr);
     heap_bytes_[props_.memoryTypes[b.type].heapIndex] -= b.size;
+    huge_page_bytes_ -= b.huge_page_bytes;
     b = Block{};
     --memory_objects_;
     return;
@@ -178,6 +190,11 @@ uint64_t Allocator::allocatedLocked() const {
 std::vector<uint64_t> Allocator::bytesAllocatedPerHeap() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return heap_bytes_;
+}
+
+uint64_t Allocator::bytesHugePageAdvised() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return huge_page_bytes_;
 }
 
 uint32_t Allocator::memoryObjects() const {

@@ -29,8 +29,9 @@ class Allocator {
  public:
   // Creates an allocator for `device`; it never outlives the device. `memory_limit` caps the bytes
   // of memory objects it allocates (0 = none); each heap's budget (runtime/memory_budget.h) applies too.
+  // `huge_pages`: advise transparent huge pages on mapped blocks (host-memory devices only).
   Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description,
-            uint64_t memory_limit = 0);
+            uint64_t memory_limit = 0, bool huge_pages = false);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
@@ -50,6 +51,8 @@ class Allocator {
   // Bytes of memory objects allocated (blocks, free ranges included), in all and per heap.
   uint64_t bytesAllocated() const;
   std::vector<uint64_t> bytesAllocatedPerHeap() const;
+  // Bytes of mapped blocks the kernel accepted the huge-page advice for.
+  uint64_t bytesHugePageAdvised() const;
 
  private:
   struct Block {
@@ -58,6 +61,7 @@ class Allocator {
     uint32_t type = 0;
     void* mapped = nullptr;
     bool dedicated = false;
+    uint64_t huge_page_bytes = 0;  // of this block, advised huge
     std::map<VkDeviceSize, VkDeviceSize> free;  // offset -> size, coalesced
   };
   uint32_t chooseType(uint32_t type_bits, MemoryUsage usage) const;
@@ -78,6 +82,8 @@ class Allocator {
   mutable std::mutex mutex_;
   uint64_t in_use_ = 0;
   uint32_t memory_objects_ = 0;
+  bool huge_pages_ = false;
+  uint64_t huge_page_bytes_ = 0;
 };
 
 }  // namespace lightloc::rt

@@ -4,6 +4,7 @@
 #include "runtime/allocator.h"
 #include "runtime/device_requirements.h"
 #include "runtime/env.h"
+#include "runtime/host_pages.h"
 #include "runtime/kernel_profile.h"
 #include "runtime/lavapipe_width.h"
 #include "runtime/pipeline.h"
@@ -49,6 +50,7 @@ ContextOptions ContextOptions::fromEnvironment() {
   o.pipeline_cache = env.pipeline_cache;
   o.kernels = env.kernels;
   o.memory_limit_mib = env.memory_limit_mib;
+  o.huge_pages = env.huge_pages;
   return o;
 }
 
@@ -200,7 +202,11 @@ void Context::initDevice(uint32_t device_index, uint32_t instance_api_version) {
 }
 
 void Context::finishInit() {
-  allocator_ = std::make_unique<Allocator>(device_, physical_, description_, options_.memory_limit_mib << 20);
+  // Only where device memory is the process's own anonymous memory; a GPU's mapping is the driver's.
+  const HugePages pages = parseHugePages(options_.huge_pages, "LIGHTLOC_HUGE_PAGES");
+  const bool huge_pages = description_.type == "cpu" && pages == HugePages::Auto;
+  allocator_ =
+      std::make_unique<Allocator>(device_, physical_, description_, options_.memory_limit_mib << 20, huge_pages);
   pipelines_ = std::make_unique<PipelineCache>(*this);
 }
 

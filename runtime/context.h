@@ -61,6 +61,9 @@ struct ContextOptions {
   // Cap on the device memory LightLoc-VK allocates, in MiB (0 = none; each heap's budget applies
   // anyway): for a robot whose GPU also renders.
   uint64_t memory_limit_mib = 0;
+  // "auto" or "": device memory that is host memory (CPU devices) asks for transparent huge pages;
+  // "off": never (runtime/host_pages.h).
+  std::string huge_pages;
   // The options the LIGHTLOC_* environment variables ask for.
   static ContextOptions fromEnvironment();
 };

@@ -40,6 +40,7 @@ const Environment& environment() {
     e.kernels = getEnv("LIGHTLOC_KERNELS").value_or("");
     e.lavapipe_width = getEnv("LIGHTLOC_LAVAPIPE_WIDTH").value_or("");
     e.memory_limit_mib = parseMemoryLimit(getEnv("LIGHTLOC_MEMORY_LIMIT_MIB"));
+    e.huge_pages = getEnv("LIGHTLOC_HUGE_PAGES").value_or("");
     return e;
   }();
   return env;

@@ -1,6 +1,6 @@
 # The memory-type choice and the kernel profile on devices not at hand: pure functions, no device.
 lightloc_add_test(lightloc_runtime_cpu_test
-  SOURCES memory_types_test.cpp memory_budget_test.cpp kernel_profile_test.cpp lavapipe_width_test.cpp
+  SOURCES memory_types_test.cpp memory_budget_test.cpp kernel_profile_test.cpp lavapipe_width_test.cpp host_pages_test.cpp
   LIBS lightloc_runtime)
 lightloc_add_test(lightloc_runtime_test
   SOURCES context_test.cpp allocator_test.cpp stream_lifetime_test.cpp submit_count_test.cpp indirect_dispatch_test.cpp

@@ -6,6 +6,10 @@
 #include "tests/support/gpu_test.h"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <string>
 #include <vector>
 
 namespace lightloc::rt {
@@ -61,6 +65,56 @@ TEST_F(AllocatorTest, LargeRequestsGetDedicatedMemory) {
     EXPECT_EQ(a.mapped, nullptr) << context().description().name;
   }
   alloc.release(a);
+}
+
+// The VmFlags of the mapping of this process that contains `p` ("" when none does).
+std::string mappingFlags(const void* p) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto address = reinterpret_cast<std::uintptr_t>(p);
+  bool inside = false;
+  for (std::string line; std::getline(smaps, line);) {
+    unsigned long long begin = 0, end = 0;
+    if (std::sscanf(line.c_str(), "%llx-%llx ", &begin, &end) == 2 && line.find(' ') > line.find('-')) {
+      inside = address >= begin && address < end;
+    } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+      return line;
+    }
+  }
+  return "";
+}
+
+bool kernelHasTransparentHugePages() { return std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled").good(); }
+
+// On lavapipe device memory is the process's own: a large block is advised huge before its first
+// touch (VmFlags "hg"), and an allocator told not to leaves it alone.
+TEST_F(AllocatorTest, AdvisesHugePagesForHostMemoryDevicesOnly) {
+  VkMemoryRequirements req{};
+  req.alignment = 256;
+  req.memoryTypeBits = ~0u;
+  req.size = 40ull << 20;
+  const bool host_memory = context().description().type == "cpu";
+  Allocator& shared = context().allocator();
+  const uint64_t before = shared.bytesHugePageAdvised();
+  Allocation a = shared.allocate(req, MemoryUsage::Device, "huge");
+  if (host_memory && kernelHasTransparentHugePages()) {
+    EXPECT_GE(shared.bytesHugePageAdvised() - before, 36ull << 20);
+    // madvise splits the mapping: the advised interior starts at the first 2 MiB boundary.
+    const char* inside = static_cast<const char*>(a.mapped) + (4 << 20);
+    EXPECT_NE(mappingFlags(inside).find(" hg"), std::string::npos) << mappingFlags(inside);
+  } else {
+    EXPECT_EQ(shared.bytesHugePageAdvised(), before) << context().description().type;
+  }
+  shared.release(a);
+  EXPECT_EQ(shared.bytesHugePageAdvised(), before);  // the dedicated block is gone
+
+  Allocator plain(context().device(), context().physicalDevice(), context().description(), 0, false);
+  Allocation b = plain.allocate(req, MemoryUsage::Device, "plain");
+  EXPECT_EQ(plain.bytesHugePageAdvised(), 0u);
+  if (b.mapped) {
+    const char* inside = static_cast<const char*>(b.mapped) + (4 << 20);
+    EXPECT_EQ(mappingFlags(inside).find(" hg"), std::string::npos) << mappingFlags(inside);
+  }
+  plain.release(b);
 }
 
 TEST_F(AllocatorTest, RefusesANewBlockBeyondMaxMemoryAllocationCountNamingTheTensor) {
