@@ -253,7 +253,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
       throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
                   " is longer than one dispatch can loop over (" + std::to_string(4 * kGemmMaxLoopIterations) + ")");
     }
-    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, kGemmOutputBindings, tiles.rows);
+    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, 1, tiles.rows);
     const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
     for (uint64_t r0 = 0; r0 < d.m; r0 += step) {
       const uint64_t rows = std::min(step, d.m - r0);
