@@ -21,11 +21,10 @@ struct GemmParams {
   uint32_t m, n, k;
   uint32_t lda, ldb, ldc;
   uint32_t flags;
-  uint32_t rows_per_c;  // rows of C per storage binding
   uint32_t ldmask;
   uint32_t row0;  // first row of this dispatch (index into ASums)
 };
-static_assert(sizeof(GemmParams) == 40, "must match shaders/gemm.comp");
+static_assert(sizeof(GemmParams) == 36, "must match shaders/gemm.comp");
 
 const char* shaderName(Transpose t) {
   switch (t) {
@@ -213,15 +212,12 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   checkGemmASums(e, limits);
 
   using K = rt::BindingKind;
-  // Specialised per epilogue (shaders/gemm.comp): parts C spans, mask, a_sums.
-  auto pipeline = [&](uint64_t c_parts) -> const rt::Pipeline& {
-    return ctx.pipelines().get(
-        {shaderName(t),
-         {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::Storage, K::Storage, K::Storage, K::TexelVec4,
-          K::Storage},
-         sizeof(GemmParams),
-         {tiles.subgroup, tiles.rows, static_cast<uint32_t>(c_parts), e.mask ? 1u : 0u, e.a_sums ? 1u : 0u}});
-  };
+  // Specialised per epilogue (shaders/gemm.comp): mask, a_sums.
+  const rt::Pipeline& pipeline =
+      ctx.pipelines().get({shaderName(t),
+                           {K::TexelVec4, K::TexelVec4, K::TexelVec4, K::Storage, K::TexelVec4, K::Storage},
+                           sizeof(GemmParams),
+                           {tiles.subgroup, tiles.rows, e.mask ? 1u : 0u, e.a_sums ? 1u : 0u}});
   // Unused bindings get one row of C: valid for either binding kind and never read.
   const rt::BufferView unused = c.rowView(0, 1);
   const rt::BufferView bias = e.bias ? e.bias->view() : unused;
@@ -233,7 +229,7 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   const uint64_t groups_x = std::max<uint64_t>(((d.n + 3) / 4 + tiles.subgroup - 1) / tiles.subgroup, 1);
   const std::string label = std::string("gemm_") + transposeName(t) + " " + std::to_string(d.m) + "x" +
                             std::to_string(d.n) + "x" + std::to_string(d.k);
-  auto params = [&](uint64_t rows, uint64_t k, uint32_t flags, uint64_t rows_per_c, uint64_t row0) {
+  auto params = [&](uint64_t rows, uint64_t k, uint32_t flags, uint64_t row0) {
     return GemmParams{static_cast<uint32_t>(rows),
                       static_cast<uint32_t>(d.n),
                       static_cast<uint32_t>(k),
@@ -241,32 +237,22 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
                       static_cast<uint32_t>(b.stride()),
                       static_cast<uint32_t>(c.stride()),
                       flags,
-                      static_cast<uint32_t>(rows_per_c),
                       static_cast<uint32_t>(mask_stride),
                       static_cast<uint32_t>(row0)};
   };
 
   if (t != Transpose::TN) {
-    // Rows of A and C are independent: C spans up to four bindings, and only operands beyond
-    // that (or beyond a texel binding) split M into several dispatches. B is bound whole.
+    // Rows of A and C are independent: an output (or an A, or a mask) beyond one binding splits M
+    // into several dispatches. B is bound whole.
     if ((d.k + 3) / 4 > kGemmMaxLoopIterations) {
       throw Error(std::string("gemm ") + transposeName(t) + ": K = " + std::to_string(d.k) +
                   " is longer than one dispatch can loop over (" + std::to_string(4 * kGemmMaxLoopIterations) + ")");
     }
-    const GemmRowPlan plan = planGemmRows(a, b, c, e, limits, 1, tiles.rows);
-    const uint64_t rows_per_c = plan.rows_per_c, step = plan.step;
+    const uint64_t step = planGemmRows(a, b, c, e, limits, 1, tiles.rows).step;
     for (uint64_t r0 = 0; r0 < d.m; r0 += step) {
       const uint64_t rows = std::min(step, d.m - r0);
-      std::vector<rt::BufferView> outputs;
-      for (uint64_t first = 0; first < rows; first += rows_per_c) {
-        outputs.push_back(c.rowView(r0 + first, std::min(rows_per_c, rows - first)));
-      }
-      const uint64_t parts = outputs.size();
-      while (outputs.size() < kGemmOutputBindings) outputs.push_back(outputs.front());  // never indexed
-      const GemmParams pc = params(rows, d.k, base_flags, rows_per_c, r0);
-      stream.dispatch(pipeline(parts),
-                      {a.rowView(r0, rows), b.view(), bias, outputs[0], outputs[1], outputs[2], outputs[3],
-                       maskRows(r0, rows), a_sums},
+      const GemmParams pc = params(rows, d.k, base_flags, r0);
+      stream.dispatch(pipeline, {a.rowView(r0, rows), b.view(), bias, c.rowView(r0, rows), maskRows(r0, rows), a_sums},
                       &pc, groups_x, (rows + tiles.rows - 1) / tiles.rows, label, gemmFlops(rows, d.n, d.k));
     }
     return;
@@ -287,20 +273,18 @@ void gemm(rt::Stream& stream, Transpose t, const Tensor& a, const Tensor& b, Ten
   }
   const rt::BufferView c_view = c.view();
   if (d.k == 0) {
-    const GemmParams pc = params(d.m, 0, base_flags, d.m, 0);
-    stream.dispatch(pipeline(1), {a.view(), b.view(), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums},
-                    &pc, groups_x, groups_y, label, 0.0);
+    const GemmParams pc = params(d.m, 0, base_flags, 0);
+    stream.dispatch(pipeline, {a.view(), b.view(), bias, c_view, maskRows(0, d.m), a_sums}, &pc, groups_x, groups_y,
+                    label, 0.0);
     return;
   }
   for (uint64_t k0 = 0; k0 < d.k; k0 += step) {
     const uint64_t rows = std::min(step, d.k - k0);
     uint32_t flags = base_flags;
     if (k0 > 0) flags = kGemmFlagAccumulate;  // bias and the caller's accumulate apply once
-    const GemmParams pc = params(d.m, rows, flags, d.m, 0);
-    stream.dispatch(
-        pipeline(1),
-        {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, c_view, c_view, c_view, maskRows(0, d.m), a_sums}, &pc,
-        groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));
+    const GemmParams pc = params(d.m, rows, flags, 0);
+    stream.dispatch(pipeline, {a.rowView(k0, rows), b.rowView(k0, rows), bias, c_view, maskRows(0, d.m), a_sums}, &pc,
+                    groups_x, groups_y, label, gemmFlops(d.m, d.n, rows));
   }
 }
 

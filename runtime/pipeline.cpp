@@ -32,6 +32,7 @@ VkFormat texelFormat(BindingKind kind) {
     case BindingKind::TexelUint: return VK_FORMAT_R32_UINT;
     case BindingKind::TexelInt: return VK_FORMAT_R32_SINT;
     case BindingKind::TexelUvec4: return VK_FORMAT_R32G32B32A32_UINT;
+    case BindingKind::TexelIvec2: return VK_FORMAT_R32G32_SINT;
     default: return VK_FORMAT_UNDEFINED;
   }
 }
@@ -40,6 +41,7 @@ uint32_t texelBytes(BindingKind kind) {
   switch (kind) {
     case BindingKind::TexelVec4:
     case BindingKind::TexelUvec4: return 16;
+    case BindingKind::TexelIvec2: return 8;
     case BindingKind::TexelFloat:
     case BindingKind::TexelUint:
     case BindingKind::TexelInt: return 4;

@@ -23,6 +23,7 @@ enum class BindingKind {
   TexelUint,   // uniform usamplerBuffer   R32UI texels
   TexelInt,    // uniform isamplerBuffer   R32I texels
   TexelUvec4,  // uniform usamplerBuffer   RGBA32UI texels
+  TexelIvec2,  // uniform isamplerBuffer   RG32I texels (pairs of indices in one fetch)
   Uniform,     // uniform { ... }          small uniform buffer (per-step values)
 };
 

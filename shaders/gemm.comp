@@ -5,8 +5,8 @@
 // uniform texel buffers, A is fetched cooperatively and shared with subgroupShuffle (never
 // subgroupBroadcast, never shared memory). Rows are padded to a multiple of 4 floats and the
 // padding is zero (ops/tensor/tensor.h); the K tail is still masked so that padding never matters.
-// C may span up to four storage bindings (rows_per_c rows each) so that one dispatch covers an
-// output larger than a binding (lavapipe: 128 MiB); the epilogue can multiply by a ReLU mask
+// C is one storage binding: a larger output is several dispatches of rows (ops/gemm.cpp; one
+// dispatch over several bindings ran 10 % slower on lavapipe); the epilogue can multiply by a ReLU mask
 // (Mask > 0: the ReLU backward of this product's consumer) and write the reduction sums of op(A)
 // (ASums[m] = sum_k op(A)[m][k]: a Linear's bias gradient rides along its weight gradient).
 #version 450
@@ -19,16 +19,14 @@ layout(constant_id = 0) const uint SG = 8;  // lanes per workgroup == subgroup s
 layout(constant_id = 1) const uint TM = 8;  // output rows per workgroup (NN/NT: any; TN: multiple of 4)
 // The epilogue's optional parts are specialization constants, not flags: lavapipe executes both
 // sides of a uniform branch, so a part the pipeline does not use must not be compiled in.
-layout(constant_id = 2) const uint C_PARTS = 1;         // storage bindings C spans (1..4)
-layout(constant_id = 3) const bool WITH_MASK = false;   // multiply the product by (Mask > 0)
-layout(constant_id = 4) const bool WITH_ASUMS = false;  // write the reduction sums of op(A)
+layout(constant_id = 2) const bool WITH_MASK = false;   // multiply the product by (Mask > 0)
+layout(constant_id = 3) const bool WITH_ASUMS = false;  // write the reduction sums of op(A)
 layout(local_size_x_id = 0) in;
 
 layout(push_constant) uniform GemmParams {
   uint M, N, K;
   uint lda, ldb, ldc;  // row strides in floats, multiples of 4
   uint flags;          // 1: add bias[n], 2: ReLU, 4: accumulate into C (and ASums)
-  uint rows_per_c;     // rows of C per binding C0..C3
   uint ldmask;         // row stride of Mask in floats
   uint row0;           // first row of this dispatch in ASums (row chunks)
 } p;
@@ -36,37 +34,11 @@ layout(push_constant) uniform GemmParams {
 layout(binding = 0) uniform samplerBuffer A;
 layout(binding = 1) uniform samplerBuffer B;
 layout(binding = 2) uniform samplerBuffer Bias;
-layout(binding = 3) buffer COut0 { vec4 C0[]; };
-layout(binding = 4) buffer COut1 { vec4 C1[]; };
-layout(binding = 5) buffer COut2 { vec4 C2[]; };
-layout(binding = 6) buffer COut3 { vec4 C3[]; };
-layout(binding = 7) uniform samplerBuffer Mask;
-layout(binding = 8) buffer ASumsOut { float ASums[]; };
+layout(binding = 3) buffer COut { vec4 C[]; };
+layout(binding = 4) uniform samplerBuffer Mask;
+layout(binding = 5) buffer ASumsOut { float ASums[]; };
 
 const uint FLAG_BIAS = 1u, FLAG_RELU = 2u, FLAG_ACCUMULATE = 4u;
-
-vec4 loadC(uint row, uint n4) {
-  if (C_PARTS == 1) return C0[row * (p.ldc / 4) + n4];
-  uint part = row / p.rows_per_c;
-  uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
-  if (part == 0) return C0[i];
-  if (part == 1) return C1[i];
-  if (part == 2) return C2[i];
-  return C3[i];
-}
-
-void storeCValue(uint row, uint n4, vec4 v) {
-  if (C_PARTS == 1) {
-    C0[row * (p.ldc / 4) + n4] = v;
-    return;
-  }
-  uint part = row / p.rows_per_c;
-  uint i = (row - part * p.rows_per_c) * (p.ldc / 4) + n4;
-  if (part == 0) C0[i] = v;
-  else if (part == 1) C1[i] = v;
-  else if (part == 2) C2[i] = v;
-  else C3[i] = v;
-}
 
 // Writes (or accumulates) one reduction sum of op(A); only the first column of workgroups does.
 void storeASum(uint m, float v) {
@@ -111,10 +83,11 @@ void storeC(uint m0, uint n4) {
     if (row >= p.M) break;
     vec4 v = acc[i];
     if (WITH_MASK) v *= vec4(greaterThan(texelFetch(Mask, int(row * ldm4 + n4)), vec4(0)));
-    if ((p.flags & FLAG_ACCUMULATE) != 0) v += loadC(row, n4);
+    uint at = row * (p.ldc / 4) + n4;
+    if ((p.flags & FLAG_ACCUMULATE) != 0) v += C[at];
     v += bias;
     if ((p.flags & FLAG_RELU) != 0) v = max(v, vec4(0));
-    storeCValue(row, n4, mix(vec4(0), v, valid));  // padding columns stay zero
+    C[at] = mix(vec4(0), v, valid);  // padding columns stay zero
   }
 }
 

@@ -29,7 +29,7 @@ layout(push_constant) uniform PairWgradParams {
 
 layout(binding = 0) uniform samplerBuffer A;        // input features, one float a texel
 layout(binding = 1) uniform samplerBuffer B;        // dY, vec4 texels
-layout(binding = 2) uniform isamplerBuffer Pairs;   // 2 ints a pair: input row, output row
+layout(binding = 2) uniform isamplerBuffer Pairs;   // RG32I: one texel a pair (input row, output row)
 layout(binding = 3) uniform isamplerBuffer Offsets; // volume + 1 ints
 layout(binding = 4) buffer COut { vec4 C[]; };      // splits slabs of (volume * cin) x cout
 
@@ -41,9 +41,9 @@ vec4 acc[TM];
 void step(int q, uint c_lane[RA], uint n4c, uint ldb4, uint valid) {
   int src[4], dst[4];
   for (uint j = 0; j < 4; ++j) {
-    int at = 2 * (q + int(min(j, valid - 1)));
-    src[j] = texelFetch(Pairs, at).x * int(p.lda);
-    dst[j] = texelFetch(Pairs, at + 1).x * int(ldb4);
+    ivec2 pair = texelFetch(Pairs, q + int(min(j, valid - 1))).xy;
+    src[j] = pair.x * int(p.lda);
+    dst[j] = pair.y * int(ldb4);
   }
   bvec4 real = lessThan(uvec4(0, 1, 2, 3), uvec4(valid));
   vec4 a_reg[RA];

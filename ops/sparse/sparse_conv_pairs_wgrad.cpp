@@ -63,7 +63,7 @@ void pairListWeightGradient(rt::Stream& stream, const PairList& pairs, const Ten
   const uint32_t sg = ctx.limits().subgroup_size;
   const uint32_t tm = pairConvTileRows(ctx, options);
   const rt::Pipeline& p = ctx.pipelines().get({"sparse_conv_pairs_wgrad",
-                                               {K::TexelFloat, K::TexelVec4, K::TexelInt, K::TexelInt, K::Storage},
+                                               {K::TexelFloat, K::TexelVec4, K::TexelIvec2, K::TexelInt, K::Storage},
                                                sizeof(PairWgradParams),
                                                {sg, tm}});
   PairWgradParams params{static_cast<uint32_t>(cin),

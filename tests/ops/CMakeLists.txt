@@ -19,7 +19,7 @@ lightloc_label_tests(gpu SLOW TESTS ops.gemm.subgroup16)
 # The GEMM and Linear tests again with LIGHTLOC_KERNELS=gpu: every call that does not choose its
 # kernel family runs the tiled GEMM (shared memory, split-K), as it does by default on GPUs.
 add_test(NAME ops.gemm.tiled_env
-  COMMAND lightloc_ops_test --gtest_filter=GemmTest.AwkwardShapesAllTransposes:GemmTest.EmptyShapes:GemmTest.BiasReluAccumulate:GemmTest.ChunkingRespectsBindingLimit:GemmTest.LinearLayerShapesAtSmallScale:GemmTest.DeterministicBitIdentical:GemmTest.PaddingColumnsStayZero:GemmEpilogueTest.OutputOverSeveralBindingsInOneDispatch:GemmEpilogueTest.EmptyReductionGivesZeroSums:GemmEpilogueTest.DeterministicBitIdentical:GemmEpilogueTest.AutoPathsOnCpuDevicesTransposeForTheNnKernel:GemmTiledTest.EnvironmentSelectsTheFamily:LinearTest.*
+  COMMAND lightloc_ops_test --gtest_filter=GemmTest.AwkwardShapesAllTransposes:GemmTest.EmptyShapes:GemmTest.BiasReluAccumulate:GemmTest.ChunkingRespectsBindingLimit:GemmTest.LinearLayerShapesAtSmallScale:GemmTest.DeterministicBitIdentical:GemmTest.PaddingColumnsStayZero:GemmEpilogueTest.OutputOverSeveralBindingsInRowDispatches:GemmEpilogueTest.EmptyReductionGivesZeroSums:GemmEpilogueTest.DeterministicBitIdentical:GemmEpilogueTest.AutoPathsOnCpuDevicesTransposeForTheNnKernel:GemmTiledTest.EnvironmentSelectsTheFamily:LinearTest.*
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(ops.gemm.tiled_env PROPERTIES
   ENVIRONMENT "LIGHTLOC_VALIDATION=1;LP_NUM_THREADS=1;LIGHTLOC_KERNELS=gpu"
