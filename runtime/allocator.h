@@ -30,8 +30,8 @@ class Allocator {
   // Creates an allocator for `device`; it never outlives the device. `memory_limit` caps the bytes
   // of memory objects it allocates (0 = none); each heap's budget (runtime/memory_budget.h) applies too.
   // `huge_pages`: advise transparent huge pages on mapped blocks (host-memory devices only).
-  Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description,
-            uint64_t memory_limit = 0, bool huge_pages = false);
+  Allocator(VkDevice device, VkPhysicalDevice physical, const DeviceDescription& description, uint64_t memory_limit = 0,
+            bool huge_pages = false);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;
@@ -61,7 +61,7 @@ class Allocator {
     uint32_t type = 0;
     void* mapped = nullptr;
     bool dedicated = false;
-    uint64_t huge_page_bytes = 0;  // of this block, advised huge
+    uint64_t huge_page_bytes = 0;               // of this block, advised huge
     std::map<VkDeviceSize, VkDeviceSize> free;  // offset -> size, coalesced
   };
   uint32_t chooseType(uint32_t type_bits, MemoryUsage usage) const;

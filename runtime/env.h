@@ -19,7 +19,7 @@ struct Environment {
   std::string kernels;            // LIGHTLOC_KERNELS=auto|gpu|cpu: kernel family (runtime/kernel_profile.h)
   std::string lavapipe_width;     // LIGHTLOC_LAVAPIPE_WIDTH=512: sets LP_NATIVE_VECTOR_WIDTH before instance creation
   uint64_t memory_limit_mib = 0;  // LIGHTLOC_MEMORY_LIMIT_MIB: cap on LightLoc-VK's device memory (0 = none)
-  std::string huge_pages;         // LIGHTLOC_HUGE_PAGES=auto|off: huge pages for host-memory devices (runtime/host_pages.h)
+  std::string huge_pages;  // LIGHTLOC_HUGE_PAGES=auto|off: huge pages for host-memory devices (runtime/host_pages.h)
 };
 
 // Returns the process-wide environment (parsed on first use).

@@ -29,7 +29,8 @@ TEST(HugePageInterior, CoversOnlyWholeAlignedPages) {
 
 TEST(HugePageInterior, EmptyWhenNoWholePageFits) {
   const std::uintptr_t base = 0x40000000;
-  EXPECT_EQ(hugePageInterior(at(base + kOneMiB), 2 * kOneMiB).begin, hugePageInterior(at(base + kOneMiB), 2 * kOneMiB).end);
+  EXPECT_EQ(hugePageInterior(at(base + kOneMiB), 2 * kOneMiB).begin,
+            hugePageInterior(at(base + kOneMiB), 2 * kOneMiB).end);
   EXPECT_EQ(hugePageInterior(at(base), 0).end, 0u);
   EXPECT_EQ(hugePageInterior(nullptr, 64 * kOneMiB).end, 0u);
 }
