@@ -77,9 +77,8 @@ int Allocator::newBlock(VkDeviceSize size, uint32_t type, bool dedicated, const 
   if (props_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) {
     LL_VK_CHECK(vkMapMemory(device_, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
     // Before the first touch, so that the pages are faulted in huge (measured: README, Session 16).
-    if (huge_pages_ && adviseHugePages(b.mapped, size)) {
-      const PageRange r = hugePageInterior(b.mapped, size);
-      b.huge_page_bytes = r.end - r.begin;
+    if (huge_pages_) {
+      b.huge_page_bytes = adviseHugePages(b.mapped, size);
       huge_page_bytes_ += b.huge_page_bytes;
     }
   }

@@ -29,16 +29,17 @@ PageRange hugePageInterior(const void* ptr, std::size_t bytes) {
   return {begin, end};
 }
 
-bool adviseHugePages(void* ptr, std::size_t bytes) {
+std::size_t adviseHugePages(void* ptr, std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
   const PageRange r = hugePageInterior(ptr, bytes);
-  if (r.begin == r.end) return false;
+  if (r.begin == r.end) return 0;
   // NOLINTNEXTLINE(performance-no-int-to-ptr): the address came from a pointer a line above.
-  return madvise(reinterpret_cast<void*>(r.begin), r.end - r.begin, MADV_HUGEPAGE) == 0;
+  const bool advised = madvise(reinterpret_cast<void*>(r.begin), r.end - r.begin, MADV_HUGEPAGE) == 0;
+  return advised ? r.end - r.begin : 0;
 #else
   (void)ptr;
   (void)bytes;
-  return false;
+  return 0;
 #endif
 }
 

@@ -20,8 +20,8 @@ struct PageRange {
 PageRange hugePageInterior(const void* ptr, std::size_t bytes);
 
 // Asks the kernel to back the whole 2 MiB pages inside [ptr, ptr + bytes) with transparent huge
-// pages on first touch; true when a range was advised. The caller keeps owning the memory; a
+// pages on first touch; returns the bytes advised (0: none). The caller keeps owning the memory; a
 // refusal (no THP in the kernel, not anonymous memory) only costs the speed-up.
-bool adviseHugePages(void* ptr, std::size_t bytes);
+std::size_t adviseHugePages(void* ptr, std::size_t bytes);
 
 }  // namespace lightloc::rt
